@@ -1,0 +1,9 @@
+# Each bench/<name>_bench.cc is one Google Benchmark program, bench_<name>.
+file(GLOB bench_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cc")
+foreach(f ${bench_sources})
+  get_filename_component(stem ${f} NAME_WE)
+  string(REGEX REPLACE "_bench$" "" name ${stem})
+  add_executable(bench_${name} ${f})
+  target_link_libraries(bench_${name} PRIVATE startrail_simulate startrail_extract startrail_track
+    benchmark::benchmark benchmark::benchmark_main)
+endforeach()

@@ -1,0 +1,47 @@
+# One static library per concern (folder); sources and tests are found by name:
+#   <area>/*.cc            library sources
+#   <area>/*_test.cc       GoogleTest tests, built into test_<area>
+# A folder's library links the folders it builds on, listed here once.
+function(startrail_area name)
+  cmake_parse_arguments(ARG "" "" "DEPS" ${ARGN})
+  file(GLOB all_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/${name}/*.cc")
+  set(lib_sources "")
+  set(test_sources "")
+  foreach(f ${all_sources})
+    if(f MATCHES "_test\\.cc$")
+      list(APPEND test_sources ${f})
+    else()
+      list(APPEND lib_sources ${f})
+    endif()
+  endforeach()
+  if(lib_sources)
+    add_library(startrail_${name} STATIC ${lib_sources})
+    target_include_directories(startrail_${name} PUBLIC ${PROJECT_SOURCE_DIR}/src)
+    target_link_libraries(startrail_${name} PUBLIC ${ARG_DEPS})
+  else()  # a folder with headers only (so far)
+    add_library(startrail_${name} INTERFACE)
+    target_include_directories(startrail_${name} INTERFACE ${PROJECT_SOURCE_DIR}/src)
+    target_link_libraries(startrail_${name} INTERFACE ${ARG_DEPS})
+  endif()
+  if(test_sources)
+    add_executable(test_${name} ${test_sources})
+    target_link_libraries(test_${name} PRIVATE startrail_${name} GTest::gtest GTest::gmock GTest::gtest_main)
+    target_compile_definitions(test_${name} PRIVATE
+      STARTRAIL_SHARED_DIR="${STARTRAIL_SHARED_DIR}"
+      STARTRAIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    gtest_discover_tests(test_${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  endif()
+endfunction()
+
+startrail_area(core DEPS Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json Threads::Threads)
+startrail_area(geometry DEPS startrail_core)
+startrail_area(catalog DEPS startrail_geometry)
+startrail_area(image DEPS startrail_core PkgConfig::CFITSIO PNG::PNG TIFF::TIFF JPEG::JPEG)
+startrail_area(simulate DEPS startrail_catalog startrail_image)
+startrail_area(extract DEPS startrail_image)
+startrail_area(track DEPS startrail_core startrail_image)
+
+file(GLOB cli_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc")
+add_executable(startrail ${cli_sources})
+target_link_libraries(startrail PRIVATE startrail_simulate startrail_extract startrail_track CLI11::CLI11)
+set_target_properties(startrail PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

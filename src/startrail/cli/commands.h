@@ -1,0 +1,15 @@
+#pragma once
+// Each subcommand lives in its own file and registers itself on the application.
+// A command's callback throws startrail::Error for bad input; main() turns that into a
+// message on stderr and exit status 1.
+#include <CLI/CLI.hpp>
+
+namespace startrail::cli {
+
+void add_catalog_command(CLI::App& app);
+void add_simulate_command(CLI::App& app);
+void add_extract_command(CLI::App& app);
+void add_track_command(CLI::App& app);
+void add_demo_command(CLI::App& app);
+
+}  // namespace startrail::cli

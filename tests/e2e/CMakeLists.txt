@@ -1,0 +1,9 @@
+# End-to-end tests: each tests/e2e/*.sh runs the built CLI on small data.
+# Called as: script <path-to-startrail> <scratch-dir> <shared-dir>
+file(GLOB e2e_scripts CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.sh")
+foreach(s ${e2e_scripts})
+  get_filename_component(name ${s} NAME_WE)
+  add_test(NAME e2e_${name}
+    COMMAND bash ${s} $<TARGET_FILE:startrail> ${CMAKE_CURRENT_BINARY_DIR}/${name}.scratch ${STARTRAIL_SHARED_DIR})
+  set_tests_properties(e2e_${name} PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
+endforeach()
