@@ -16,7 +16,8 @@ std::vector<std::string> split_fields(const std::string& line) {
   std::size_t start = 0;
   while (true) {
     std::size_t comma = line.find(',', start);
-    std::string f = line.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    std::string f =
+        line.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
     // Trim spaces so "1, 2" reads as users expect.
     std::size_t b = f.find_first_not_of(" \t");
     std::size_t e = f.find_last_not_of(" \t");
@@ -61,7 +62,8 @@ CsvTable CsvTable::parse(const std::string& text, const std::string& source_name
     t.rows_.push_back(std::move(fields));
     t.lines_.push_back(line_no);
   }
-  if (t.header_.empty()) throw Error(fmt::format("{}: empty CSV file (no header row)", source_name));
+  if (t.header_.empty())
+    throw Error(fmt::format("{}: empty CSV file (no header row)", source_name));
   return t;
 }
 
@@ -85,8 +87,8 @@ double CsvTable::number(std::size_t row, std::size_t col, bool allow_nonfinite) 
   if (!s.empty() && s[0] == '+') ++first;
   auto [ptr, ec] = std::from_chars(first, last, v);
   if (s.empty() || ec != std::errc() || ptr != last) {
-    throw Error(fmt::format("{}:{}: column '{}': expected a number, got '{}'", source_,
-                            lines_[row], header_[col], s));
+    throw Error(fmt::format("{}:{}: column '{}': expected a number, got '{}'", source_, lines_[row],
+                            header_[col], s));
   }
   if (!allow_nonfinite && !std::isfinite(v)) {
     throw Error(fmt::format("{}:{}: column '{}': value '{}' is not finite", source_, lines_[row],

@@ -12,8 +12,8 @@ namespace startrail {
 
 std::vector<StarPoint> read_star_points(const std::filesystem::path& path) {
   CsvTable t = CsvTable::read(path);
-  const std::size_t c_frame = t.column("frame"), c_time = t.column("time_s"),
-                    c_x = t.column("x"), c_y = t.column("y");
+  const std::size_t c_frame = t.column("frame"), c_time = t.column("time_s"), c_x = t.column("x"),
+                    c_y = t.column("y");
   auto optional_col = [&](const char* name) -> long long {
     return t.has_column(name) ? static_cast<long long>(t.column(name)) : -1;
   };
@@ -39,8 +39,9 @@ std::vector<StarPoint> read_star_points(const std::filesystem::path& path) {
     p.peak = num(c_peak, 0);
     p.pixels = c_pix < 0 ? 0 : static_cast<int>(t.integer(r, static_cast<std::size_t>(c_pix)));
     p.sigma_xy = num(c_sig, 0);
-    p.flags = c_flags < 0 ? 0u
-                          : static_cast<std::uint32_t>(t.integer(r, static_cast<std::size_t>(c_flags)));
+    p.flags = c_flags < 0
+                  ? 0u
+                  : static_cast<std::uint32_t>(t.integer(r, static_cast<std::size_t>(c_flags)));
     p.streak_length = num(c_len, 0);
     p.streak_angle = num(c_ang, 0) * M_PI / 180.0;
     p.hip = c_hip < 0 ? 0 : t.integer(r, static_cast<std::size_t>(c_hip));

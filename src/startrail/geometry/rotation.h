@@ -38,9 +38,9 @@ Eigen::Vector3d rotation_vector_from_quaternion(const Eigen::Quaterniond& q);
 
 // Error of an estimated attitude against the truth, both inertial→sensor.
 struct AttitudeError {
-  double total_arcsec = 0;           // rotation angle of q_est ⊗ q_true*
-  double cross_boresight_arcsec = 0; // angle between the two boresights
-  double roll_arcsec = 0;            // signed twist about the boresight
+  double total_arcsec = 0;            // rotation angle of q_est ⊗ q_true*
+  double cross_boresight_arcsec = 0;  // angle between the two boresights
+  double roll_arcsec = 0;             // signed twist about the boresight
 };
 AttitudeError attitude_error(const Eigen::Quaterniond& q_est, const Eigen::Quaterniond& q_true);
 

@@ -85,8 +85,8 @@ double julian_date_from_epoch(double epoch) {
 
 double greenwich_mean_sidereal_time(double jd) {
   double t = (jd - kJ2000JulianDate) / 36525.0;
-  double gmst_sec = 67310.54841 + (876600.0 * 3600 + 8640184.812866) * t + 0.093104 * t * t -
-                    6.2e-6 * t * t * t;
+  double gmst_sec =
+      67310.54841 + (876600.0 * 3600 + 8640184.812866) * t + 0.093104 * t * t - 6.2e-6 * t * t * t;
   double rad = std::fmod(gmst_sec / 240.0 * kDegToRad, 2 * kPi);
   if (rad < 0) rad += 2 * kPi;
   return rad;

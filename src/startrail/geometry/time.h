@@ -6,7 +6,7 @@
 
 namespace startrail {
 
-constexpr double kJ2000JulianDate = 2451545.0;   // 2000-01-01T12:00:00 TT
+constexpr double kJ2000JulianDate = 2451545.0;  // 2000-01-01T12:00:00 TT
 constexpr double kSecondsPerDay = 86400.0;
 constexpr double kDaysPerJulianYear = 365.25;
 
