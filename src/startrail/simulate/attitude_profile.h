@@ -90,7 +90,7 @@ class AttitudeProfile {
   OrbitState orbit_state(double t_s) const;
   // Julian date of t_s (start_jd + t_s / 86400).
   double julian_date(double t_s) const;
-  // Jitter rotation vector θ(t) (body axes, rad) and its time derivative.
+  // Jitter rotation vector θ(t) (body axes, rad; zero when jitter_rad == 0).
   Eigen::Vector3d jitter_angle(double t_s) const;
 
   const AttitudeProfileOptions& options() const { return options_; }
