@@ -14,13 +14,13 @@ namespace startrail {
 
 // What a frame's file says about when and how it was taken.
 struct FrameInfo {
-  std::optional<double> time_s;       // seconds from the data set's start (mid-exposure)
-  std::optional<std::string> date_obs;  // ISO 8601 UTC of mid-exposure, if the file has one
-  std::optional<double> exposure_s;   // exposure (integration) time, seconds
+  std::optional<double> time_s;                // seconds from the data set's start (mid-exposure)
+  std::optional<std::string> date_obs;         // ISO 8601 UTC of mid-exposure, if the file has one
+  std::optional<double> exposure_s;            // exposure (integration) time, seconds
   std::optional<Eigen::Quaterniond> attitude;  // truth inertial→sensor, Hamilton scalar-first
-  int bit_depth = 16;                 // significant bits of the sensor data
-  double saturation = 65535;          // value at or above which a pixel is saturated (ADU)
-  std::map<std::string, std::string> keywords;  // other header cards, verbatim
+  int bit_depth = 16;                          // significant bits of the sensor data
+  double saturation = 65535;                   // value at or above which a pixel is saturated (ADU)
+  std::map<std::string, std::string> keywords;  // other header cards (strings unquoted)
 };
 
 struct Image {
@@ -31,7 +31,9 @@ struct Image {
 
   Image() = default;
   Image(int w, int h, float fill = 0.0f)
-      : width(w), height(h), data(static_cast<std::size_t>(w) * static_cast<std::size_t>(h), fill) {}
+      : width(w),
+        height(h),
+        data(static_cast<std::size_t>(w) * static_cast<std::size_t>(h), fill) {}
   float& at(int x, int y) { return data[static_cast<std::size_t>(y) * width + x]; }
   float at(int x, int y) const { return data[static_cast<std::size_t>(y) * width + x]; }
   bool empty() const { return data.empty(); }

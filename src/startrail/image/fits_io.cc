@@ -1,0 +1,424 @@
+// FITS reading and writing with cfitsio. See image_io.h for the orientation convention:
+// our (x, y) <-> FITS 1-based pixel (x + 1, H - y); FITS row 1 is our bottom row.
+#include <fitsio.h>
+#include <fmt/format.h>
+
+#include <cfloat>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <set>
+#include <string_view>
+
+#include "startrail/core/atomic_output.h"
+#include "startrail/core/error.h"
+#include "startrail/image/image_io.h"
+#include "startrail/image/image_io_detail.h"
+
+namespace startrail {
+namespace fs = std::filesystem;
+
+namespace {
+
+// cfitsio's text for `status` plus the messages on its error stack.
+std::string fits_message(int status) {
+  char text[FLEN_STATUS] = {0};
+  fits_get_errstatus(status, text);
+  std::string out = text;
+  char msg[FLEN_ERRMSG];
+  int count = 0;
+  while (fits_read_errmsg(msg) != 0) {
+    if (count++ < 3 && msg[0] != '\0') {
+      out += "; ";
+      out += msg;
+    }
+  }
+  return out;
+}
+
+[[noreturn]] void throw_fits(const fs::path& path, const std::string& what, int status) {
+  throw Error(fmt::format("'{}': {}: cfitsio error {}: {}", path.string(), what, status,
+                          fits_message(status)));
+}
+
+struct FitsCloser {
+  fitsfile* f = nullptr;
+  ~FitsCloser() {
+    if (f) {
+      int s = 0;
+      fits_close_file(f, &s);
+    }
+  }
+};
+
+std::string trim(std::string_view s) {
+  std::size_t b = 0, e = s.size();
+  while (b < e && s[b] == ' ') ++b;
+  while (e > b && s[e - 1] == ' ') --e;
+  return std::string(s.substr(b, e - b));
+}
+
+// 'It''s  ' -> It's (trailing blanks are not significant in FITS strings).
+bool unquote(const std::string& value, std::string& out) {
+  std::string v = trim(value);
+  if (v.size() < 2 || v.front() != '\'') return false;
+  out.clear();
+  for (std::size_t i = 1; i < v.size(); ++i) {
+    if (v[i] == '\'') {
+      if (i + 1 < v.size() && v[i + 1] == '\'') {
+        out += '\'';
+        ++i;
+      } else {
+        break;
+      }
+    } else {
+      out += v[i];
+    }
+  }
+  while (!out.empty() && out.back() == ' ') out.pop_back();
+  return true;
+}
+
+bool parse_fits_number(const std::string& text, double& out) {
+  std::string t = trim(text);
+  if (t.empty()) return false;
+  for (char& c : t) {
+    if (c == 'D' || c == 'd') c = 'E';
+  }
+  char* end = nullptr;
+  errno = 0;
+  out = std::strtod(t.c_str(), &end);
+  return end == t.c_str() + t.size() && errno == 0 && std::isfinite(out);
+}
+
+double card_number(const fs::path& path, const std::string& key, const std::string& value) {
+  double v = 0;
+  if (!parse_fits_number(value, v)) {
+    throw Error(fmt::format("'{}': header card {}: expected a finite number, got '{}'",
+                            path.string(), key, trim(value)));
+  }
+  return v;
+}
+
+bool is_structural(const std::string& key, bool compressed) {
+  static const std::set<std::string> kSkip = {
+      "",         "SIMPLE",   "BITPIX",  "NAXIS",   "EXTEND",   "BZERO",   "BSCALE",
+      "BLANK",    "XTENSION", "PCOUNT",  "GCOUNT",  "END",      "COMMENT", "HISTORY",
+      "CONTINUE", "CHECKSUM", "DATASUM", "EXTNAME", "LONGSTRN", "TFIELDS", "THEAP"};
+  if (kSkip.count(key)) return true;
+  if (key.rfind("NAXIS", 0) == 0) return true;
+  if (compressed) {
+    if (key.rfind("TTYPE", 0) == 0 || key.rfind("TFORM", 0) == 0 || key.rfind("TUNIT", 0) == 0 ||
+        key.rfind("TDIM", 0) == 0) {
+      return true;
+    }
+    static const char* kZ[] = {"ZIMAGE",   "ZCMPTYPE", "ZBITPIX",  "ZNAXIS",  "ZTILE",
+                               "ZNAME",    "ZVAL",     "ZQUANTIZ", "ZDITHER", "ZSIMPLE",
+                               "ZEXTEND",  "ZBLOCKED", "ZTENSION", "ZPCOUNT", "ZGCOUNT",
+                               "ZHECKSUM", "ZDATASUM", "ZSCALE",   "ZZERO",   "ZBLANK"};
+    for (const char* z : kZ) {
+      if (key.rfind(z, 0) == 0) return true;
+    }
+  }
+  return false;
+}
+
+// Cards startrail writes itself (never copied from info.keywords).
+bool is_startrail_card(const std::string& key) {
+  static const std::set<std::string> kOwn = {"TIME_S", "DATE-OBS", "EXPTIME",  "Q0",      "Q1",
+                                             "Q2",     "Q3",       "SATURATE", "BITDEPTH"};
+  return kOwn.count(key) > 0;
+}
+
+void read_header(const fs::path& path, fitsfile* f, bool compressed, FrameInfo& info,
+                 bool& have_saturate, bool& have_bitdepth) {
+  int status = 0;
+  int nkeys = 0;
+  fits_get_hdrspace(f, &nkeys, nullptr, &status);
+  if (status) throw_fits(path, "reading the header", status);
+  double q[4] = {0, 0, 0, 0};
+  bool have_q[4] = {false, false, false, false};
+  for (int i = 1; i <= nkeys; ++i) {
+    char name[FLEN_KEYWORD] = {0}, value[FLEN_VALUE] = {0}, comment[FLEN_COMMENT] = {0};
+    fits_read_keyn(f, i, name, value, comment, &status);
+    if (status) throw_fits(path, fmt::format("reading header card {}", i), status);
+    const std::string key = name;
+    std::string text;
+    const bool is_string = unquote(value, text);
+    if (is_string && !text.empty() && text.back() == '&') {
+      // Long string continued on CONTINUE cards: let cfitsio assemble it.
+      char* longstr = nullptr;
+      int s = 0;
+      fits_read_key_longstr(f, name, &longstr, nullptr, &s);
+      if (s == 0 && longstr) text = longstr;
+      if (longstr) fits_free_memory(longstr, &s);
+      fits_clear_errmsg();
+    }
+    if (is_structural(key, compressed)) continue;
+    if (key == "TIME_S") {
+      info.time_s = card_number(path, key, value);
+    } else if (key == "EXPTIME") {
+      info.exposure_s = card_number(path, key, value);
+    } else if (key == "DATE-OBS") {
+      info.date_obs = is_string ? text : trim(value);
+    } else if (key == "SATURATE") {
+      info.saturation = card_number(path, key, value);
+      have_saturate = true;
+    } else if (key == "BITDEPTH") {
+      double b = card_number(path, key, value);
+      if (b < 1 || b > 64 || b != std::floor(b)) {
+        throw Error(fmt::format("'{}': header card BITDEPTH: expected an integer 1..64, got '{}'",
+                                path.string(), trim(value)));
+      }
+      info.bit_depth = static_cast<int>(b);
+      have_bitdepth = true;
+    } else if (key.size() == 2 && key[0] == 'Q' && key[1] >= '0' && key[1] <= '3') {
+      const int k = key[1] - '0';
+      q[k] = card_number(path, key, value);
+      have_q[k] = true;
+    } else {
+      info.keywords[key] = is_string ? text : trim(value);
+    }
+  }
+  const int nq = have_q[0] + have_q[1] + have_q[2] + have_q[3];
+  if (nq == 4) {
+    const double n = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    if (!(n > 0.5 && n < 2.0)) {
+      throw Error(
+          fmt::format("'{}': header cards Q0..Q3 ({}, {}, {}, {}) are not a unit "
+                      "quaternion",
+                      path.string(), q[0], q[1], q[2], q[3]));
+    }
+    info.attitude = Eigen::Quaterniond(q[0], q[1], q[2], q[3]);
+  } else if (nq != 0) {
+    throw Error(
+        fmt::format("'{}': header has {} of the attitude cards Q0..Q3; expected all four "
+                    "or none",
+                    path.string(), nq));
+  }
+}
+
+double raw_type_max(int bitpix) {
+  switch (bitpix) {
+    case BYTE_IMG:
+      return 255.0;
+    case SHORT_IMG:
+      return 32767.0;
+    case LONG_IMG:
+      return 2147483647.0;
+    case LONGLONG_IMG:
+      return 9223372036854775807.0;
+    default:
+      return FLT_MAX;
+  }
+}
+double raw_type_min(int bitpix) {
+  switch (bitpix) {
+    case BYTE_IMG:
+      return 0.0;
+    case SHORT_IMG:
+      return -32768.0;
+    case LONG_IMG:
+      return -2147483648.0;
+    case LONGLONG_IMG:
+      return -9223372036854775807.0;
+    default:
+      return -FLT_MAX;
+  }
+}
+
+}  // namespace
+
+namespace detail {
+
+Image read_fits(const fs::path& path) {
+  FitsCloser file;
+  int status = 0;
+  fits_open_diskfile(&file.f, path.c_str(), READONLY, &status);
+  if (status) {
+    file.f = nullptr;
+    throw_fits(path, "cannot open as FITS", status);
+  }
+  int nhdu = 0;
+  fits_get_num_hdus(file.f, &nhdu, &status);
+  if (status) throw_fits(path, "counting HDUs", status);
+  int bitpix = 0;
+  LONGLONG naxes[9] = {0};
+  int found = 0;
+  for (int h = 1; h <= nhdu && !found; ++h) {
+    int type = 0;
+    fits_movabs_hdu(file.f, h, &type, &status);
+    if (status) throw_fits(path, fmt::format("moving to HDU {}", h), status);
+    if (type != IMAGE_HDU) continue;
+    int naxis = 0;
+    fits_get_img_dim(file.f, &naxis, &status);
+    if (status) throw_fits(path, fmt::format("reading HDU {} dimensions", h), status);
+    if (naxis < 2 || naxis > 9) continue;
+    fits_get_img_paramll(file.f, 9, &bitpix, &naxis, naxes, &status);
+    if (status) throw_fits(path, fmt::format("reading HDU {} dimensions", h), status);
+    bool flat = true;
+    for (int a = 2; a < naxis; ++a) flat = flat && naxes[a] == 1;
+    if (flat && naxes[0] > 0 && naxes[1] > 0) found = h;
+  }
+  if (!found) {
+    throw Error(
+        fmt::format("'{}': no HDU holds a 2-D image (checked {} HDU(s))", path.string(), nhdu));
+  }
+  check_image_size(path, naxes[0], naxes[1]);
+  int compressed = fits_is_compressed_image(file.f, &status);
+  if (status) throw_fits(path, "reading the header", status);
+
+  const int w = static_cast<int>(naxes[0]);
+  const int h = static_cast<int>(naxes[1]);
+  Image image;
+  bool have_saturate = false, have_bitdepth = false;
+  read_header(path, file.f, compressed != 0, image.info, have_saturate, have_bitdepth);
+  if (!have_bitdepth) image.info.bit_depth = std::abs(bitpix);
+  if (!have_saturate) {
+    double bscale = 1.0, bzero = 0.0;
+    if (bitpix > 0) {
+      int s = 0;
+      fits_read_key(file.f, TDOUBLE, compressed ? "ZSCALE" : "BSCALE", &bscale, nullptr, &s);
+      if (s) bscale = 1.0;
+      s = 0;
+      fits_read_key(file.f, TDOUBLE, compressed ? "ZZERO" : "BZERO", &bzero, nullptr, &s);
+      if (s) bzero = 0.0;
+      fits_clear_errmsg();
+      image.info.saturation =
+          (bscale >= 0 ? raw_type_max(bitpix) : raw_type_min(bitpix)) * bscale + bzero;
+    } else {
+      image.info.saturation = FLT_MAX;
+    }
+  }
+
+  image.width = w;
+  image.height = h;
+  image.data.assign(static_cast<std::size_t>(w) * static_cast<std::size_t>(h), 0.0f);
+  float nulval = 0.0f;
+  int anynul = 0;
+  // FITS row j (1-based, bottom first) -> our row y = h - j.
+  for (int j = 1; j <= h; ++j) {
+    float* row = image.data.data() + static_cast<std::size_t>(h - j) * static_cast<std::size_t>(w);
+    const LONGLONG first = static_cast<LONGLONG>(j - 1) * w + 1;
+    fits_read_img(file.f, TFLOAT, first, w, &nulval, row, &anynul, &status);
+    if (status) throw_fits(path, fmt::format("reading image row {} of {}", j, h), status);
+  }
+  if (bitpix < 0) check_finite(path, image);
+  return image;
+}
+
+}  // namespace detail
+
+namespace {
+void put_double(const fs::path& path, fitsfile* f, const char* key, double v, const char* comment,
+                int& status) {
+  if (!std::isfinite(v)) {
+    throw Error(fmt::format("cannot write '{}': header value {} = {} is not finite", path.string(),
+                            key, v));
+  }
+  fits_write_key_dbl(f, key, v, -17, comment, &status);
+}
+
+void put_keyword(fitsfile* f, const std::string& key, const std::string& value, int& status) {
+  char* k = const_cast<char*>(key.c_str());
+  if (value == "T" || value == "F") {
+    int b = value == "T";
+    fits_write_key_log(f, k, b, nullptr, &status);
+    return;
+  }
+  double d = 0;
+  if (parse_fits_number(value, d)) {
+    const bool integer = value.find_first_of(".eEdD") == std::string::npos;
+    char* end = nullptr;
+    errno = 0;
+    long long ll = std::strtoll(value.c_str(), &end, 10);
+    if (integer && errno == 0 && end == value.c_str() + value.size()) {
+      fits_write_key_lng(f, k, ll, nullptr, &status);
+    } else {
+      fits_write_key_dbl(f, k, d, -17, nullptr, &status);
+    }
+    return;
+  }
+  fits_write_key_longstr(f, k, value.c_str(), nullptr, &status);
+}
+}  // namespace
+
+void write_fits_u16(const fs::path& path, const Image& image) {
+  if (image.empty() || image.width < 1 || image.height < 1) {
+    throw Error(fmt::format("cannot write '{}': the image is empty", path.string()));
+  }
+  if (image.data.size() !=
+      static_cast<std::size_t>(image.width) * static_cast<std::size_t>(image.height)) {
+    throw Error(fmt::format("cannot write '{}': image data size {} != {} x {}", path.string(),
+                            image.data.size(), image.width, image.height));
+  }
+  const std::size_t w = static_cast<std::size_t>(image.width);
+  const std::size_t h = static_cast<std::size_t>(image.height);
+  std::vector<unsigned short> pixels(w * h);
+  for (std::size_t y = 0; y < h; ++y) {
+    const float* src = image.data.data() + y * w;
+    unsigned short* dst = pixels.data() + (h - 1 - y) * w;  // FITS row 1 = our bottom row
+    for (std::size_t x = 0; x < w; ++x) {
+      const float v = src[x];
+      if (std::isnan(v)) {
+        throw Error(
+            fmt::format("cannot write '{}': pixel (x={}, y={}) is NaN", path.string(), x, y));
+      }
+      const float c = v <= 0.0f ? 0.0f : (v >= 65535.0f ? 65535.0f : v);
+      dst[x] = static_cast<unsigned short>(std::lround(c));
+    }
+  }
+
+  AtomicFile out(path);
+  std::error_code ec;
+  fs::remove(out.path(), ec);
+  FitsCloser file;
+  int status = 0;
+  fits_create_diskfile(&file.f, out.path().c_str(), &status);
+  if (status) {
+    file.f = nullptr;
+    throw_fits(path, "cannot create FITS file", status);
+  }
+  long naxes[2] = {image.width, image.height};
+  fits_create_img(file.f, USHORT_IMG, 2, naxes, &status);
+  const FrameInfo& info = image.info;
+  if (info.time_s) {
+    put_double(path, file.f, "TIME_S", *info.time_s, "[s] mid-exposure time from data set start",
+               status);
+  }
+  if (info.date_obs) {
+    fits_write_key_str(file.f, "DATE-OBS", info.date_obs->c_str(), "UTC of mid-exposure", &status);
+  }
+  if (info.exposure_s) {
+    put_double(path, file.f, "EXPTIME", *info.exposure_s, "[s] exposure time", status);
+  }
+  if (info.attitude) {
+    const Eigen::Quaterniond& q = *info.attitude;
+    const double c[4] = {q.w(), q.x(), q.y(), q.z()};
+    const char* keys[4] = {"Q0", "Q1", "Q2", "Q3"};
+    for (int i = 0; i < 4; ++i) {
+      put_double(path, file.f, keys[i], c[i],
+                 i == 0 ? "attitude ICRS->sensor, Hamilton scalar-first" : "attitude", status);
+    }
+  }
+  put_double(path, file.f, "SATURATE", info.saturation, "[ADU] saturation level", status);
+  fits_write_key_lng(file.f, "BITDEPTH", info.bit_depth, "significant bits of sensor data",
+                     &status);
+  if (status) throw_fits(path, "writing header", status);
+  for (const auto& [key, value] : info.keywords) {
+    if (is_structural(key, false) || is_startrail_card(key) || key.rfind("NAXIS", 0) == 0) {
+      continue;
+    }
+    put_keyword(file.f, key, value, status);
+    if (status) throw_fits(path, fmt::format("writing header card '{}'", key), status);
+  }
+  fits_write_img(file.f, TUSHORT, 1, static_cast<LONGLONG>(w * h), pixels.data(), &status);
+  if (status) throw_fits(path, "writing pixels", status);
+  fitsfile* f = file.f;
+  file.f = nullptr;
+  fits_close_file(f, &status);
+  if (status) throw_fits(path, "closing file", status);
+  out.commit();
+}
+
+}  // namespace startrail
