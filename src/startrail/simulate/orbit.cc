@@ -75,23 +75,18 @@ double solve_kepler_equation(double mean_anomaly_rad, double e) {
   // Starting guess: good for small e; for high e near perigee a cube-root-like start is
   // handled by the bracketing fallback.
   double E = m + e * std::sin(m) / (1.0 - std::sin(m + e) + std::sin(m));
-  if (!(E > lo && E < hi)) E = 0.5 * (lo + hi);
-  for (int iter = 0; iter < 100; ++iter) {
-    double f = E - e * std::sin(E) - m;
-    if (f > 0) {
-      hi = E;
-    } else {
-      lo = E;
-    }
-    double fp = 1.0 - e * std::cos(E);
-    double step = f / fp;
-    double next = E - step;
-    if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);  // Newton left the bracket: bisect
-    if (std::abs(next - E) <= 1e-15 * std::max(1.0, std::abs(E))) {
-      E = next;
-      break;
-    }
+  if (!(E >= lo && E <= hi)) E = 0.5 * (lo + hi);
+  bool converged = false;
+  for (int iter = 0; iter < 200; ++iter) {
+    const double f = E - e * std::sin(E) - m;
+    if (f == 0) break;
+    (f > 0 ? hi : lo) = E;
+    double next = E - f / (1.0 - e * std::cos(E));
+    if (!(next >= lo && next <= hi)) next = 0.5 * (lo + hi);  // Newton left the bracket: bisect
+    const double change = std::abs(next - E);
     E = next;
+    if (converged) break;  // one more Newton step after the step size became negligible
+    if (change <= 1e-14 * std::max(1.0, std::abs(E))) converged = true;
   }
   return E + turns;
 }
