@@ -42,6 +42,16 @@ enum class CatalogSource {
                // pmdec_mas_yr, bv, epoch]; path in `file`
 };
 
+// How the epoch of a Stellarium position is decided. Measured (star_catalog.cc, README of
+// the catalog area): positions that lie on a 1e-6° grid in both RA and Dec were copied from
+// a J2000 source; all others are the Hipparcos J1991.25 values.
+enum class StellariumEpochRule {
+  microdegree_grid,  // default: on the 1e-6° grid (within decoding resolution) → J2000
+  magnitude,         // V < stellarium_j2000_below_vmag → J2000 (the naive rule; see notes)
+  all_j1991,         // every position at J1991.25
+  all_j2000,         // every position at J2000.0
+};
+
 // Default folder of the Debian package stellarium-data.
 inline constexpr const char* kDefaultStellariumDir = "/usr/share/stellarium/stars/default";
 // Environment variable overriding the Stellarium folder (when CatalogOptions::dir is empty).
@@ -60,8 +70,9 @@ struct CatalogOptions {
   // Entries with the same HIP number closer than this are merged into one (the brightest
   // kept). Default 5 arcsec. 0 disables merging.
   double merge_radius_arcsec = 5.0;
-  // Stellarium only: stars with true V below this are taken to be at J2000, all others at
-  // the Hipparcos epoch J1991.25 (see star_catalog.cc for the evidence). Default 2.0.
+  // Stellarium only: how each star's catalog epoch is decided (the file does not say).
+  StellariumEpochRule stellarium_epoch_rule = StellariumEpochRule::microdegree_grid;
+  // For StellariumEpochRule::magnitude: stars with V below this are taken at J2000.
   double stellarium_j2000_below_vmag = 2.0;
   // Epoch assumed for hip_main (J1991.25 by definition of I/239) is fixed; for CSV rows
   // without an 'epoch' column this is used. Default J2000.0.
@@ -127,16 +138,18 @@ class StarCatalog {
   CatalogSummary summary_;
   // Spatial index: declination bands, each holding star indices sorted by RA.
   struct Band {
-    std::vector<double> ra;          // RA of the unit vectors, radians, sorted
-    std::vector<std::size_t> index;  // star index per entry
-    std::vector<float> vmag;         // magnitude per entry
+    std::vector<double> ra;             // RA of the unit vectors, radians, sorted
+    std::vector<std::size_t> index;     // star index per entry
+    std::vector<double> vmag;           // magnitude per entry
+    std::vector<Eigen::Vector3d> unit;  // unit vector per entry
   };
   std::vector<Band> bands_;
   double band_height_rad_ = 0;
 };
 
-// Position of a star at another Julian epoch by linear space motion on the unit sphere
-// (rigorous for the direction; parallax and radial velocity ignored).
+// Direction of a star at another Julian epoch: straight-line space motion across the line of
+// sight at the catalogued proper motion (radial velocity and parallax ignored; the error of
+// that is far below 1 mas over decades for all but a handful of the nearest stars).
 Eigen::Vector3d propagate_unit(const CatalogStar& star, double julian_epoch);
 
 }  // namespace startrail
