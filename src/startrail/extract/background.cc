@@ -1,0 +1,230 @@
+#include "startrail/extract/background.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "startrail/core/error.h"
+
+namespace startrail {
+
+namespace {
+
+// Median of v[0..n) (reorders v).
+float median_of(float* v, std::size_t n) {
+  std::size_t mid = n / 2;
+  std::nth_element(v, v + mid, v + n);
+  float m = v[mid];
+  if (n % 2 == 0) {
+    float lower = *std::max_element(v, v + mid);
+    m = 0.5f * (m + lower);
+  }
+  return m;
+}
+
+}  // namespace
+
+RobustStats robust_stats(std::vector<float>& values, double clip_sigma, int iterations) {
+  RobustStats s;
+  std::size_t n = values.size();
+  if (n == 0) return s;
+  std::vector<float> dev(n);
+  double med = 0, sigma = 0;
+  for (int it = 0; it <= iterations; ++it) {
+    med = median_of(values.data(), n);
+    for (std::size_t i = 0; i < n; ++i) dev[i] = std::fabs(values[i] - static_cast<float>(med));
+    sigma = 1.4826 * median_of(dev.data(), n);
+    if (sigma <= 0) {  // quantised or constant data: fall back to the standard deviation
+      double sum2 = 0;
+      for (std::size_t i = 0; i < n; ++i) sum2 += (values[i] - med) * (values[i] - med);
+      sigma = std::sqrt(sum2 / static_cast<double>(n));
+    }
+    if (it == iterations || sigma <= 0) break;
+    const float lo = static_cast<float>(med - clip_sigma * sigma);
+    const float hi = static_cast<float>(med + clip_sigma * sigma);
+    std::size_t kept = 0;
+    for (std::size_t i = 0; i < n; ++i)
+      if (values[i] >= lo && values[i] <= hi) values[kept++] = values[i];
+    if (kept == n || kept < 3) break;
+    n = kept;
+  }
+  s.median = med;
+  s.sigma = sigma;
+  s.used = n;
+  return s;
+}
+
+BackgroundMap estimate_background(const Image& image, const BackgroundOptions& o) {
+  if (o.tile_size < 4)
+    throw Error(fmt::format("background: tile_size must be >= 4, got {}", o.tile_size));
+  if (o.sample_step < 1)
+    throw Error(fmt::format("background: sample_step must be >= 1, got {}", o.sample_step));
+  if (!(o.clip_sigma > 0))
+    throw Error(fmt::format("background: clip_sigma must be > 0, got {}", o.clip_sigma));
+  BackgroundMap m;
+  m.width = image.width;
+  m.height = image.height;
+  if (image.empty() || image.width <= 0 || image.height <= 0) return m;
+  m.tile_size = std::min({o.tile_size, image.width, image.height});
+  m.tiles_x = std::max(1, image.width / m.tile_size);
+  m.tiles_y = std::max(1, image.height / m.tile_size);
+  const std::size_t ntiles = static_cast<std::size_t>(m.tiles_x) * m.tiles_y;
+  m.level.assign(ntiles, 0.0f);
+  m.noise.assign(ntiles, 0.0f);
+  std::vector<float> all;
+  std::vector<float> tile;
+  all.reserve(static_cast<std::size_t>(image.width / o.sample_step + 1) *
+              static_cast<std::size_t>(image.height / o.sample_step + 1));
+  std::vector<char> tile_valid(ntiles, 0);
+  for (int ty = 0; ty < m.tiles_y; ++ty) {
+    // The last tile row/column takes the remainder of the image.
+    const int y0 = ty * m.tile_size;
+    const int y1 = ty == m.tiles_y - 1 ? image.height : y0 + m.tile_size;
+    for (int tx = 0; tx < m.tiles_x; ++tx) {
+      const int x0 = tx * m.tile_size;
+      const int x1 = tx == m.tiles_x - 1 ? image.width : x0 + m.tile_size;
+      tile.clear();
+      for (int y = y0 + o.sample_step / 2; y < y1; y += o.sample_step) {
+        const float* row = image.data.data() + static_cast<std::size_t>(y) * image.width;
+        for (int x = x0 + o.sample_step / 2; x < x1; x += o.sample_step) {
+          float v = row[x];
+          if (std::isfinite(v))
+            tile.push_back(v);
+          else
+            ++m.invalid_pixels;
+        }
+      }
+      all.insert(all.end(), tile.begin(), tile.end());
+      const std::size_t ti = static_cast<std::size_t>(ty) * m.tiles_x + tx;
+      if (tile.size() >= 3) {
+        RobustStats s = robust_stats(tile, o.clip_sigma, o.clip_iterations);
+        m.level[ti] = static_cast<float>(s.median);
+        m.noise[ti] = static_cast<float>(s.sigma);
+        tile_valid[ti] = 1;
+      }
+    }
+  }
+  RobustStats g = robust_stats(all, o.clip_sigma, o.clip_iterations);
+  m.global_level = g.median;
+  m.global_noise = g.sigma;
+  // Tiles without enough valid samples take the global values.
+  for (std::size_t i = 0; i < ntiles; ++i)
+    if (!tile_valid[i]) {
+      m.level[i] = static_cast<float>(g.median);
+      m.noise[i] = static_cast<float>(g.sigma);
+    }
+  if (o.median_filter && ntiles > 1) {
+    auto filter = [&](std::vector<float>& grid) {
+      std::vector<float> out(grid.size());
+      float window[9];
+      for (int ty = 0; ty < m.tiles_y; ++ty)
+        for (int tx = 0; tx < m.tiles_x; ++tx) {
+          // Beyond the grid: point reflection about the border tile, g(−1) = 2g(0) − g(1),
+          // which keeps a linear gradient unbiased at the borders.
+          auto cell = [&](int u, int v) {
+            return grid[static_cast<std::size_t>(v) * m.tiles_x + u];
+          };
+          auto ext = [&](int u, int v) {
+            int uc = std::clamp(u, 0, m.tiles_x - 1), vc = std::clamp(v, 0, m.tiles_y - 1);
+            int um = m.tiles_x > 1 ? 2 * uc - u : uc, vm = m.tiles_y > 1 ? 2 * vc - v : vc;
+            um = std::clamp(um, 0, m.tiles_x - 1);
+            vm = std::clamp(vm, 0, m.tiles_y - 1);
+            // Inside the grid this is g(u, v); outside, the reflection in each direction.
+            return 3 * cell(uc, vc) - cell(um, vc) - cell(uc, vm);
+          };
+          std::size_t n = 0;
+          for (int dy = -1; dy <= 1; ++dy)
+            for (int dx = -1; dx <= 1; ++dx) window[n++] = ext(tx + dx, ty + dy);
+          out[static_cast<std::size_t>(ty) * m.tiles_x + tx] = median_of(window, n);
+        }
+      grid.swap(out);
+    };
+    filter(m.level);
+    filter(m.noise);
+  }
+  m.build_lookup();
+  return m;
+}
+
+namespace {
+
+// Tile-grid coordinate of pixel coordinate p: tile centres at (i + 0.5)·tile - 0.5, the
+// last tile possibly wider (centre at the middle of its extent).
+inline double grid_coord(double p, int tiles, int tile, int extent) {
+  if (tiles <= 1) return 0;
+  const double first = 0.5 * tile - 0.5;
+  const double last_centre = 0.5 * ((tiles - 1) * tile + extent) - 0.5;
+  if (p <= first) return 0;
+  if (p >= last_centre) return tiles - 1;
+  const double before_last = (tiles - 2 + 0.5) * tile - 0.5;
+  if (p <= before_last) return (p - first) / tile;
+  return (tiles - 2) + (p - before_last) / (last_centre - before_last);
+}
+
+}  // namespace
+
+double BackgroundMap::interpolate(const std::vector<float>& grid, double x, double y) const {
+  if (grid.empty()) return 0;
+  const double gx = grid_coord(x, tiles_x, tile_size, width);
+  const double gy = grid_coord(y, tiles_y, tile_size, height);
+  const int ix = std::min(static_cast<int>(gx), std::max(0, tiles_x - 2));
+  const int iy = std::min(static_cast<int>(gy), std::max(0, tiles_y - 2));
+  const double fx = tiles_x > 1 ? gx - ix : 0, fy = tiles_y > 1 ? gy - iy : 0;
+  const int ix1 = std::min(ix + 1, tiles_x - 1), iy1 = std::min(iy + 1, tiles_y - 1);
+  auto g = [&](int u, int v) { return grid[static_cast<std::size_t>(v) * tiles_x + u]; };
+  return (1 - fy) * ((1 - fx) * g(ix, iy) + fx * g(ix1, iy)) +
+         fy * ((1 - fx) * g(ix, iy1) + fx * g(ix1, iy1));
+}
+
+void BackgroundMap::build_lookup() {
+  x_index.assign(static_cast<std::size_t>(std::max(0, width)), 0);
+  x_frac.assign(static_cast<std::size_t>(std::max(0, width)), 0.0f);
+  if (tiles_x <= 1) return;
+  for (int x = 0; x < width; ++x) {
+    const double gx = grid_coord(x, tiles_x, tile_size, width);
+    const int ix = std::min(static_cast<int>(gx), tiles_x - 2);
+    x_index[x] = ix;
+    x_frac[x] = static_cast<float>(gx - ix);
+  }
+}
+
+void BackgroundMap::row(const std::vector<float>& grid, int y, float* out) const {
+  if (grid.empty()) {
+    std::fill(out, out + width, 0.0f);
+    return;
+  }
+  const double gy = grid_coord(y, tiles_y, tile_size, height);
+  const int iy = std::min(static_cast<int>(gy), std::max(0, tiles_y - 2));
+  const double fy = tiles_y > 1 ? gy - iy : 0;
+  const int iy1 = std::min(iy + 1, tiles_y - 1);
+  // Column profile at the tile centres of this row, then linear in x between them.
+  float col[1024];
+  std::vector<float> big;
+  float* c = col;
+  if (tiles_x > 1024) {
+    big.resize(tiles_x);
+    c = big.data();
+  }
+  for (int tx = 0; tx < tiles_x; ++tx)
+    c[tx] = static_cast<float>((1 - fy) * grid[static_cast<std::size_t>(iy) * tiles_x + tx] +
+                               fy * grid[static_cast<std::size_t>(iy1) * tiles_x + tx]);
+  if (tiles_x == 1) {
+    std::fill(out, out + width, c[0]);
+    return;
+  }
+  if (static_cast<int>(x_index.size()) == width) {
+    const int* xi = x_index.data();
+    const float* xf = x_frac.data();
+    for (int x = 0; x < width; ++x) out[x] = c[xi[x]] + xf[x] * (c[xi[x] + 1] - c[xi[x]]);
+    return;
+  }
+  for (int x = 0; x < width; ++x) {
+    const double gx = grid_coord(x, tiles_x, tile_size, width);
+    const int ix = std::min(static_cast<int>(gx), tiles_x - 2);
+    const float fx = static_cast<float>(gx - ix);
+    out[x] = c[ix] + fx * (c[ix + 1] - c[ix]);
+  }
+}
+
+}  // namespace startrail

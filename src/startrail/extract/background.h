@@ -1,0 +1,64 @@
+#pragma once
+// Background level and noise of a frame, robust to stars.
+//
+// The frame is cut into square tiles. In each tile a subsample of the pixels (every
+// `sample_step`-th pixel in x and y) is sigma-clipped about its median; the tile's level is
+// the clipped median and its noise σ = 1.4826·MAD (median absolute deviation; the clipped
+// standard deviation when the MAD is 0, e.g. for coarsely quantised data). A 3 × 3 median
+// filter over the tile grid removes tiles dominated by a bright star. Values between tile
+// centres are bilinear interpolations (constant beyond the outer tile centres).
+// The global level and noise are the same clipped statistics of all samples of the frame.
+// Non-finite pixels (NaN, ±inf) are ignored.
+#include <vector>
+
+#include "startrail/image/image.h"
+
+namespace startrail {
+
+struct BackgroundOptions {
+  int tile_size = 64;         // tile edge, pixels (clamped to the image size)
+  int sample_step = 4;        // use every n-th pixel in x and y of a tile (1 = all)
+  double clip_sigma = 3.0;    // clip samples farther than this many σ from the median
+  int clip_iterations = 3;    // clipping passes
+  bool median_filter = true;  // 3 × 3 median filter of the tile grid
+};
+
+struct BackgroundMap {
+  int width = 0, height = 0;  // image size
+  int tile_size = 0;
+  int tiles_x = 0, tiles_y = 0;
+  std::vector<float> level;      // per tile, row-major (tiles_x × tiles_y), ADU
+  std::vector<float> noise;      // per tile, 1-σ, ADU
+  double global_level = 0;       // clipped median of all samples, ADU
+  double global_noise = 0;       // clipped 1.4826·MAD of all samples, ADU
+  long long invalid_pixels = 0;  // non-finite pixels seen among the samples
+  // Per image column: left tile-centre index and fraction toward the next (built by
+  // estimate_background; row() computes them on the fly when empty).
+  std::vector<int> x_index;
+  std::vector<float> x_frac;
+  void build_lookup();
+
+  // Interpolated level / noise at pixel (x, y).
+  double level_at(double x, double y) const { return interpolate(level, x, y); }
+  double noise_at(double x, double y) const { return interpolate(noise, x, y); }
+  // Fills out[0..width) with the interpolated values of row y (no allocation).
+  void row(const std::vector<float>& grid, int y, float* out) const;
+  void level_row(int y, float* out) const { row(level, y, out); }
+  void noise_row(int y, float* out) const { row(noise, y, out); }
+
+ private:
+  double interpolate(const std::vector<float>& grid, double x, double y) const;
+};
+
+// Robust statistics of values (modified in place): clipped median and σ as described above.
+struct RobustStats {
+  double median = 0;
+  double sigma = 0;
+  std::size_t used = 0;  // samples left after clipping
+};
+RobustStats robust_stats(std::vector<float>& values, double clip_sigma, int iterations);
+
+// Throws Error for options out of range (tile_size < 4, sample_step < 1, clip_sigma <= 0).
+BackgroundMap estimate_background(const Image& image, const BackgroundOptions& options = {});
+
+}  // namespace startrail

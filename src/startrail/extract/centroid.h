@@ -1,0 +1,92 @@
+#pragma once
+// Centroid methods for one detected component. Chosen by the CentroidMethod enum through
+// make_centroider(); the CLI maps a name to the enum once (parse_centroid_method).
+//
+//   kCog    centre of gravity of the background-subtracted component pixels (those above
+//           the detection threshold). Fast; slightly biased toward the pixel grid for faint
+//           stars (threshold truncation).
+//   kIwcog  iteratively weighted centre of gravity: a Gaussian weight of width psf_sigma
+//           (estimated per star when 0) centred on the current estimate, over a window
+//           around the component, iterated to a fixed point (converges for a Gaussian PSF:
+//           the fixed point of a Gaussian weight on a Gaussian star is its centre).
+//   kGauss  2-D Gaussian fit (pixel-integrated, circular σ, flux, background) by
+//           Levenberg–Marquardt, see gaussian_fit.h.
+//   kStreak streak fit for smeared stars (Gaussian PSF integrated along a line segment),
+//           see streak_fit.h.
+// Fits that fail fall back to the centre of gravity and set kFlagFitFailed.
+//
+// Uncertainty (sigma_xy, pixels per axis): for CoG and IWCoG linear error propagation of the
+// pixel noise (background σ, plus photon noise when gain > 0) through the estimator; for the
+// fits the covariance (JᵀWJ)⁻¹ scaled by max(1, χ²/dof).
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "startrail/extract/detection.h"
+#include "startrail/image/image.h"
+
+namespace startrail {
+
+enum class CentroidMethod { kCog, kIwcog, kGauss, kStreak };
+
+// "cog", "iwcog", "gauss", "streak" → method; nullopt for anything else.
+std::optional<CentroidMethod> parse_centroid_method(std::string_view name);
+std::string_view centroid_method_name(CentroidMethod method);
+// All method names, for help texts: "cog|iwcog|gauss|streak".
+std::string centroid_method_names();
+
+struct CentroidOptions {
+  int window_margin = 3;    // pixels added on each side of the component's bounding box
+                            // for the windowed methods (iwcog, gauss, streak)
+  int max_window = 96;      // window edge limit, pixels (larger windows are cropped)
+  double psf_sigma = 0;     // known PSF σ, pixels; 0 = estimate per star
+  int max_iterations = 50;  // iterations of IWCoG / LM
+  double tolerance = 1e-4;  // convergence of the position, pixels
+  double gain = 0;          // e-/ADU for photon-noise weights; 0 = background noise only
+};
+
+// One component's centroid.
+struct CentroidEstimate {
+  double x = 0, y = 0;       // pixels
+  double flux = 0;           // background-subtracted flux, ADU
+  double sigma_xy = 0;       // 1-σ per axis, pixels (0 = unknown)
+  double psf_sigma = 0;      // fitted or used PSF σ, pixels (0 = not estimated)
+  double streak_length = 0;  // pixels (streak fit only)
+  double streak_angle = 0;   // radians from +x toward +y, in (-π/2, π/2] (streak fit only)
+  std::uint32_t flags = 0;   // kFlagStreak, kFlagFitFailed (core/star_point.h)
+  int iterations = 0;
+  bool converged = true;
+};
+
+// The window the windowed methods look at: the component's bounding box grown by margin,
+// clipped to the image and to max_window.
+struct PixelWindow {
+  int x0 = 0, y0 = 0, x1 = 0, y1 = 0;  // [x0, x1) × [y0, y1)
+  int width() const { return x1 - x0; }
+  int height() const { return y1 - y0; }
+};
+PixelWindow centroid_window(const Image& image, const Component& c, const CentroidOptions& o);
+
+class Centroider {
+ public:
+  virtual ~Centroider() = default;
+  virtual CentroidMethod method() const = 0;
+  virtual CentroidEstimate estimate(const Image& image, const Component& component) const = 0;
+};
+
+std::unique_ptr<Centroider> make_centroider(CentroidMethod method,
+                                            const CentroidOptions& options = {});
+
+// The individual methods (make_centroider wraps these).
+CentroidEstimate centre_of_gravity(const Image& image, const Component& c,
+                                   const CentroidOptions& o = {});
+CentroidEstimate weighted_centre_of_gravity(const Image& image, const Component& c,
+                                            const CentroidOptions& o = {});
+// PSF σ guess from the window: σ² ≈ flux / (2π·peak) − 1/12 for a pixel-integrated
+// Gaussian, clamped to [0.4, 10] pixels.
+double estimate_psf_sigma(const Image& image, const Component& c, const CentroidOptions& o);
+
+}  // namespace startrail

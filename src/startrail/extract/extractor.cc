@@ -1,0 +1,75 @@
+#include "startrail/extract/extractor.h"
+
+#include <chrono>
+#include <cmath>
+
+namespace startrail {
+
+ExtractResult extract_star_points(const Image& input, const ExtractOptions& o) {
+  const auto t0 = std::chrono::steady_clock::now();
+  ExtractResult result;
+  ExtractDiagnostics& d = result.diagnostics;
+  if (input.empty() || input.width <= 0 || input.height <= 0) {
+    d.empty_image = true;
+    return result;
+  }
+  // A saturation override needs its own info; avoid copying the pixels otherwise.
+  const Image* image = &input;
+  Image with_saturation;
+  if (std::isfinite(o.saturation) && o.saturation != input.info.saturation) {
+    with_saturation = input;
+    with_saturation.info.saturation = o.saturation;
+    image = &with_saturation;
+  }
+  const BackgroundMap bg = estimate_background(*image, o.background);
+  d.background = bg.global_level;
+  d.noise = bg.global_noise;
+  d.invalid_pixels = bg.invalid_pixels;
+  {
+    long long n = 0, sat = 0;
+    const int step = std::max(1, o.background.sample_step);
+    const float level = static_cast<float>(image->info.saturation);
+    for (int y = step / 2; y < image->height; y += step)
+      for (int x = step / 2; x < image->width; x += step) {
+        ++n;
+        if (image->at(x, y) >= level) ++sat;
+      }
+    d.saturated_fraction = n > 0 ? static_cast<double>(sat) / static_cast<double>(n) : 0;
+  }
+  DetectionResult det = detect_components(*image, bg, o.detection);
+  d.components_found = det.found;
+  d.rejected_small = det.rejected_small;
+  d.rejected_large = det.rejected_large;
+  d.rejected_hot = det.rejected_hot;
+  auto centroider = make_centroider(o.method, o.centroid);
+  result.points.reserve(det.components.size());
+  const double time_s = image->info.time_s.value_or(0.0);
+  for (const Component& c : det.components) {
+    const CentroidEstimate e = centroider->estimate(*image, c);
+    StarPoint p;
+    p.frame = 0;
+    p.time_s = time_s;
+    p.x = e.x;
+    p.y = e.y;
+    p.flux = e.flux;
+    p.peak = c.peak_value - c.background;
+    p.pixels = c.pixels;
+    p.sigma_xy = e.sigma_xy;
+    p.flags = e.flags;
+    if (c.saturated) p.flags |= kFlagSaturated;
+    if (c.touches_edge) p.flags |= kFlagEdge;
+    if (c.blended) {
+      p.flags |= kFlagBlended;
+      ++d.blended;
+    }
+    if (e.flags & kFlagFitFailed) ++d.fit_failed;
+    p.streak_length = e.streak_length;
+    p.streak_angle = e.streak_angle;
+    result.points.push_back(p);
+  }
+  d.elapsed_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return result;
+}
+
+}  // namespace startrail

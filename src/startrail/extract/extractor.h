@@ -1,0 +1,48 @@
+#pragma once
+// Star point extraction from one frame: background → threshold + components → centroids.
+//   ExtractResult r = extract_star_points(image);            // defaults: k = 5σ, CoG
+// Points carry frame 0 and the image's info.time_s (0 when absent); a caller processing a
+// sequence sets frame and time_s. Nothing is printed: empty or saturated frames show up in
+// the diagnostics (the CLI warns).
+#include <vector>
+
+#include "startrail/core/star_point.h"
+#include "startrail/extract/background.h"
+#include "startrail/extract/centroid.h"
+#include "startrail/extract/detection.h"
+#include "startrail/image/image.h"
+
+namespace startrail {
+
+struct ExtractOptions {
+  BackgroundOptions background;  // tiles 64 px, every 4th pixel sampled, 3σ clipping
+  DetectionOptions detection;    // k = 5σ, ≥ 3 pixels, hot-pixel and blend tests
+  CentroidMethod method = CentroidMethod::kCog;
+  CentroidOptions centroid;  // windows, PSF σ, iterations, gain
+  // Saturation level, ADU; NaN = use image.info.saturation.
+  double saturation = NAN;
+};
+
+struct ExtractDiagnostics {
+  double background = 0;          // global clipped median, ADU
+  double noise = 0;               // global background σ, ADU
+  int components_found = 0;       // above the threshold, before rejection
+  int rejected_small = 0;         // fewer than min_pixels
+  int rejected_large = 0;         // more than max_pixels
+  int rejected_hot = 0;           // hot pixel / single event test
+  int blended = 0;                // accepted but flagged blended
+  int fit_failed = 0;             // fit fell back to the centre of gravity
+  long long invalid_pixels = 0;   // non-finite pixels among the background samples
+  double saturated_fraction = 0;  // fraction of the background samples at saturation
+  bool empty_image = false;       // no pixels at all
+  double elapsed_ms = 0;          // wall time of this call
+};
+
+struct ExtractResult {
+  std::vector<StarPoint> points;  // in raster order of the components' first pixels
+  ExtractDiagnostics diagnostics;
+};
+
+ExtractResult extract_star_points(const Image& image, const ExtractOptions& options = {});
+
+}  // namespace startrail
