@@ -1,12 +1,137 @@
-// Placeholder until the 'track' subcommand lands; it fails loudly rather than pretending.
+// startrail track: star points (CSV) -> trajectories (CSV) and a star-trail picture (PNG).
+#include <fmt/format.h>
+
+#include <cstdio>
+#include <filesystem>
+
 #include "startrail/cli/commands.h"
 #include "startrail/core/error.h"
+#include "startrail/core/star_point.h"
+#include "startrail/image/image_io.h"
+#include "startrail/image/render_png.h"
+#include "startrail/track/star_trail.h"
+#include "startrail/track/tracker.h"
+#include "startrail/track/trajectory.h"
 
 namespace startrail::cli {
 
+namespace {
+
+struct TrackArgs {
+  std::string points;
+  std::string out;
+  std::string trail;
+  std::string images;
+  bool overlay = false;
+  bool quiet = false;
+  TrackOptions options;
+};
+
+void run_track(const TrackArgs& a) {
+  namespace fs = std::filesystem;
+  validate(a.options);
+  std::vector<StarPoint> points = read_star_points(a.points);
+  if (points.empty()) throw Error(fmt::format("{}: no star points (header only)", a.points));
+  std::vector<fs::path> frames;
+  if (!a.images.empty()) frames = list_image_files(a.images);  // fail before any output
+  TrackResult r;
+  try {
+    r = track_star_points(points, a.options);
+  } catch (const Error& e) {
+    throw Error(fmt::format("{}: {}", a.points, e.what()));
+  }
+  for (const auto& w : r.warnings)
+    std::fprintf(stderr, "startrail track: warning: %s\n", w.c_str());
+  // Render before writing anything, so a failing image leaves no output behind.
+  RgbImage trail;
+  if (!a.trail.empty()) {
+    StarTrailOptions so;
+    if (!frames.empty()) {
+      const Image stack = max_stack(frames);
+      so.draw_trajectories = a.overlay;
+      trail = render_star_trail(r.trajectories, so, &stack);
+    } else {
+      trail = render_star_trail(r.trajectories, so);
+    }
+  }
+  write_trajectories(a.out, r.trajectories);
+  if (!a.trail.empty()) write_png_rgb(a.trail, trail);
+  if (a.quiet) return;
+  const TrackStats& s = r.stats;
+  std::printf("points in:           %zu (%zu frames)\n", s.points_in, s.frames);
+  std::printf("trajectories out:    %zu (confirmed %zu, too short %zu)\n", s.trajectories,
+              s.tracks_confirmed, s.tracks_too_short);
+  std::printf("mean length:         %.1f points\n", s.mean_length);
+  std::printf("points assigned:     %zu\n", s.points_assigned);
+  std::printf("unassigned points:   %zu\n", s.points_unassigned);
+  std::printf("coasted frames:      %zu\n", s.coasts);
+  std::printf("time:                %.1f ms\n", s.elapsed_s * 1e3);
+  std::printf("wrote %s%s%s\n", a.out.c_str(), a.trail.empty() ? "" : " and ", a.trail.c_str());
+}
+
+}  // namespace
+
 void add_track_command(CLI::App& app) {
-  auto* cmd = app.add_subcommand("track", "(not yet implemented)");
-  cmd->callback([] { throw Error("'track' is not implemented yet"); });
+  auto args = std::make_shared<TrackArgs>();
+  auto* cmd = app.add_subcommand(
+      "track",
+      "Associate star points of consecutive frames into trajectories (one per star): "
+      "motion prediction with a whole-field motion prior, gating, optimal one-to-one "
+      "assignment, coasting over missed frames; writes trajectories CSV "
+      "(trajectory,frame,time_s,x,y,flux,...) and optionally a star-trail PNG.");
+  TrackOptions& o = args->options;
+  cmd->add_option("points", args->points,
+                  "Star points CSV (frame,time_s,x,y[,flux,...,hip]), e.g. from 'extract'")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--out,-o", args->out, "Trajectories CSV to write")->required();
+  cmd->add_option("--trail", args->trail,
+                  "Star-trail PNG to write: max over the frames of --images, else the "
+                  "trajectories as coloured polylines on black");
+  cmd->add_option("--images", args->images,
+                  "Folder of the frames (FITS/PNG/TIFF/JPEG/PNM) for the star-trail picture");
+  cmd->add_flag("--overlay", args->overlay,
+                "With --images: draw the trajectories over the max-stack too");
+  cmd->add_option("--min-length", o.min_length, "Shortest trajectory written, points")
+      ->capture_default_str();
+  cmd->add_option("--gate", o.gate_px,
+                  "Gate radius one frame ahead for tracks with >= 2 points, px")
+      ->capture_default_str();
+  cmd->add_option("--gate-sigmas", o.gate_sigmas,
+                  "The gate also covers this many sigma of the prediction uncertainty")
+      ->capture_default_str();
+  cmd->add_option("--gate-growth", o.gate_growth_px, "Gate growth per missed frame, px")
+      ->capture_default_str();
+  cmd->add_option("--new-gate", o.new_track_gate_px,
+                  "Gate radius for a track with a single point, px")
+      ->capture_default_str();
+  cmd->add_option("--max-gate", o.max_gate_px, "Largest gate radius, px")->capture_default_str();
+  cmd->add_option("--noise", o.noise_floor_px, "Smallest centroid noise assumed, px per axis")
+      ->capture_default_str();
+  cmd->add_option("--window", o.motion_window, "Points of a track used for its motion fit")
+      ->capture_default_str();
+  cmd->add_flag(
+         "--acceleration",
+         [&o](std::int64_t) { o.motion_model = MotionModel::kConstantAcceleration; },
+         "Constant-acceleration (quadratic) track model instead of constant velocity")
+      ->default_str("off");
+  cmd->add_option("--confirm", o.confirm_hits, "Points that confirm a tentative track (M)")
+      ->capture_default_str();
+  cmd->add_option("--max-coast", o.max_coast,
+                  "Frames a confirmed track may miss in a row before it ends (K)")
+      ->capture_default_str();
+  cmd->add_option("--tentative-coast", o.max_tentative_coast,
+                  "Frames a tentative track may miss in a row before it is dropped")
+      ->capture_default_str();
+  cmd->add_flag(
+         "--no-global-motion", [&o](std::int64_t) { o.use_global_motion = false; },
+         "Do not predict new tracks with the whole-field motion")
+      ->default_str("off");
+  cmd->add_option("--max-step", o.max_step_px,
+                  "Largest frame-to-frame motion the bootstrap vote considers, px")
+      ->capture_default_str();
+  cmd->add_flag("--quiet,-q", args->quiet, "Print nothing but warnings");
+  cmd->callback([args] { run_track(*args); });
 }
 
 }  // namespace startrail::cli
