@@ -19,9 +19,11 @@ constexpr double kEarthJ2 = 1.08262668e-3;       // second zonal harmonic (EGM96
 constexpr double kMinPerigeeAltitudeKm = 100.0;  // validate(): perigee must be above this
 
 // Classical orbital elements at an epoch. The defaults describe a ZY-3-like sun-synchronous
-// orbit: 505 km altitude (a = 6378.137 + 500 km, so perigee ≈ 493 km and apogee ≈ 507 km with
-// e = 0.001), inclination 97.4°. RAAN 0 and epoch J2000 are placeholders: use
-// zy3_like_orbit(epoch_jd) to get the node that gives a 10:30 descending-node local time.
+// orbit (ZY-3 nominal altitude ~505 km): a = 6878.137 km, i.e. 500 km above the equatorial
+// radius (≈507 km above the mean radius 6371 km), so with e = 0.001 perigee/apogee altitudes
+// are 493.1 / 506.9 km; inclination 97.4° (sun-synchronous with J2 at this height: the node
+// drifts 0.985°/day). RAAN 0 and epoch J2000 are placeholders: use zy3_like_orbit(epoch_jd)
+// to get the node that gives a 10:30 descending-node local time.
 struct KeplerianElements {
   double semi_major_axis_km = 6878.137;  // a, km
   double eccentricity = 0.001;           // e, 0 <= e < 1
@@ -96,7 +98,7 @@ class KeplerOrbit {
   double n_ = 0, raan_rate_ = 0, argp_rate_ = 0, mean_anomaly_rate_ = 0;
 };
 
-// A sun-synchronous ZY-3-like orbit: a = 6878.137 km (≈505 km altitude), e = 0.001,
+// A sun-synchronous ZY-3-like orbit: a = 6878.137 km (500 km above the equator), e = 0.001,
 // i = 97.4°, ω = 90°, M = 0 at the epoch, and the RAAN set so the local (apparent) solar time at
 // the descending node is 10:30: Ω = α_sun(epoch) + 157.5° (LTAN 22:30), with α_sun the
 // apparent right ascension of the Sun (sun_direction_eci, aberration.h) in J2000 axes.
