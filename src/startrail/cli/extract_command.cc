@@ -1,12 +1,308 @@
-// Placeholder until the 'extract' subcommand lands; it fails loudly rather than pretending.
+// `startrail extract`: star points (centroids) from frames.
+//   startrail extract DIR_OR_FILES... --out points.csv [--method cog|iwcog|gauss|streak] ...
+// Frame times: the file's TIME_S header card, else the --times CSV (file,time_s), else
+// --frame-rate, else the frame index (with a warning). Frames are numbered 0.. in input
+// order (a directory's image files sorted by name).
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
 #include "startrail/cli/commands.h"
+#include "startrail/core/atomic_output.h"
 #include "startrail/core/error.h"
+#include "startrail/core/parallel.h"
+#include "startrail/core/star_point.h"
+#include "startrail/extract/extractor.h"
+#include "startrail/image/frame_times.h"
+#include "startrail/image/image_io.h"
+#include "startrail/image/render_png.h"
 
 namespace startrail::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct ExtractArgs {
+  std::vector<std::string> inputs;
+  std::string out;
+  std::string method = "cog";
+  double sigma_k = 5.0;
+  int min_pixels = 3;
+  unsigned threads = 0;
+  double frame_rate_hz = 0;
+  std::string times_csv;
+  std::string overlay_dir;
+  bool skip_bad = false;
+  int tile = 64;
+  double psf_sigma = 0;
+  double gain = 0;
+  double saturation = NAN;
+  bool quiet = false;
+};
+
+bool is_image_name(const fs::path& p) {
+  std::string ext = p.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  static const char* const kExt[] = {".fits", ".fit",  ".fts", ".png", ".tif", ".tiff",
+                                     ".jpg",  ".jpeg", ".pgm", ".pnm", ".ppm"};
+  for (const char* e : kExt)
+    if (ext == e) return true;
+  return false;
+}
+
+std::vector<fs::path> expand_inputs(const std::vector<std::string>& inputs) {
+  std::vector<fs::path> files;
+  for (const auto& in : inputs) {
+    const fs::path p(in);
+    std::error_code ec;
+    if (fs::is_directory(p, ec)) {
+      std::vector<fs::path> dir;
+      for (const auto& e : fs::directory_iterator(p))
+        if (e.is_regular_file() && is_image_name(e.path())) dir.push_back(e.path());
+      if (dir.empty())
+        throw Error(fmt::format(
+            "input folder '{}' holds no image files (.fits/.fit/.fts/.png/.tif/.tiff/.jpg/"
+            ".jpeg/.pgm/.pnm/.ppm)",
+            in));
+      std::sort(dir.begin(), dir.end(),
+                [](const fs::path& a, const fs::path& b) { return a.filename() < b.filename(); });
+      files.insert(files.end(), dir.begin(), dir.end());
+    } else if (fs::exists(p, ec)) {
+      files.push_back(p);
+    } else {
+      throw Error(fmt::format("input '{}' does not exist", in));
+    }
+  }
+  return files;
+}
+
+enum class TimeSource { kHeader, kCsv, kRate, kIndex };
+
+struct FrameOutcome {
+  bool ok = false;
+  std::string error;
+  int width = 0, height = 0;
+  double time_s = 0;
+  TimeSource time_source = TimeSource::kIndex;
+  ExtractResult result;
+};
+
+void write_overlay(const fs::path& path, const Image& image, const std::vector<StarPoint>& pts) {
+  RgbImage rgb = render_grey(image);
+  for (const auto& p : pts) {
+    const double r = std::max(4.0, 2.0 * std::sqrt(p.pixels / M_PI) + 2.0);
+    Rgb colour = kGreen;
+    if (p.flags & kFlagSaturated) colour = kYellow;
+    if (p.flags & kFlagBlended) colour = kMagenta;
+    draw_circle(rgb, p.x, p.y, r, colour);
+    if (p.flags & kFlagStreak) {
+      const double dx = 0.5 * p.streak_length * std::cos(p.streak_angle);
+      const double dy = 0.5 * p.streak_length * std::sin(p.streak_angle);
+      draw_line(rgb, p.x - dx, p.y - dy, p.x + dx, p.y + dy, kCyan);
+    }
+  }
+  write_png_rgb(path, rgb);
+}
+
+void run_extract(const ExtractArgs& a) {
+  const auto method = parse_centroid_method(a.method);
+  if (!method)
+    throw Error(fmt::format("--method: unknown centroid method '{}' (expected {})", a.method,
+                            centroid_method_names()));
+  if (a.out.empty()) throw Error("--out is required");
+  if (a.frame_rate_hz < 0 || !std::isfinite(a.frame_rate_hz))
+    throw Error(fmt::format("--frame-rate must be > 0, got {}", a.frame_rate_hz));
+  const std::vector<fs::path> files = expand_inputs(a.inputs);
+  std::optional<std::map<std::string, double>> csv_times;
+  if (!a.times_csv.empty()) csv_times = read_frame_times(a.times_csv);
+
+  ExtractOptions opt;
+  opt.method = *method;
+  opt.detection.sigma_k = a.sigma_k;
+  opt.detection.min_pixels = a.min_pixels;
+  opt.background.tile_size = a.tile;
+  opt.centroid.psf_sigma = a.psf_sigma;
+  opt.centroid.gain = a.gain;
+  opt.saturation = a.saturation;
+
+  std::unique_ptr<AtomicDirectory> overlay;
+  if (!a.overlay_dir.empty()) overlay = std::make_unique<AtomicDirectory>(a.overlay_dir);
+
+  std::vector<FrameOutcome> frames(files.size());
+  parallel_for(
+      files.size(),
+      [&](std::size_t i) {
+        FrameOutcome& f = frames[i];
+        try {
+          const Image image = read_image(files[i]);
+          f.width = image.width;
+          f.height = image.height;
+          if (image.info.time_s) {
+            f.time_s = *image.info.time_s;
+            f.time_source = TimeSource::kHeader;
+          } else if (auto t = csv_times ? lookup_frame_time(*csv_times, files[i])
+                                        : std::optional<double>()) {
+            f.time_s = *t;
+            f.time_source = TimeSource::kCsv;
+          } else if (a.frame_rate_hz > 0) {
+            f.time_s = frame_time_from_rate(i, a.frame_rate_hz);
+            f.time_source = TimeSource::kRate;
+          } else {
+            f.time_s = static_cast<double>(i);
+            f.time_source = TimeSource::kIndex;
+          }
+          f.result = extract_star_points(image, opt);
+          for (auto& p : f.result.points) {
+            p.frame = static_cast<int>(i);
+            p.time_s = f.time_s;
+          }
+          if (overlay)
+            write_overlay(overlay->file(fmt::format("frame_{:05d}.png", i)), image,
+                          f.result.points);
+          f.ok = true;
+        } catch (const Error& e) {
+          std::string msg = e.what();
+          const std::string name = files[i].string();
+          if (msg.find(name) == std::string::npos) msg = name + ": " + msg;
+          f.error = msg;
+        }
+      },
+      a.threads);
+
+  // Bad files: abort on the first (in input order) unless --skip-bad.
+  int skipped = 0;
+  for (std::size_t i = 0; i < frames.size(); ++i)
+    if (!frames[i].ok) {
+      if (!a.skip_bad)
+        throw Error(fmt::format("frame {} ({}): {} (use --skip-bad to skip bad files)", i,
+                                files[i].string(), frames[i].error));
+      std::fprintf(stderr, "startrail extract: warning: skipping frame %zu: %s\n", i,
+                   frames[i].error.c_str());
+      ++skipped;
+    }
+  const FrameOutcome* first = nullptr;
+  std::size_t first_index = 0;
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    if (!frames[i].ok) continue;
+    if (!first) {
+      first = &frames[i];
+      first_index = i;
+    } else if (frames[i].width != first->width || frames[i].height != first->height) {
+      throw Error(
+          fmt::format("frame {} ({}) is {}x{}, but frame {} ({}) is {}x{}: all frames "
+                      "must have the same size",
+                      i, files[i].string(), frames[i].width, frames[i].height, first_index,
+                      files[first_index].string(), first->width, first->height));
+    }
+  }
+  if (!first) throw Error("no frame could be read");
+
+  std::vector<StarPoint> points;
+  bool index_times = false;
+  double total_ms = 0;
+  int used = 0;
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    const FrameOutcome& f = frames[i];
+    if (!f.ok) continue;
+    ++used;
+    total_ms += f.result.diagnostics.elapsed_ms;
+    if (f.time_source == TimeSource::kIndex) index_times = true;
+    const ExtractDiagnostics& d = f.result.diagnostics;
+    if (d.empty_image)
+      std::fprintf(stderr, "startrail extract: warning: frame %zu (%s) is empty\n", i,
+                   files[i].string().c_str());
+    else if (d.saturated_fraction > 0.5)
+      std::fprintf(stderr,
+                   "startrail extract: warning: frame %zu (%s): %.0f%% of the pixels are "
+                   "saturated\n",
+                   i, files[i].string().c_str(), 100 * d.saturated_fraction);
+    if (f.result.points.empty() && !d.empty_image)
+      std::fprintf(stderr, "startrail extract: warning: frame %zu (%s): no star points found\n", i,
+                   files[i].string().c_str());
+    points.insert(points.end(), f.result.points.begin(), f.result.points.end());
+  }
+  if (index_times)
+    std::fprintf(stderr,
+                 "startrail extract: warning: some frames have no time (no TIME_S card, not in "
+                 "--times, no --frame-rate): their time_s is the frame index\n");
+  write_star_points(a.out, points);
+  if (overlay) overlay->commit();
+  if (!a.quiet)
+    std::printf(
+        "extract: %d frame(s)%s, %zu star point(s), method %s, k = %g, %.2f ms/frame "
+        "(extraction only) -> %s\n",
+        used, skipped ? fmt::format(" ({} skipped)", skipped).c_str() : "", points.size(),
+        std::string(centroid_method_name(*method)).c_str(), a.sigma_k, used ? total_ms / used : 0.0,
+        a.out.c_str());
+}
+
+}  // namespace
 
 void add_extract_command(CLI::App& app) {
-  auto* cmd = app.add_subcommand("extract", "(not yet implemented)");
-  cmd->callback([] { throw Error("'extract' is not implemented yet"); });
+  auto args = std::make_shared<ExtractArgs>();
+  auto* cmd = app.add_subcommand(
+      "extract",
+      "Extract star points (centroids) from frames: background and noise from sigma-clipped "
+      "tiles, threshold at k sigma, 8-connected components, hot-pixel rejection, then the "
+      "chosen centroid method. Writes a CSV: frame,time_s,x,y,flux,peak,pixels,sigma_xy,flags,"
+      "streak_length,streak_angle_deg,hip (pixels: x right, y down, (0,0) = centre of the "
+      "top-left pixel; flags: 1 saturated, 2 edge, 4 blended, 8 streak fit, 16 fit failed).");
+  cmd->add_option("inputs", args->inputs,
+                  "Image files (FITS, PNG, TIFF, JPEG, PGM) or folders (their image files, "
+                  "sorted by name); frames are numbered in this order from 0")
+      ->required();
+  cmd->add_option("--out", args->out, "Output star point CSV (written atomically)")->required();
+  cmd->add_option("--method", args->method,
+                  "Centroid method: cog (centre of gravity), iwcog (iteratively weighted CoG), "
+                  "gauss (2-D Gaussian fit), streak (smeared-star streak fit)")
+      ->capture_default_str();
+  cmd->add_option("--sigma", args->sigma_k, "Detection threshold k: background + k * noise sigma")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--min-pixels", args->min_pixels,
+                  "Smallest component kept, pixels (smaller: noise, single-pixel events)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--threads", args->threads, "Frames processed in parallel (0 = all cores)")
+      ->capture_default_str();
+  cmd->add_option("--frame-rate", args->frame_rate_hz,
+                  "Frame rate, Hz, for frames without a TIME_S card or --times entry "
+                  "(frame i at i / rate s); 0 = none")
+      ->capture_default_str();
+  cmd->add_option("--times", args->times_csv,
+                  "Frame time CSV with columns file,time_s (s), for frames without TIME_S")
+      ->capture_default_str();
+  cmd->add_option("--overlay", args->overlay_dir,
+                  "Folder for one PNG per frame with the points circled (green; yellow "
+                  "saturated, magenta blended, cyan line = fitted streak); replaced atomically")
+      ->capture_default_str();
+  cmd->add_flag("--skip-bad", args->skip_bad,
+                "Warn about and skip unreadable files instead of aborting");
+  cmd->add_option("--tile", args->tile, "Background tile size, pixels")
+      ->capture_default_str()
+      ->check(CLI::Range(4, 1 << 20));
+  cmd->add_option("--psf-sigma", args->psf_sigma,
+                  "Known PSF sigma, pixels, for iwcog/gauss/streak (0 = estimate per star)")
+      ->capture_default_str();
+  cmd->add_option("--gain", args->gain,
+                  "Gain, e-/ADU, for photon-noise weights and uncertainties (0 = background "
+                  "noise only)")
+      ->capture_default_str();
+  cmd->add_option("--saturation", args->saturation,
+                  "Saturation level, ADU (default: from the file: its type's maximum or "
+                  "SATURATE card)");
+  cmd->add_flag("--quiet", args->quiet, "No summary line on stdout");
+  cmd->callback([args] { run_extract(*args); });
 }
 
 }  // namespace startrail::cli
