@@ -8,6 +8,7 @@
 #include "startrail/core/random.h"
 #include "startrail/geometry/rotation.h"
 #include "startrail/geometry/time.h"
+#include "startrail/simulate/aberration.h"
 
 namespace startrail {
 namespace {
@@ -177,7 +178,9 @@ Eigen::Vector3d AttitudeProfile::angular_velocity_body(double t_s) const {
 }
 
 Eigen::Quaterniond AttitudeProfile::sensor_attitude(double t_s) const {
-  return (options_.body_to_sensor * body_attitude(t_s)).normalized();
+  Eigen::Quaterniond q = (options_.body_to_sensor * body_attitude(t_s)).normalized();
+  if (q.w() < 0) q.coeffs() *= -1;
+  return q;
 }
 
 Eigen::Vector3d AttitudeProfile::angular_velocity_sensor(double t_s) const {
@@ -190,6 +193,16 @@ double AttitudeProfile::angular_rate_deg_s(double t_s) const {
 
 Eigen::Vector3d AttitudeProfile::boresight_inertial(double t_s) const {
   return sensor_attitude(t_s).conjugate() * Eigen::Vector3d::UnitZ();
+}
+
+double AttitudeProfile::earth_limb_margin_deg(double t_s) const {
+  const Eigen::Vector3d r = orbit_state(t_s).position_km;
+  const double earth_radius = std::asin(std::min(1.0, kEarthRadiusKm / r.norm()));
+  return (angle_between(boresight_inertial(t_s), -r) - earth_radius) * kRadToDeg;
+}
+
+double AttitudeProfile::sun_angle_deg(double t_s) const {
+  return angle_between(boresight_inertial(t_s), sun_direction_eci(julian_date(t_s))) * kRadToDeg;
 }
 
 OrbitState AttitudeProfile::orbit_state(double t_s) const {

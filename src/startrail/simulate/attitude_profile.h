@@ -74,7 +74,8 @@ class AttitudeProfile {
   // Copies the orbit; validates the options.
   AttitudeProfile(const AttitudeProfileOptions& o, const KeplerOrbit& orbit, double start_jd);
 
-  // t_s: seconds since start_jd. Inertial → sensor (Hamilton, scalar-first; v_sensor = q * v_i).
+  // t_s: seconds since start_jd. Inertial → sensor (Hamilton, scalar-first; v_sensor = q * v_i),
+  // normalised, sign chosen with q0 >= 0 (as attitude_from_pointing).
   Eigen::Quaterniond sensor_attitude(double t_s) const;
   // Inertial → body (before the mounting).
   Eigen::Quaterniond body_attitude(double t_s) const;
@@ -86,6 +87,12 @@ class AttitudeProfile {
   double angular_rate_deg_s(double t_s) const;
   // Boresight (sensor +z) in ECI components.
   Eigen::Vector3d boresight_inertial(double t_s) const;
+  // Angle of the boresight above the Earth's limb, degrees: angle(boresight, nadir) minus the
+  // Earth's angular radius asin(R_e / r) (spherical Earth, R_e = kEarthRadiusKm; no
+  // atmosphere). Negative: the boresight hits the Earth.
+  double earth_limb_margin_deg(double t_s) const;
+  // Angle between the boresight and the Sun (sun_direction_eci), degrees.
+  double sun_angle_deg(double t_s) const;
   // Satellite state (ECI) at t_s.
   OrbitState orbit_state(double t_s) const;
   // Julian date of t_s (start_jd + t_s / 86400).

@@ -124,8 +124,27 @@ TEST(AttitudeProfile, DefaultBoresightNeverSeesTheEarth) {
     ASSERT_GT(earth_radius_deg, 67.5);
     ASSERT_LT(earth_radius_deg, 68.5);
     min_margin_deg = std::min(min_margin_deg, off_nadir_deg - earth_radius_deg);
+    ASSERT_NEAR(p.earth_limb_margin_deg(t), off_nadir_deg - earth_radius_deg, 1e-9);
   }
   EXPECT_GT(min_margin_deg, 60.0);  // ≈ 66.8° above the limb
+}
+
+TEST(AttitudeProfile, NadirLookingSensorSeesTheEarth) {
+  AttitudeProfileOptions o;
+  o.body_to_sensor = Eigen::Quaterniond::Identity();  // sensor +z = body +z = nadir
+  AttitudeProfile p(o, zy3_orbit(), kEpoch);
+  const double r = p.orbit_state(100).position_km.norm();
+  EXPECT_NEAR(p.earth_limb_margin_deg(100), -std::asin(kEarthRadiusKm / r) * kRadToDeg, 1e-9);
+  EXPECT_LT(p.earth_limb_margin_deg(100), -67.0);
+}
+
+TEST(AttitudeProfile, QuaternionIsCanonical) {
+  AttitudeProfile p({}, zy3_orbit(), kEpoch);
+  for (int k = 0; k < 100; ++k) {
+    const Eigen::Quaterniond q = p.sensor_attitude(57.0 * k);
+    ASSERT_GE(q.w(), 0.0);
+    ASSERT_NEAR(q.norm(), 1.0, 1e-15);
+  }
 }
 
 TEST(AttitudeProfile, DefaultMountingTiltsAwayFromTheSunForThe1030Orbit) {
