@@ -268,6 +268,21 @@ Image read_fits(const fs::path& path) {
   int compressed = fits_is_compressed_image(file.f, &status);
   if (status) throw_fits(path, "reading the header", status);
 
+  if (!compressed) {
+    // Refuse a file too short for its data before allocating the image.
+    LONGLONG head = 0, data_start = 0, data_end = 0;
+    fits_get_hduaddrll(file.f, &head, &data_start, &data_end, &status);
+    if (status) throw_fits(path, "locating the image data", status);
+    std::error_code ec;
+    const auto size = static_cast<LONGLONG>(fs::file_size(path, ec));
+    const LONGLONG need = naxes[0] * naxes[1] * (std::abs(bitpix) / 8);
+    if (!ec && data_start + need > size) {
+      throw Error(
+          fmt::format("'{}': truncated FITS file: the {} x {} image needs {} data bytes "
+                      "from byte {}, but the file has {} bytes",
+                      path.string(), naxes[0], naxes[1], need, data_start, size));
+    }
+  }
   const int w = static_cast<int>(naxes[0]);
   const int h = static_cast<int>(naxes[1]);
   Image image;

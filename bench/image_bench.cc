@@ -1,0 +1,96 @@
+// Reading speed of 1024 x 1024 16-bit frames (FITS, TIFF, PNG) and writing speed of FITS.
+#include <benchmark/benchmark.h>
+#include <tiffio.h>
+#include <unistd.h>
+
+#include <cstring>
+#include <filesystem>
+
+#include "startrail/image/image_io.h"
+
+namespace {
+namespace fs = std::filesystem;
+
+const fs::path& bench_dir() {
+  static const fs::path dir = [] {
+    fs::path d = fs::temp_directory_path() / ("startrail_image_bench_" + std::to_string(getpid()));
+    fs::create_directories(d);
+    return d;
+  }();
+  return dir;
+}
+
+startrail::Image frame() {
+  startrail::Image img(1024, 1024);
+  for (std::size_t i = 0; i < img.data.size(); ++i) {
+    img.data[i] = static_cast<float>((i * 2654435761u) % 4096 * 16);
+  }
+  return img;
+}
+
+fs::path fits_file() {
+  static const fs::path p = [] {
+    fs::path f = bench_dir() / "frame.fits";
+    startrail::write_fits_u16(f, frame());
+    return f;
+  }();
+  return p;
+}
+
+fs::path png_file() {
+  static const fs::path p = [] {
+    fs::path f = bench_dir() / "frame.png";
+    startrail::write_png(f, frame(), 16);
+    return f;
+  }();
+  return p;
+}
+
+fs::path tiff_file() {
+  static const fs::path p = [] {
+    fs::path f = bench_dir() / "frame.tiff";
+    const startrail::Image img = frame();
+    TIFF* t = TIFFOpen(f.c_str(), "w");
+    TIFFSetField(t, TIFFTAG_IMAGEWIDTH, 1024u);
+    TIFFSetField(t, TIFFTAG_IMAGELENGTH, 1024u);
+    TIFFSetField(t, TIFFTAG_SAMPLESPERPIXEL, 1);
+    TIFFSetField(t, TIFFTAG_BITSPERSAMPLE, 16);
+    TIFFSetField(t, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_MINISBLACK);
+    TIFFSetField(t, TIFFTAG_ROWSPERSTRIP, 1024u);
+    std::vector<std::uint16_t> row(1024);
+    for (std::uint32_t y = 0; y < 1024; ++y) {
+      for (int x = 0; x < 1024; ++x) row[x] = static_cast<std::uint16_t>(img.at(x, int(y)));
+      TIFFWriteScanline(t, row.data(), y, 0);
+    }
+    TIFFClose(t);
+    return f;
+  }();
+  return p;
+}
+
+void BM_ReadFits1024(benchmark::State& state) {
+  const fs::path f = fits_file();
+  for (auto _ : state) benchmark::DoNotOptimize(startrail::read_image(f));
+}
+BENCHMARK(BM_ReadFits1024)->Unit(benchmark::kMillisecond);
+
+void BM_ReadTiff1024(benchmark::State& state) {
+  const fs::path f = tiff_file();
+  for (auto _ : state) benchmark::DoNotOptimize(startrail::read_image(f));
+}
+BENCHMARK(BM_ReadTiff1024)->Unit(benchmark::kMillisecond);
+
+void BM_ReadPng1024(benchmark::State& state) {
+  const fs::path f = png_file();
+  for (auto _ : state) benchmark::DoNotOptimize(startrail::read_image(f));
+}
+BENCHMARK(BM_ReadPng1024)->Unit(benchmark::kMillisecond);
+
+void BM_WriteFits1024(benchmark::State& state) {
+  const startrail::Image img = frame();
+  const fs::path f = bench_dir() / "out.fits";
+  for (auto _ : state) startrail::write_fits_u16(f, img);
+}
+BENCHMARK(BM_WriteFits1024)->Unit(benchmark::kMillisecond);
+
+}  // namespace
