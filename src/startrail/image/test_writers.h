@@ -124,10 +124,16 @@ inline void write_jpeg(const std::filesystem::path& path, int w, int h, int comp
   std::fclose(f);
 }
 
+// Removes the file first: truncating an existing file makes ext4 flush it to disk on close
+// (auto_da_alloc), which costs milliseconds per file in the loops of the bad-input tests.
 inline void write_bytes(const std::filesystem::path& path, const std::string& bytes) {
+  std::error_code ec;
+  std::filesystem::remove(path, ec);
   std::ofstream(path, std::ios::binary) << bytes;
 }
 inline void write_bytes(const std::filesystem::path& path, const std::vector<std::uint8_t>& b) {
+  std::error_code ec;
+  std::filesystem::remove(path, ec);
   std::ofstream(path, std::ios::binary)
       .write(reinterpret_cast<const char*>(b.data()), static_cast<std::streamsize>(b.size()));
 }

@@ -1,0 +1,102 @@
+#include "startrail/image/render_png.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "startrail/core/error.h"
+#include "startrail/image/image_io.h"
+#include "startrail/image/test_util.h"
+
+namespace startrail {
+namespace {
+namespace fs = std::filesystem;
+
+TEST(RenderPng, PercentileIsNearestRank) {
+  Image img(10, 1);
+  for (int i = 0; i < 10; ++i) img.data[i] = static_cast<float>(9 - i);  // 9..0
+  EXPECT_EQ(image_percentile(img, 0), 0.0f);
+  EXPECT_EQ(image_percentile(img, 100), 9.0f);
+  EXPECT_EQ(image_percentile(img, 50), 5.0f);  // rank round(0.5 * 9) = 5 (of 0..9)
+  EXPECT_THROW(image_percentile(Image(), 50), Error);
+}
+
+TEST(RenderPng, LinearStretchMapsPercentilesToBlackAndWhite) {
+  Image img(101, 1);
+  for (int i = 0; i <= 100; ++i) img.data[i] = static_cast<float>(i * 10);  // 0..1000
+  StretchOptions o;
+  o.stretch = Stretch::kLinear;
+  o.low_percentile = 10;   // value 100
+  o.high_percentile = 90;  // value 900
+  RgbImage r = render_grey(img, o);
+  ASSERT_EQ(r.width, 101);
+  EXPECT_EQ(r.at(5, 0)[0], 0);     // below low
+  EXPECT_EQ(r.at(10, 0)[0], 0);    // at low
+  EXPECT_EQ(r.at(50, 0)[0], 128);  // (500-100)/800 * 255 = 127.5 -> 128
+  EXPECT_EQ(r.at(90, 0)[1], 255);
+  EXPECT_EQ(r.at(100, 0)[2], 255);
+  // asinh brightens the faint end but keeps the ends and the order.
+  o.stretch = Stretch::kAsinh;
+  RgbImage a = render_grey(img, o);
+  EXPECT_EQ(a.at(10, 0)[0], 0);
+  EXPECT_EQ(a.at(90, 0)[0], 255);
+  EXPECT_GT(a.at(20, 0)[0], r.at(20, 0)[0]);
+  for (int x = 11; x <= 90; ++x) EXPECT_GE(a.at(x, 0)[0], a.at(x - 1, 0)[0]);
+}
+
+TEST(RenderPng, FlatImageWithOneStarStillShowsTheStar) {
+  Image img(50, 50, 100.0f);
+  img.at(20, 30) = 5000.0f;
+  RgbImage r = render_grey(img);
+  EXPECT_EQ(r.at(20, 30)[0], 255);
+  EXPECT_EQ(r.at(0, 0)[0], 0);
+}
+
+TEST(RenderPng, MarkersLandWherePixelCoordinatesSay) {
+  RgbImage img(40, 30);
+  draw_cross(img, 10, 5, 3, kRed);
+  EXPECT_EQ(img.at(10, 5)[0], 255);
+  EXPECT_EQ(img.at(13, 5)[0], 255);
+  EXPECT_EQ(img.at(10, 2)[0], 255);
+  EXPECT_EQ(img.at(11, 6)[0], 0);
+  draw_circle(img, 25, 15, 5, kGreen);
+  EXPECT_EQ(img.at(30, 15)[1], 255);
+  EXPECT_EQ(img.at(25, 10)[1], 255);
+  EXPECT_EQ(img.at(25, 15)[1], 0);  // centre untouched
+  int lit = 0;
+  for (int y = 0; y < 30; ++y) {
+    for (int x = 0; x < 40; ++x) {
+      if (img.at(x, y)[1] == 255) {
+        ++lit;
+        EXPECT_NEAR(std::hypot(x - 25, y - 15), 5.0, 0.75) << x << "," << y;
+      }
+    }
+  }
+  EXPECT_GT(lit, 20);
+  draw_line(img, 0, 29, 39, 29, kBlue);
+  EXPECT_EQ(img.at(20, 29)[2], 255);
+  draw_x(img, 5, 20, 2, kYellow);
+  EXPECT_EQ(img.at(7, 22)[0], 255);
+  EXPECT_EQ(img.at(3, 18)[1], 255);
+  // Off-picture and non-finite drawing is clipped, not a crash.
+  draw_circle(img, -100, 1e12, 1e9, kWhite);
+  draw_line(img, -1e300, 0, 1e300, 5, kWhite);
+  draw_cross(img, NAN, 3, 4, kWhite);
+  draw_pixel(img, 40, 30, kWhite);
+}
+
+TEST(RenderPng, OverlayRoundTripsThroughPng) {
+  const fs::path dir = testing_util::scratch_dir();
+  Image star(32, 24, 50.0f);
+  star.at(3, 1) = 4000.0f;
+  RgbImage r = render_grey(star);
+  draw_circle(r, 3, 1, 4, kRed);
+  write_png_rgb(dir / "overlay.png", r);
+  Image back = read_image(dir / "overlay.png");
+  EXPECT_NEAR(back.at(3, 1), 255.0f, 1e-3);        // white star
+  EXPECT_NEAR(back.at(7, 1), 0.299f * 255, 1e-3);  // red ring, as luma
+  EXPECT_NEAR(back.at(20, 20), 0.0f, 1e-3);        // dark sky
+}
+
+}  // namespace
+}  // namespace startrail
