@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -114,24 +115,28 @@ std::vector<int> solve_sparse_assignment(int rows, int cols,
     const int a = find(e.row), b = find(rows + e.col);
     if (a != b) parent[std::max(a, b)] = std::min(a, b);
   }
-  // Group usable edges by component root.
-  std::vector<std::vector<int>> comp_edges(static_cast<std::size_t>(rows + cols));
+  // Group usable edges by component root (sorted by root, then edge order: deterministic).
+  std::vector<std::pair<int, int>> keyed;  // (root, edge index)
+  keyed.reserve(edges.size());
   for (std::size_t k = 0; k < edges.size(); ++k)
-    if (edges[k].cost < pair_limit) comp_edges[find(edges[k].row)].push_back(static_cast<int>(k));
+    if (edges[k].cost < pair_limit) keyed.emplace_back(find(edges[k].row), static_cast<int>(k));
+  std::sort(keyed.begin(), keyed.end());
   std::vector<int> local_row(static_cast<std::size_t>(rows), -1),
       local_col(static_cast<std::size_t>(cols), -1);
   std::vector<int> row_ids, col_ids;
-  for (const auto& ids : comp_edges) {
-    if (ids.empty()) continue;
-    if (ids.size() == 1) {  // one candidate pair: take it
-      const auto& e = edges[ids[0]];
+  for (std::size_t b = 0; b < keyed.size();) {
+    std::size_t e_end = b;
+    while (e_end < keyed.size() && keyed[e_end].first == keyed[b].first) ++e_end;
+    if (e_end - b == 1) {  // one candidate pair: take it
+      const auto& e = edges[static_cast<std::size_t>(keyed[b].second)];
       result[e.row] = e.col;
+      b = e_end;
       continue;
     }
     row_ids.clear();
     col_ids.clear();
-    for (int k : ids) {
-      const auto& e = edges[k];
+    for (std::size_t q = b; q < e_end; ++q) {
+      const auto& e = edges[static_cast<std::size_t>(keyed[q].second)];
       if (local_row[e.row] < 0) {
         local_row[e.row] = static_cast<int>(row_ids.size());
         row_ids.push_back(e.row);
@@ -144,8 +149,8 @@ std::vector<int> solve_sparse_assignment(int rows, int cols,
     Eigen::MatrixXd c = Eigen::MatrixXd::Constant(static_cast<Eigen::Index>(row_ids.size()),
                                                   static_cast<Eigen::Index>(col_ids.size()),
                                                   std::numeric_limits<double>::infinity());
-    for (int k : ids) {
-      const auto& e = edges[k];
+    for (std::size_t q = b; q < e_end; ++q) {
+      const auto& e = edges[static_cast<std::size_t>(keyed[q].second)];
       double& slot = c(local_row[e.row], local_col[e.col]);
       slot = std::min(slot, e.cost);  // duplicate pairs: keep the cheaper
     }
@@ -154,6 +159,7 @@ std::vector<int> solve_sparse_assignment(int rows, int cols,
       if (m[r] >= 0) result[row_ids[r]] = col_ids[m[r]];
     for (int r : row_ids) local_row[r] = -1;
     for (int col : col_ids) local_col[col] = -1;
+    b = e_end;
   }
   return result;
 }

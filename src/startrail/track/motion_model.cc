@@ -22,53 +22,111 @@ double median_of(std::vector<double> v) {
 
 }  // namespace
 
+namespace {
+
+// Least-squares polynomial of C coefficients (fixed size: no heap allocation per call).
+template <int C>
+MotionPrediction fit_predict(const std::vector<const StarPoint*>& points, int first, int n,
+                             double t, double inv, double noise_floor_px) {
+  using Mat = Eigen::Matrix<double, C, C>;
+  using Vec = Eigen::Matrix<double, C, 1>;
+  const StarPoint& last = *points.back();
+  Mat ata = Mat::Zero();
+  Eigen::Matrix<double, C, 2> atb = Eigen::Matrix<double, C, 2>::Zero();
+  auto basis = [&](double tau) {
+    Vec phi;
+    double pw = 1;
+    for (int c = 0; c < C; ++c, pw *= tau) phi(c) = pw;
+    return phi;
+  };
+  for (int i = 0; i < n; ++i) {
+    const StarPoint& p = *points[static_cast<std::size_t>(first + i)];
+    const Vec phi = basis((p.time_s - last.time_s) * inv);
+    ata.noalias() += phi * phi.transpose();
+    atb.col(0) += phi * p.x;
+    atb.col(1) += phi * p.y;
+  }
+  const Eigen::LDLT<Mat> ldlt(ata);
+  const Eigen::Matrix<double, C, 2> coef = ldlt.solve(atb);
+  const Vec phi_star = basis((t - last.time_s) * inv);
+  MotionPrediction out;
+  out.position = coef.transpose() * phi_star;
+  out.degree = C - 1;
+  const double h = phi_star.dot(ldlt.solve(phi_star));
+  double sigma = noise_floor_px;
+  const int dof = n - C;
+  if (dof > 0) {
+    double ss = 0;
+    for (int i = 0; i < n; ++i) {
+      const StarPoint& p = *points[static_cast<std::size_t>(first + i)];
+      const Eigen::Vector2d fit = coef.transpose() * basis((p.time_s - last.time_s) * inv);
+      ss += (fit - Eigen::Vector2d(p.x, p.y)).squaredNorm();
+    }
+    sigma = std::max(sigma, std::sqrt(ss / (2.0 * dof)));
+  }
+  out.sigma_px = sigma * std::sqrt(1.0 + h);
+  return out;
+}
+
+// Constant velocity in closed form (the common case; the generic fit is 3× slower).
+MotionPrediction fit_line(const std::vector<const StarPoint*>& points, int first, int n, double t,
+                          double inv, double noise_floor_px) {
+  const StarPoint& last = *points.back();
+  double st = 0, stt = 0, sx = 0, sy = 0, stx = 0, sty = 0;
+  for (int i = 0; i < n; ++i) {
+    const StarPoint& p = *points[static_cast<std::size_t>(first + i)];
+    const double tau = (p.time_s - last.time_s) * inv;
+    st += tau;
+    stt += tau * tau;
+    sx += p.x;
+    sy += p.y;
+    stx += tau * p.x;
+    sty += tau * p.y;
+  }
+  const double nn = n, det = nn * stt - st * st;
+  const double bx = (nn * stx - st * sx) / det, by = (nn * sty - st * sy) / det;
+  const double ax = (sx - bx * st) / nn, ay = (sy - by * st) / nn;
+  const double ts = (t - last.time_s) * inv;
+  MotionPrediction out;
+  out.position = {ax + bx * ts, ay + by * ts};
+  out.degree = 1;
+  const double h = (stt - 2 * st * ts + nn * ts * ts) / det;
+  double sigma = noise_floor_px;
+  if (n > 2) {
+    double ss = 0;
+    for (int i = 0; i < n; ++i) {
+      const StarPoint& p = *points[static_cast<std::size_t>(first + i)];
+      const double tau = (p.time_s - last.time_s) * inv;
+      const double ex = p.x - ax - bx * tau, ey = p.y - ay - by * tau;
+      ss += ex * ex + ey * ey;
+    }
+    sigma = std::max(sigma, std::sqrt(ss / (2.0 * (n - 2))));
+  }
+  out.sigma_px = sigma * std::sqrt(1.0 + h);
+  return out;
+}
+
+}  // namespace
+
 MotionPrediction predict_track_motion(const std::vector<const StarPoint*>& points, double t,
                                       int window, int max_degree, double noise_floor_px) {
   MotionPrediction out;
   const int n_all = static_cast<int>(points.size());
   if (n_all == 0) return out;
   const int n = std::min(n_all, std::max(1, window));
-  const StarPoint& last = *points[static_cast<std::size_t>(n_all - 1)];
+  const StarPoint& last = *points.back();
   out.position = {last.x, last.y};
   out.sigma_px = noise_floor_px * std::sqrt(2.0);
   if (n == 1) return out;
   // Degree d needs d + 2 points to leave one residual degree of freedom; two points still
   // give a constant velocity (noise from the floor only).
-  int d = std::min(max_degree, n - 2);
-  if (d < 1) d = 1;
-  const int cols = d + 1;
+  const int d = std::clamp(std::min(max_degree, n - 2), 1, 2);
   // Time relative to the last point, in units of the mean step, for conditioning.
-  const StarPoint& first = *points[static_cast<std::size_t>(n_all - n)];
-  const double scale = (last.time_s - first.time_s) / (n - 1);
+  const int first = n_all - n;
+  const double scale = (last.time_s - points[static_cast<std::size_t>(first)]->time_s) / (n - 1);
   const double inv = scale > 0 ? 1.0 / scale : 1.0;
-  Eigen::MatrixXd a(n, cols);
-  Eigen::MatrixXd b(n, 2);
-  for (int i = 0; i < n; ++i) {
-    const StarPoint& p = *points[static_cast<std::size_t>(n_all - n + i)];
-    const double tau = (p.time_s - last.time_s) * inv;
-    double pw = 1;
-    for (int c = 0; c < cols; ++c, pw *= tau) a(i, c) = pw;
-    b(i, 0) = p.x;
-    b(i, 1) = p.y;
-  }
-  const Eigen::MatrixXd ata = a.transpose() * a;
-  const Eigen::LDLT<Eigen::MatrixXd> ldlt(ata);
-  const Eigen::MatrixXd coef = ldlt.solve(a.transpose() * b);
-  Eigen::VectorXd phi(cols);
-  const double tau_star = (t - last.time_s) * inv;
-  double pw = 1;
-  for (int c = 0; c < cols; ++c, pw *= tau_star) phi(c) = pw;
-  out.position = coef.transpose() * phi;
-  out.degree = d;
-  const double h = phi.dot(ldlt.solve(phi));
-  double sigma = noise_floor_px;
-  const int dof = n - cols;
-  if (dof > 0) {
-    const double ss = (a * coef - b).squaredNorm();  // both axes
-    sigma = std::max(sigma, std::sqrt(ss / (2.0 * dof)));
-  }
-  out.sigma_px = sigma * std::sqrt(1.0 + h);
-  return out;
+  return d == 1 ? fit_line(points, first, n, t, inv, noise_floor_px)
+                : fit_predict<3>(points, first, n, t, inv, noise_floor_px);
 }
 
 GlobalMotion fit_global_motion(const std::vector<MotionSample>& samples, double min_resid_px_s) {
