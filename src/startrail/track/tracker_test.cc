@@ -5,6 +5,7 @@
 #include <cmath>
 #include <iostream>
 #include <map>
+#include <tuple>
 
 #include "startrail/core/error.h"
 #include "startrail/track/motion_model.h"
@@ -219,19 +220,24 @@ TEST(MotionModel, GlobalAffineIgnoresOutliersAndVoteFindsShift) {
 // The scenario of the task: a rigidly rotating field of ~30 stars, 0.2 px noise, 5 % missed
 // detections, ~2 false points per frame, stars entering and leaving, one crossing source.
 TEST(Tracker, SyntheticRotatingFieldPurityAndCompleteness) {
-  for (std::uint64_t seed : {1u, 2u, 3u}) {
+  // (seed, centroid noise px, motion px/frame at the centre)
+  const std::vector<std::tuple<std::uint64_t, double, double>> cases = {
+      {1, 0.1, 3.0}, {2, 0.2, 3.0}, {3, 0.3, 3.0}, {4, 0.3, 8.0}};
+  for (const auto& [seed, noise, step] : cases) {
     SyntheticFieldOptions so;
     so.seed = seed;
+    so.noise_px = noise;
+    so.step_px = step;
     const std::vector<StarPoint> pts = make_synthetic_field(so);
     TrackOptions o;
     const TrackResult r = track_star_points(pts, o);
     const TrackScore s = score_tracks(r.trajectories, pts, o.min_length);
-    std::cout << "seed " << seed << ": points " << pts.size() << ", trajectories "
-              << r.trajectories.size() << ", eligible stars " << s.eligible_stars << ", purity "
-              << s.purity << ", completeness " << s.completeness << ", fragmented "
-              << s.fragmented_stars << ", missed " << s.missed_stars << ", unassigned "
-              << r.stats.points_unassigned << ", coasts " << r.stats.coasts << ", time "
-              << r.stats.elapsed_s * 1e3 << " ms\n";
+    std::cout << "seed " << seed << " noise " << noise << " step " << step << ": points "
+              << pts.size() << ", trajectories " << r.trajectories.size() << ", eligible stars "
+              << s.eligible_stars << ", purity " << s.purity << ", completeness " << s.completeness
+              << ", fragmented " << s.fragmented_stars << ", missed " << s.missed_stars
+              << ", unassigned " << r.stats.points_unassigned << ", coasts " << r.stats.coasts
+              << ", time " << r.stats.elapsed_s * 1e3 << " ms\n";
     EXPECT_GT(s.eligible_stars, 40u);  // stars came and went
     EXPECT_GT(s.purity, 0.99) << seed;
     EXPECT_GT(s.completeness, 0.95) << seed;
@@ -249,6 +255,34 @@ TEST(Tracker, SyntheticRotatingFieldPurityAndCompleteness) {
     for (std::size_t k = 0; k < r.trajectories.size(); ++k)
       ASSERT_EQ(r2.trajectories[k].size(), r.trajectories[k].size());
   }
+}
+
+}  // namespace
+}  // namespace startrail
+
+namespace startrail {
+namespace {
+
+// Fast motion (25 px/frame, beyond the single-point gate of 20 px): only the whole-field
+// motion prior (bootstrap vote, then the affine fit of confirmed tracks) links new tracks.
+TEST(Tracker, GlobalMotionPriorLinksFastFields) {
+  SyntheticFieldOptions so;
+  so.seed = 5;
+  so.frames = 60;
+  so.step_px = 25.0;
+  const std::vector<StarPoint> pts = make_synthetic_field(so);
+  TrackOptions with;
+  const TrackResult r = track_star_points(pts, with);
+  const TrackScore s = score_tracks(r.trajectories, pts, with.min_length);
+  EXPECT_GT(s.purity, 0.99);
+  EXPECT_GT(s.completeness, 0.95);
+  EXPECT_GT(r.stats.global_fits, 50u);
+  EXPECT_GE(r.stats.global_votes, 1u);
+  TrackOptions without;
+  without.use_global_motion = false;
+  const TrackResult r0 = track_star_points(pts, without);
+  const TrackScore s0 = score_tracks(r0.trajectories, pts, without.min_length);
+  EXPECT_LT(s0.completeness, 0.2);
 }
 
 }  // namespace
