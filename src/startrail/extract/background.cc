@@ -30,7 +30,7 @@ RobustStats robust_stats(std::vector<float>& values, double clip_sigma, int iter
   std::size_t n = values.size();
   if (n == 0) return s;
   std::vector<float> dev(n);
-  double med = 0, sigma = 0;
+  double med = 0, sigma = 0, prev_med = 0;
   for (int it = 0; it <= iterations; ++it) {
     med = median_of(values.data(), n);
     for (std::size_t i = 0; i < n; ++i) dev[i] = std::fabs(values[i] - static_cast<float>(med));
@@ -41,6 +41,9 @@ RobustStats robust_stats(std::vector<float>& values, double clip_sigma, int iter
       sigma = std::sqrt(sum2 / static_cast<double>(n));
     }
     if (it == iterations || sigma <= 0) break;
+    // Converged: the last clipping pass moved the median by less than 1 % of σ.
+    if (it > 0 && std::abs(med - prev_med) < 0.01 * sigma) break;
+    prev_med = med;
     const float lo = static_cast<float>(med - clip_sigma * sigma);
     const float hi = static_cast<float>(med + clip_sigma * sigma);
     std::size_t kept = 0;
@@ -104,6 +107,15 @@ BackgroundMap estimate_background(const Image& image, const BackgroundOptions& o
         tile_valid[ti] = 1;
       }
     }
+  }
+  // Global statistics from an evenly strided subset of at most kGlobalSamples samples (the
+  // clipped median and MAD of 8192 samples are within ~1 % σ of those of all).
+  constexpr std::size_t kGlobalSamples = 8192;
+  if (all.size() > kGlobalSamples) {
+    const std::size_t stride = (all.size() + kGlobalSamples - 1) / kGlobalSamples;
+    std::size_t k = 0;
+    for (std::size_t i = 0; i < all.size(); i += stride) all[k++] = all[i];
+    all.resize(k);
   }
   RobustStats g = robust_stats(all, o.clip_sigma, o.clip_iterations);
   m.global_level = g.median;

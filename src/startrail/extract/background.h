@@ -7,7 +7,8 @@
 // standard deviation when the MAD is 0, e.g. for coarsely quantised data). A 3 × 3 median
 // filter over the tile grid removes tiles dominated by a bright star. Values between tile
 // centres are bilinear interpolations (constant beyond the outer tile centres).
-// The global level and noise are the same clipped statistics of all samples of the frame.
+// The global level and noise are the same clipped statistics of the frame's samples (an evenly
+// strided subset of at most 8192 of them).
 // Non-finite pixels (NaN, ±inf) are ignored.
 #include <vector>
 

@@ -100,24 +100,32 @@ DetectionResult detect_components(const Image& image, const BackgroundMap& bg,
     throw Error(fmt::format("detection: background map is {}x{}, image {}x{}", bg.width, bg.height,
                             image.width, image.height));
   const int w = image.width, h = image.height;
-  std::vector<float> level(static_cast<std::size_t>(w)), thr(static_cast<std::size_t>(w));
+  // Threshold grid: bilinear interpolation is linear, so interpolating level + k·σ per tile
+  // equals level + k·σ of the interpolated maps; one row pass instead of three.
+  std::vector<float> thr_grid(bg.level.size());
+  for (std::size_t i = 0; i < thr_grid.size(); ++i)
+    thr_grid[i] = bg.level[i] + static_cast<float>(o.sigma_k) * bg.noise[i];
+  std::vector<float> thr(static_cast<std::size_t>(w));
   std::vector<PixelRun> runs;
   runs.reserve(1024);
   std::vector<int> parent;
   parent.reserve(1024);
-  const float k = static_cast<float>(o.sigma_k);
   std::size_t prev_begin = 0, prev_end = 0;
   for (int y = 0; y < h; ++y) {
-    bg.level_row(y, level.data());
-    bg.noise_row(y, thr.data());
-    float* t = thr.data();
-    const float* l = level.data();
-    for (int x = 0; x < w; ++x) t[x] = l[x] + k * t[x];
+    bg.row(thr_grid, y, thr.data());
+    const float* t = thr.data();
     const float* row = image.data.data() + static_cast<std::size_t>(y) * w;
     const std::size_t cur_begin = runs.size();
     int x = 0;
     while (x < w) {
-      // Fast skip of pixels at or below the threshold (NaN compares false: never above).
+      // Fast skip of pixels at or below the threshold (NaN compares false: never above):
+      // blocks of 16 first (vectorised), then single pixels.
+      while (x + 16 <= w) {
+        int any = 0;
+        for (int j = 0; j < 16; ++j) any |= row[x + j] > t[x + j];
+        if (any) break;
+        x += 16;
+      }
       while (x < w && !(row[x] > t[x])) ++x;
       if (x >= w) break;
       const int x0 = x;

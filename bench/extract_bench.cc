@@ -1,0 +1,63 @@
+// Extraction speed on a 1024 × 1024 16-bit-like frame: 30 stars (σ = 1.2 px, 2000–60000 e⁻)
+// on a 100 e⁻ sky with read noise 5 e⁻, values rounded to integers as a 16-bit file holds.
+// Target: centre of gravity ≤ 3 ms median on one core.
+//   build/bench/bench_extract --benchmark_repetitions=10 --benchmark_report_aggregates_only=true
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+
+#include "startrail/core/random.h"
+#include "startrail/extract/extractor.h"
+#include "startrail/extract/synthetic_test_frames.h"
+
+namespace {
+
+using namespace startrail;
+
+const Image& frame() {
+  static const Image img = [] {
+    Image im(1024, 1024);
+    auto rng = make_rng(2024);
+    std::uniform_real_distribution<double> pos(20, 1004), lf(std::log(2000.0), std::log(6e4));
+    for (int i = 0; i < 30; ++i)
+      synthetic::add_star(im, pos(rng), pos(rng), 1.2, std::exp(lf(rng)));
+    synthetic::add_noise(im, rng, 100, 5);
+    for (float& v : im.data) v = std::clamp(std::round(v), 0.0f, 65535.0f);
+    return im;
+  }();
+  return img;
+}
+
+void run(benchmark::State& state, CentroidMethod method) {
+  const Image& img = frame();
+  ExtractOptions o;
+  o.method = method;
+  std::size_t points = 0;
+  for (auto _ : state) {
+    ExtractResult r = extract_star_points(img, o);
+    points = r.points.size();
+    benchmark::DoNotOptimize(r.points.data());
+  }
+  state.counters["points"] = static_cast<double>(points);
+}
+
+void BM_ExtractCog(benchmark::State& s) { run(s, CentroidMethod::kCog); }
+void BM_ExtractIwcog(benchmark::State& s) { run(s, CentroidMethod::kIwcog); }
+void BM_ExtractGauss(benchmark::State& s) { run(s, CentroidMethod::kGauss); }
+void BM_ExtractStreak(benchmark::State& s) { run(s, CentroidMethod::kStreak); }
+
+void BM_Background(benchmark::State& state) {
+  const Image& img = frame();
+  for (auto _ : state) {
+    BackgroundMap m = estimate_background(img);
+    benchmark::DoNotOptimize(m.level.data());
+  }
+}
+
+BENCHMARK(BM_Background)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ExtractCog)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ExtractIwcog)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ExtractGauss)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ExtractStreak)->Unit(benchmark::kMillisecond);
+
+}  // namespace
