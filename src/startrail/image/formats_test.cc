@@ -127,6 +127,35 @@ TEST(TiffIo, FloatMinIsWhiteAndNan) {
   EXPECT_EQ(b.data, (std::vector<float>{255.0f, 0.0f, 250.0f, 5.0f}));
 }
 
+TEST(TiffIo, OrientationTagIsApplied) {
+  // Stored 3 x 2 raster: row 0 = 1 2 3, row 1 = 4 5 6.
+  const fs::path dir = scratch_dir();
+  const std::vector<std::uint8_t> raster = {1, 2, 3, 4, 5, 6};
+  auto read_with = [&](int orientation) {
+    TiffSpec s{3, 2};
+    s.orientation = orientation;
+    const fs::path p = dir / ("o" + std::to_string(orientation) + ".tif");
+    EXPECT_TRUE(write_tiff(p, s, raster));
+    return read_image(p);
+  };
+  Image o1 = read_with(ORIENTATION_TOPLEFT);
+  EXPECT_EQ(o1.data, (std::vector<float>{1, 2, 3, 4, 5, 6}));
+  Image o4 = read_with(ORIENTATION_BOTLEFT);  // row 0 is the bottom
+  EXPECT_EQ(o4.data, (std::vector<float>{4, 5, 6, 1, 2, 3}));
+  Image o2 = read_with(ORIENTATION_TOPRIGHT);  // column 0 is the right
+  EXPECT_EQ(o2.data, (std::vector<float>{3, 2, 1, 6, 5, 4}));
+  Image o3 = read_with(ORIENTATION_BOTRIGHT);
+  EXPECT_EQ(o3.data, (std::vector<float>{6, 5, 4, 3, 2, 1}));
+  Image o5 = read_with(ORIENTATION_LEFTTOP);  // transpose: 2 wide, 3 high
+  ASSERT_EQ(o5.width, 2);
+  ASSERT_EQ(o5.height, 3);
+  EXPECT_EQ(o5.data, (std::vector<float>{1, 4, 2, 5, 3, 6}));
+  Image o6 = read_with(ORIENTATION_RIGHTTOP);  // row 0 is the right side, column 0 the top
+  EXPECT_EQ(o6.data, (std::vector<float>{4, 1, 5, 2, 6, 3}));
+  Image o8 = read_with(ORIENTATION_LEFTBOT);  // row 0 is the left side, column 0 the bottom
+  EXPECT_EQ(o8.data, (std::vector<float>{3, 6, 2, 5, 1, 4}));
+}
+
 TEST(TiffIo, UnsupportedLayoutsAreClearErrors) {
   const fs::path dir = scratch_dir();
   std::vector<std::uint8_t> v = {1, 2, 3, 4};

@@ -10,8 +10,9 @@
 // such as DS9 and astropy/matplotlib with origin='lower' draw row 1 at the bottom), so:
 //     our (x, y)  <->  FITS pixel (i, j) = (x + 1, H - y)      [1-based i, j]
 // i.e. our y = H-1 (bottom row) is FITS row 1. Files written by write_fits_u16 therefore look
-// upright in DS9 / astropy and read back exactly. (TIFF's Orientation tag is ignored: rows
-// are taken as top-first, which is what nearly every camera writes.)
+// upright in DS9 / astropy and read back exactly. A TIFF Orientation tag other than
+// top-left (1) is applied, so the image is returned as it is meant to be seen (orientations
+// 5..8 swap width and height). JPEG EXIF orientation is not applied.
 //
 // Supported input:
 //   FITS  first HDU holding a 2-D image (NAXIS 2, or more axes of length 1; tile-compressed

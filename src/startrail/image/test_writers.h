@@ -25,6 +25,7 @@ struct TiffSpec {
   int compression = COMPRESSION_NONE;
   int tile = 0;            // tile side (multiple of 16), 0 = strips
   int rows_per_strip = 0;  // 0 = libtiff's default
+  int orientation = 0;     // 0 = no Orientation tag
 };
 
 // `samples` are raw native-endian bytes: contig = pixel-interleaved rows, separate = planes
@@ -41,6 +42,9 @@ inline bool write_tiff(const std::filesystem::path& path, const TiffSpec& s,
   TIFFSetField(t, TIFFTAG_PHOTOMETRIC, static_cast<std::uint16_t>(s.photometric));
   TIFFSetField(t, TIFFTAG_PLANARCONFIG, static_cast<std::uint16_t>(s.planar));
   TIFFSetField(t, TIFFTAG_COMPRESSION, static_cast<std::uint16_t>(s.compression));
+  if (s.orientation) {
+    TIFFSetField(t, TIFFTAG_ORIENTATION, static_cast<std::uint16_t>(s.orientation));
+  }
   if (s.spp == 2 || s.spp == 4) {
     std::uint16_t extra = EXTRASAMPLE_UNASSALPHA;
     TIFFSetField(t, TIFFTAG_EXTRASAMPLES, 1, &extra);

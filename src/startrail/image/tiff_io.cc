@@ -56,6 +56,52 @@ void convert_samples(const std::uint8_t* src, std::size_t stride, float* dst, st
   }
 }
 
+// The picture as it is meant to be seen (TIFF 6.0 Orientation tag): stored pixel (c, r) goes
+// to visual (X, Y); orientations 5..8 swap width and height.
+Image reorient(const Image& in, std::uint16_t orientation) {
+  if (orientation < 2 || orientation > 8) return in;
+  const int W = in.width, H = in.height;
+  const bool swap = orientation >= 5;
+  Image out(swap ? H : W, swap ? W : H);
+  for (int r = 0; r < H; ++r) {
+    for (int c = 0; c < W; ++c) {
+      int X = c, Y = r;
+      switch (orientation) {
+        case ORIENTATION_TOPRIGHT:
+          X = W - 1 - c;
+          break;
+        case ORIENTATION_BOTRIGHT:
+          X = W - 1 - c;
+          Y = H - 1 - r;
+          break;
+        case ORIENTATION_BOTLEFT:
+          Y = H - 1 - r;
+          break;
+        case ORIENTATION_LEFTTOP:
+          X = r;
+          Y = c;
+          break;
+        case ORIENTATION_RIGHTTOP:
+          X = H - 1 - r;
+          Y = c;
+          break;
+        case ORIENTATION_RIGHTBOT:
+          X = H - 1 - r;
+          Y = W - 1 - c;
+          break;
+        case ORIENTATION_LEFTBOT:
+          X = r;
+          Y = W - 1 - c;
+          break;
+        default:
+          break;
+      }
+      out.at(X, Y) = in.at(c, r);
+    }
+  }
+  return out;
+}
+
 constexpr tmsize_t kMaxChunkBytes = tmsize_t{1} << 28;  // one strip or tile
 
 }  // namespace
@@ -227,6 +273,9 @@ Image read_tiff(const fs::path& path) {
     const auto m = static_cast<float>(maxv);
     for (float& v : image.data) v = m - v;
   }
+  std::uint16_t orientation = ORIENTATION_TOPLEFT;
+  TIFFGetFieldDefaulted(t, TIFFTAG_ORIENTATION, &orientation);
+  if (orientation != ORIENTATION_TOPLEFT) image = reorient(image, orientation);
   image.info.bit_depth = bps;
   image.info.saturation = maxv;
   if (is_float) check_finite(path, image);
