@@ -27,6 +27,26 @@ double sky_electrons_per_pixel_s(const ScenarioConfig& c) {
   return c.photometry.electrons_per_second(mag_per_pixel);
 }
 
+// ISO 8601 UTC (milliseconds) of `seconds` after `start`, rounded once to the millisecond
+// (format_iso8601 on a Julian date can print "…:59:60.000" for a time just below a minute).
+std::string utc_after(const UtcTime& start, double seconds) {
+  UtcTime midnight = start;
+  midnight.hour = midnight.minute = 0;
+  midnight.second = 0;
+  const double day_jd = julian_date_from_utc(midnight);
+  auto ms = static_cast<long long>(
+      std::llround((start.hour * 3600.0 + start.minute * 60.0 + start.second + seconds) * 1000.0));
+  long long day = ms / 86400000;
+  ms -= day * 86400000;
+  if (ms < 0) {
+    ms += 86400000;
+    --day;
+  }
+  const UtcTime d = utc_from_julian_date(day_jd + static_cast<double>(day) + 0.5);  // noon
+  return fmt::format("{:04d}-{:02d}-{:02d}T{:02d}:{:02d}:{:02d}.{:03d}Z", d.year, d.month, d.day,
+                     ms / 3600000, ms / 60000 % 60, ms / 1000 % 60, ms % 1000);
+}
+
 ScenarioConfig validated(ScenarioConfig c) {
   c.validate();
   return c;
@@ -40,6 +60,7 @@ FrameRenderer::FrameRenderer(ScenarioConfig config, StarCatalog catalog)
       profile_(config_.attitude, KeplerOrbit(config_.orbit, config_.orbit_options),
                config_.start_jd()) {
   start_jd_ = config_.start_jd();
+  start_utc_ = parse_iso8601(config_.start_utc);
   background_e_ = (config_.sensor.dark_current_e_s + sky_electrons_per_pixel_s(config_)) *
                   config_.imaging.exposure_s;
 }
@@ -150,7 +171,7 @@ FrameTruth FrameRenderer::compute(int frame, bool with_signal, Image* signal,
   FrameTruth ft;
   ft.frame = frame;
   ft.time_s = t;
-  ft.date_utc = format_iso8601(utc_from_julian_date(start_jd_ + t / kSecondsPerDay), 3);
+  ft.date_utc = utc_after(start_utc_, t);
   ft.attitude = profile_.sensor_attitude(t);
   ft.omega_sensor = profile_.angular_velocity_sensor(t);
   ft.boresight_inertial = ft.attitude.conjugate() * Eigen::Vector3d::UnitZ();

@@ -27,6 +27,7 @@
 #include <vector>
 
 #include "startrail/catalog/star_catalog.h"
+#include "startrail/geometry/time.h"
 #include "startrail/image/image.h"
 #include "startrail/simulate/attitude_profile.h"
 #include "startrail/simulate/scenario.h"
@@ -97,6 +98,7 @@ class FrameRenderer {
   AttitudeProfile profile_;
   double background_e_ = 0;
   double start_jd_ = 0;
+  UtcTime start_utc_;
 };
 
 // Convenience for tests of other stages: renders frame `frame` of `config` with `catalog`.

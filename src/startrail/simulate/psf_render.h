@@ -6,7 +6,9 @@
 // A path is a list of positions, each carrying an equal share of the star's flux: the
 // positions at the midpoints of K equal sub-intervals of the exposure (midpoint rule). With
 // the pixel-area integration the intensity centroid of a rendered isolated star equals the
-// mean of its path positions (up to the flux outside the rendering box, < 1e−6 at 5σ).
+// mean of its path positions (up to the flux outside the rendering box, < 1e−6 at 5σ) for
+// σ ≳ 0.7 px; an undersampled PSF shows the physical pixel-phase error, of amplitude
+// ≈ exp(−2π²σ²)/π px (0.014 px at σ = 0.4, 3e−10 px at σ = 1).
 //
 // Pixel convention (DESIGN.md): x right, y down, centre of the top-left pixel at (0, 0);
 // pixel (i, j) covers [i − ½, i + ½] × [j − ½, j + ½].
