@@ -42,9 +42,9 @@ enum class CatalogSource {
                // pmdec_mas_yr, bv, epoch]; path in `file`
 };
 
-// How the epoch of a Stellarium position is decided. Measured (star_catalog.cc, README of
-// the catalog area): positions that lie on a 1e-6° grid in both RA and Dec were copied from
-// a J2000 source; all others are the Hipparcos J1991.25 values.
+// How the epoch of a Stellarium position is decided. Measured (evidence in
+// src/startrail/catalog/README.md): positions that lie on a 1e-6° grid in both RA and Dec
+// were copied from a J2000 source; all others are the Hipparcos J1991.25 values.
 enum class StellariumEpochRule {
   microdegree_grid,  // default: on the 1e-6° grid (within decoding resolution) → J2000
   magnitude,         // V < stellarium_j2000_below_vmag → J2000 (the naive rule; see notes)
@@ -67,8 +67,8 @@ struct CatalogOptions {
   double max_vmag = 6.5;
   // Julian epoch the unit vectors are propagated to. Default J2000.0.
   double epoch_jyear = 2000.0;
-  // Entries with the same HIP number closer than this are merged into one (the brightest
-  // kept). Default 5 arcsec. 0 disables merging.
+  // Entries (V < max_vmag) with the same HIP number closer than this at epoch_jyear are
+  // merged into the brightest one, with the flux-sum magnitude. Default 5 arcsec; 0 = off.
   double merge_radius_arcsec = 5.0;
   // Stellarium only: how each star's catalog epoch is decided (the file does not say).
   StellariumEpochRule stellarium_epoch_rule = StellariumEpochRule::microdegree_grid;

@@ -131,8 +131,6 @@ TEST(Stellarium, KnownStarsAtJ2000) {
   // Polaris is stored at J1991.25 (it is off the 1e-6° grid); Sirius at J2000.
   EXPECT_EQ(find(c, 11767)->epoch_jyear, 1991.25);
   EXPECT_EQ(find(c, 32349)->epoch_jyear, 2000.0);
-  // Its published J2000 position is given to 1e-4° only, so check the effect of the epoch
-  // rule where it matters: Polaris at 2000 vs 1991.25 differs by 0.39".
   // The rule: a few percent of the stars at J2000, the rest J1991.25.
   const auto& sum = c.summary();
   EXPECT_GT(sum.at_j2000, sum.stars / 100);
@@ -143,6 +141,43 @@ TEST(Stellarium, KnownStarsAtJ2000) {
   for (const auto& s : c.stars()) arcturus += s.hip == 69673;
   EXPECT_EQ(arcturus, 1);
   EXPECT_LT(find(c, 69673)->vmag, 0.3);
+}
+
+// Published J2000 positions (SIMBAD, Hipparcos new reduction) of stars whose proper motion
+// makes the epoch matter: the first group is stored at J2000 (on the 1e-6° grid), the second
+// at J1991.25 although as bright as the first (so no magnitude rule can be right).
+TEST(Stellarium, EpochRuleOnHighProperMotionStars) {
+  REQUIRE_STELLARIUM();
+  struct Ref {
+    long long hip;
+    int rh, rm;
+    double rs;
+    int sign, dd, dm;
+    double ds;
+    double epoch;
+  };
+  const Ref refs[] = {
+      {37826, 7, 45, 18.94987, 1, 28, 1, 34.3160, 2000.0},    // Pollux 627 mas/yr
+      {113368, 22, 57, 39.0465, -1, 29, 37, 20.050, 2000.0},  // Fomalhaut
+      {37279, 7, 39, 18.11950, 1, 5, 13, 29.9552, 2000.0},    // Procyon 1.26"/yr
+      {71683, 14, 39, 36.49400, -1, 60, 50, 2.3737, 2000.0},  // α Cen A 3.7"/yr
+      {69673, 14, 15, 39.67207, 1, 19, 10, 56.6730, 2000.0},  // Arcturus 2.3"/yr
+      {97649, 19, 50, 46.99855, 1, 8, 52, 5.9563, 2000.0},    // Altair
+      {9884, 2, 7, 10.40570, 1, 23, 27, 44.7032, 1991.25},    // Hamal V 2.0
+      {3419, 0, 43, 35.37090, -1, 17, 59, 11.7827, 1991.25},  // Diphda V 2.0
+      {72607, 14, 50, 42.32580, 1, 74, 9, 19.8142, 1991.25},  // Kochab V 2.1
+      {746, 0, 9, 10.68518, 1, 59, 8, 59.2120, 1991.25},      // Caph 0.55"/yr
+  };
+  const StarCatalog& c = catalog75();
+  for (const auto& r : refs) {
+    const double ra = (r.rh + r.rm / 60.0 + r.rs / 3600.0) * 15.0;
+    const double dec = r.sign * (r.dd + r.dm / 60.0 + r.ds / 3600.0);
+    const CatalogStar* s = find(c, r.hip);
+    ASSERT_NE(s, nullptr) << r.hip;
+    EXPECT_EQ(s->epoch_jyear, r.epoch) << "HIP " << r.hip;
+    EXPECT_LT(angle_between(s->unit, radec_to_unit(ra, dec)) * kRadToArcsec, 0.3)
+        << "HIP " << r.hip;
+  }
 }
 
 TEST(Stellarium, EpochRuleBeatsTheAlternativesOnKnownStars) {
