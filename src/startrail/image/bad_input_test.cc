@@ -4,7 +4,9 @@
 #include <gtest/gtest.h>
 #include <zlib.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 
 #include "startrail/core/error.h"
@@ -198,12 +200,24 @@ TEST(BadInput, TruncatedFilesOfEveryFormat) {
   }
 }
 
+// Mutations per sample file; STARTRAIL_FUZZ_ITERATIONS overrides (e.g. 20000 for a long
+// local run under ASan) and STARTRAIL_FUZZ_SEED changes the seed.
+int fuzz_iterations() {
+  const char* env = std::getenv("STARTRAIL_FUZZ_ITERATIONS");
+  return env ? std::max(1, std::atoi(env)) : 150;
+}
+std::uint64_t fuzz_seed() {
+  const char* env = std::getenv("STARTRAIL_FUZZ_SEED");
+  return env ? std::strtoull(env, nullptr, 10) : 20261213;
+}
+
 TEST(BadInput, RandomByteFlipsNeverCrash) {
   const fs::path dir = scratch_dir();
+  const int iterations = fuzz_iterations();
   int errors = 0, images = 0;
   for (const auto& [name, bytes] : sample_files(dir)) {
-    auto rng = make_rng(20261213, std::hash<std::string>{}(name));
-    for (int trial = 0; trial < 150; ++trial) {
+    auto rng = make_rng(fuzz_seed(), std::hash<std::string>{}(name));
+    for (int trial = 0; trial < iterations; ++trial) {
       Bytes b = bytes;
       const int flips = 1 + static_cast<int>(rng() % 4);
       for (int f = 0; f < flips; ++f) {

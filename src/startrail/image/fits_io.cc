@@ -293,10 +293,10 @@ Image read_fits(const fs::path& path) {
     double bscale = 1.0, bzero = 0.0;
     if (bitpix > 0) {
       int s = 0;
-      fits_read_key(file.f, TDOUBLE, compressed ? "ZSCALE" : "BSCALE", &bscale, nullptr, &s);
+      fits_read_key(file.f, TDOUBLE, "BSCALE", &bscale, nullptr, &s);
       if (s) bscale = 1.0;
       s = 0;
-      fits_read_key(file.f, TDOUBLE, compressed ? "ZZERO" : "BZERO", &bzero, nullptr, &s);
+      fits_read_key(file.f, TDOUBLE, "BZERO", &bzero, nullptr, &s);
       if (s) bzero = 0.0;
       fits_clear_errmsg();
       image.info.saturation =

@@ -254,6 +254,42 @@ TEST(FitsIo, FindsImageInExtension) {
   EXPECT_EQ(img.data, (std::vector<float>{1, 2, 3, 4, 5, 6}));
 }
 
+TEST(FitsIo, ReadsTileCompressedImages) {
+  const fs::path dir = scratch_dir();
+  const int w = 40, h = 30;
+  std::vector<unsigned short> v(w * h);
+  for (int i = 0; i < w * h; ++i) v[i] = static_cast<unsigned short>(40000 + i * 13 % 9000);
+  v[1 * w + 3] = 65535;  // marker at (3, 1), top-first
+  fitsfile* f = nullptr;
+  int status = 0;
+  fits_create_file(&f, ("!" + (dir / "rice.fits").string()).c_str(), &status);
+  fits_set_compression_type(f, RICE_1, &status);
+  long naxes[2] = {w, h};
+  fits_create_img(f, USHORT_IMG, 2, naxes, &status);
+  fits_write_key_dbl(f, "TIME_S", 2.5, -17, nullptr, &status);
+  fits_write_key_str(f, "FILTER", "V", nullptr, &status);
+  std::vector<unsigned short> fits_order(v.size());
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) fits_order[(h - 1 - y) * w + x] = v[y * w + x];
+  }
+  fits_write_img(f, TUSHORT, 1, w * h, fits_order.data(), &status);
+  fits_close_file(f, &status);
+  ASSERT_EQ(status, 0);
+  Image img = read_image(dir / "rice.fits");
+  ASSERT_EQ(img.width, w);
+  ASSERT_EQ(img.height, h);
+  for (int i = 0; i < w * h; ++i) ASSERT_EQ(img.data[i], v[i]) << i;
+  EXPECT_EQ(img.at(3, 1), 65535.0f);
+  EXPECT_EQ(img.info.time_s, 2.5);
+  EXPECT_EQ(img.info.saturation, 65535.0);
+  EXPECT_EQ(img.info.bit_depth, 16);
+  EXPECT_EQ(img.info.keywords.at("FILTER"), "V");
+  for (const auto& [k, value] : img.info.keywords) {
+    EXPECT_NE(k.rfind("ZBITPIX", 0), 0u) << "tile-compression card leaked: " << k;
+    EXPECT_NE(k.rfind("TFORM", 0), 0u) << "tile-compression card leaked: " << k;
+  }
+}
+
 TEST(FitsIo, BadHeaderValuesAreErrors) {
   const fs::path dir = scratch_dir();
   write_fits_u16(dir / "ok.fits", Image(2, 2, 1.0f));
