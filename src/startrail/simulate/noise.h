@@ -20,6 +20,9 @@
 //        gives far less noise than mean_peak for the same number of dB.
 //  - none: the noise-free image, rounded (for tests and truth pictures).
 // In every mode ADU values are clamped to [0, 2^bit_depth − 1].
+// Speed: pixels without star signal all follow one discrete law of the output ADU (e.g.
+// Poisson ⊛ read noise, rounded and clamped), which is tabulated once per frame and sampled
+// by inversion — exact, one uniform per pixel; pixels with signal are drawn per pixel.
 #include <cstdint>
 #include <string>
 
