@@ -63,4 +63,25 @@ printf 'frame,time_s,x,y\n0,0,1,2\n1,0.1,2,2\n' > "$dir/few.csv"
   || fail "too few points should not be an error"
 grep -q "warning" "$dir/few_stderr.txt" || fail "no warning for too few points"
 [ "$(wc -l < "$dir/few_tracks.csv")" -eq 1 ] || fail "few_tracks.csv should hold only the header"
+
+# --images: star trail as the max over frames (tiny PGM frames written with awk).
+mkdir -p "$dir/frames"
+for k in 0 1 2; do
+  awk -v k="$k" 'BEGIN { print "P2"; print "40 30"; print "255";
+    for (y = 0; y < 30; y++) { line = ""; for (x = 0; x < 40; x++) {
+      v = (x == 5 + 10 * k && y == 7) ? 250 : 10; line = line v " " } print line } }' \
+    > "$dir/frames/f$k.pgm"
+done
+"$bin" track "$dir/points.csv" --out "$dir/tracks2.csv" --trail "$dir/stack.png" \
+  --images "$dir/frames" -q || fail "track --images failed"
+# PNG IHDR: width and height (big-endian) at bytes 16..23.
+size=$(od -An -tu1 -j16 -N8 "$dir/stack.png" | awk '{ print $1*16777216+$2*65536+$3*256+$4 "x" $5*16777216+$6*65536+$7*256+$8 }')
+[ "$size" = "40x30" ] || fail "stack.png is $size, want 40x30"
+# A folder without images: non-zero, no output.
+mkdir -p "$dir/noimages"
+if "$bin" track "$dir/points.csv" --out "$dir/tracks3.csv" --trail "$dir/t3.png" \
+  --images "$dir/noimages" 2> /dev/null; then
+  fail "empty --images folder accepted"
+fi
+[ ! -e "$dir/tracks3.csv" ] && [ ! -e "$dir/t3.png" ] || fail "output written despite the error"
 echo "PASS"

@@ -55,8 +55,10 @@ struct TrackOptions {
   MotionModel motion_model = MotionModel::kConstantVelocity;
   // Points needed to confirm a tentative track (M).
   int confirm_hits = 3;
-  // Consecutive frames a confirmed track may miss before it ends (K).
-  int max_coast = 3;
+  // Consecutive frames a confirmed track may miss before it ends (K). Faint stars near the
+  // detection limit drop out for several frames in a row (simulated 'paper' preset at
+  // 20 dB: gaps up to 12 frames); 10 keeps them whole while the gate grows to 25 px.
+  int max_coast = 10;
   // Consecutive frames a tentative track may miss before it is dropped.
   int max_tentative_coast = 1;
   // Shortest trajectory in the output, points.
