@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <set>
 #include <string_view>
 
@@ -309,16 +310,20 @@ Image read_fits(const fs::path& path) {
   image.width = w;
   image.height = h;
   image.data.assign(static_cast<std::size_t>(w) * static_cast<std::size_t>(h), 0.0f);
-  float nulval = 0.0f;
+  // Integer images with a BLANK card: undefined pixels come back as NaN and are refused
+  // below, like NaN in float images.
+  float nulval = std::numeric_limits<float>::quiet_NaN();
   int anynul = 0;
+  bool any_blank = false;
   // FITS row j (1-based, bottom first) -> our row y = h - j.
   for (int j = 1; j <= h; ++j) {
     float* row = image.data.data() + static_cast<std::size_t>(h - j) * static_cast<std::size_t>(w);
     const LONGLONG first = static_cast<LONGLONG>(j - 1) * w + 1;
     fits_read_img(file.f, TFLOAT, first, w, &nulval, row, &anynul, &status);
     if (status) throw_fits(path, fmt::format("reading image row {} of {}", j, h), status);
+    any_blank = any_blank || anynul != 0;
   }
-  if (bitpix < 0) check_finite(path, image);
+  if (bitpix < 0 || any_blank) check_finite(path, image);
   return image;
 }
 

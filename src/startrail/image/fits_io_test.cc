@@ -245,6 +245,26 @@ TEST(FitsIo, NanPixelsAreRefusedNamingTheFile) {
   }
 }
 
+TEST(FitsIo, BlankIntegerPixelsAreRefused) {
+  const fs::path dir = scratch_dir();
+  std::vector<short> v = {1, -999, 3, 4};
+  write_raw_fits(dir / "blank.fits", SHORT_IMG, TSHORT, 2, 2, v);
+  // Without a BLANK card -999 is an ordinary value.
+  EXPECT_EQ(read_image(dir / "blank.fits").data[1], -999.0f);
+  fitsfile* f = nullptr;
+  int status = 0;
+  fits_open_file(&f, (dir / "blank.fits").c_str(), READWRITE, &status);
+  fits_write_key_lng(f, "BLANK", -999, nullptr, &status);
+  fits_close_file(f, &status);
+  ASSERT_EQ(status, 0);
+  try {
+    read_image(dir / "blank.fits");
+    FAIL() << "expected Error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("x=1, y=0"), std::string::npos) << e.what();
+  }
+}
+
 TEST(FitsIo, FindsImageInExtension) {
   const fs::path dir = scratch_dir();
   std::vector<unsigned short> v = {1, 2, 3, 4, 5, 6};

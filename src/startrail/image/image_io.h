@@ -24,7 +24,7 @@
 //         go into info.keywords, string values without their quotes.
 //   PNG   1/2/4/8/16-bit grey, grey+alpha, RGB, RGBA, palette; alpha dropped; low bit depths
 //         expanded to 8 bits.
-//   TIFF  8/16/32-bit unsigned integer or 32/64-bit float samples, grey (min-is-black or
+//   TIFF  8/16/32-bit unsigned or signed integer or 32/64-bit float samples, grey (min-is-black or
 //         min-is-white) or RGB, with or without extra (alpha) samples, contiguous or planar,
 //         strips or tiles, any compression libtiff decodes. First directory only.
 //   JPEG  8-bit grey or colour (YCbCr/RGB: libjpeg's luma channel = BT.601). Warnings from
@@ -35,8 +35,8 @@
 // type after BZERO/BSCALE (float data: FLT_MAX, i.e. nothing saturates).
 // Limits: width and height must be 1..65536 and width*height <= 2^28; checked before any
 // pixel memory is allocated.
-// Non-finite pixels (NaN/inf in float FITS or TIFF) are refused with an Error naming the
-// file, the number of such pixels and the first one's (x, y): downstream stages assume
+// Non-finite pixels (NaN/inf in float FITS or TIFF, and BLANK pixels of integer FITS) are
+// refused with an Error naming the file, the number of such pixels and the first one's (x, y): downstream stages assume
 // finite data. Replace blanks before handing such files to startrail.
 #include <cstddef>
 #include <filesystem>
