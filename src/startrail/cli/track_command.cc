@@ -23,6 +23,7 @@ struct TrackArgs {
   std::string trail;
   std::string images;
   bool overlay = false;
+  int width = 0, height = 0;
   bool quiet = false;
   TrackOptions options;
 };
@@ -46,6 +47,8 @@ void run_track(const TrackArgs& a) {
   RgbImage trail;
   if (!a.trail.empty()) {
     StarTrailOptions so;
+    so.width = a.width;
+    so.height = a.height;
     if (!frames.empty()) {
       const Image stack = max_stack(frames);
       so.draw_trajectories = a.overlay;
@@ -92,6 +95,14 @@ void add_track_command(CLI::App& app) {
                   "Folder of the frames (FITS/PNG/TIFF/JPEG/PNM) for the star-trail picture");
   cmd->add_flag("--overlay", args->overlay,
                 "With --images: draw the trajectories over the max-stack too");
+  cmd->add_option("--width", args->width,
+                  "Star-trail picture width, px (0: the frames' width, else from the points)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 65536));
+  cmd->add_option("--height", args->height,
+                  "Star-trail picture height, px (0: the frames' height, else from the points)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 65536));
   cmd->add_option("--min-length", o.min_length, "Shortest trajectory written, points")
       ->capture_default_str();
   cmd->add_option("--gate", o.gate_px,

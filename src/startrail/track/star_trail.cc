@@ -113,6 +113,7 @@ RgbImage render_star_trail(const std::vector<Trajectory>& trajectories,
       draw_line(img, t.points[k - 1].x, t.points[k - 1].y, t.points[k].x, t.points[k].y, c);
     if (options.draw_points)
       for (const auto& p : t.points) {
+        if (!(p.x > -2 && p.x < w + 1 && p.y > -2 && p.y < h + 1)) continue;  // off the picture
         const int px = static_cast<int>(std::lround(p.x)), py = static_cast<int>(std::lround(p.y));
         for (int dy = -1; dy <= 1; ++dy)
           for (int dx = -1; dx <= 1; ++dx) draw_pixel(img, px + dx, py + dy, c);

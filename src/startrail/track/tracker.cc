@@ -114,7 +114,8 @@ TrackResult track_star_points(const std::vector<StarPoint>& input, const TrackOp
     if (!frames.empty() && !(fr.t_min > frames.back().t_max)) {
       throw Error(fmt::format(
           "star points: time must increase with frame, but point #{} of frame {} has time_s {} "
-          "and point #{} of earlier frame {} has time_s {}",
+          "and point #{} of earlier frame {} has time_s {} (if frame times are unknown, write "
+          "time_s = frame / frame rate)",
           first_of_min + 1, f, fr.t_min, first_of_max + 1, frames.back().frame,
           frames.back().t_max));
     }
