@@ -27,7 +27,7 @@ struct SimulateArgs {
   unsigned threads = 0;
   double exposure_s = 0, frame_rate_hz = 0, snr_db = 0, mag_limit = 0, slew_rate_deg_s = 0;
   std::vector<double> slew_axis = {1, 0, 0};
-  double psf_sigma_px = 0, line_time_s = 0, centroid_sigma_px = 0;
+  double psf_sigma_px = 0, line_time_s = 0, centroid_sigma_px = 0, min_peak_snr = 0;
   std::string noise, start, catalog_dir;
   bool no_aberration = false;
   bool print_config = false;
@@ -90,6 +90,9 @@ void add_simulate_command(CLI::App& app) {
   auto* o_cs = cmd->add_option("--centroid-sigma", args->centroid_sigma_px,
                                "--points-only: fixed centroid noise per axis, px "
                                "(default: Cramer-Rao-like formula)");
+  auto* o_minsnr = cmd->add_option("--min-peak-snr", args->min_peak_snr,
+                                   "--points-only: keep a noisy point only if its peak / "
+                                   "background sigma >= this (default 5)");
   auto* o_start = cmd->add_option("--start", args->start,
                                   "Start time of frame 0, ISO 8601 UTC (orbit elements keep "
                                   "their epoch)");
@@ -126,6 +129,7 @@ void add_simulate_command(CLI::App& app) {
     if (o_psf->count()) c.imaging.psf_sigma_px = a.psf_sigma_px;
     if (o_line->count()) c.imaging.line_time_s = a.line_time_s;
     if (o_cs->count()) c.points.centroid_sigma_px = a.centroid_sigma_px;
+    if (o_minsnr->count()) c.points.min_peak_snr = a.min_peak_snr;
     if (o_start->count()) c.start_utc = a.start;
     if (o_cat->count()) c.catalog_dir = a.catalog_dir;
     if (a.no_aberration) c.imaging.aberration = false;
