@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <random>
 
@@ -104,6 +105,33 @@ TEST(HipMain, SkipsStarsWithoutAstrometryAndNamesBadLines) {
   } catch (const Error& e) {
     EXPECT_THAT(e.what(), HasSubstr("g.dat:2:"));
   }
+}
+
+TEST(HipMain, LoadsThroughStarCatalogWithMagnitudeFilter) {
+  const auto path = std::filesystem::temp_directory_path() / "startrail_catalog_test_hip_main.dat";
+  {
+    std::ofstream out(path);
+    out << kHip1 << "\n" << kVega << "\n";
+  }
+  CatalogOptions o;
+  o.source = CatalogSource::hip_main;
+  o.file = path;
+  o.max_vmag = 10;
+  StarCatalog c = StarCatalog::load(o);
+  ASSERT_EQ(c.size(), 2u);
+  EXPECT_EQ(c[0].hip, 91262);  // brightest first
+  EXPECT_EQ(c.summary().at_j1991, 2u);
+  o.max_vmag = 5;
+  EXPECT_EQ(StarCatalog::load(o).size(), 1u);
+  std::filesystem::remove(path);
+  try {
+    StarCatalog::load(o);
+    FAIL() << "expected Error";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr(path.string()));
+  }
+  o.file.clear();
+  EXPECT_THROW(StarCatalog::load(o), Error);
 }
 
 TEST(CsvCatalog, ReadsColumnsOptionalProperMotionAndEpochComment) {

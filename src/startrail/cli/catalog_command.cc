@@ -22,9 +22,9 @@ namespace {
 
 struct CatalogArgs {
   std::string catalog_dir;
-  CatalogSource source = CatalogSource::stellarium;
+  std::string source = "stellarium";
   std::string file;
-  StellariumEpochRule epoch_rule = StellariumEpochRule::microdegree_grid;
+  std::string epoch_rule = "grid";
   double merge_radius_arcsec = 5.0;
   double mag = 6.5;
   double epoch = 2000.0;
@@ -35,28 +35,20 @@ void add_source_options(CLI::App* cmd, CatalogArgs& a) {
                   "folder of Stellarium's star files (empty: $STARTRAIL_CATALOG_DIR, else " +
                       std::string(kDefaultStellariumDir) + ")")
       ->capture_default_str();
-  const std::map<std::string, CatalogSource> sources{{"stellarium", CatalogSource::stellarium},
-                                                     {"hip_main", CatalogSource::hip_main},
-                                                     {"csv", CatalogSource::csv}};
   cmd->add_option("--source", a.source,
                   "catalog format: stellarium (Debian stellarium-data), hip_main (Hipparcos "
                   "hip_main.dat, needs --file) or csv (columns hip,ra_deg,dec_deg,vmag"
                   "[,pmra_mas_yr,pmdec_mas_yr,bv,epoch], needs --file)")
-      ->transform(CLI::CheckedTransformer(sources, CLI::ignore_case))
-      ->default_str("stellarium");
+      ->check(CLI::IsMember({"stellarium", "hip_main", "csv"}))
+      ->capture_default_str();
   cmd->add_option("--file", a.file, "input file for --source hip_main or csv")
       ->capture_default_str();
-  const std::map<std::string, StellariumEpochRule> rules{
-      {"grid", StellariumEpochRule::microdegree_grid},
-      {"magnitude", StellariumEpochRule::magnitude},
-      {"j1991", StellariumEpochRule::all_j1991},
-      {"j2000", StellariumEpochRule::all_j2000}};
   cmd->add_option("--epoch-rule", a.epoch_rule,
                   "Stellarium only: how each position's epoch is decided: grid (positions on a "
                   "1e-6 deg grid are J2000, others J1991.25), magnitude (V < 2 J2000), j1991, "
                   "j2000")
-      ->transform(CLI::CheckedTransformer(rules, CLI::ignore_case))
-      ->default_str("grid");
+      ->check(CLI::IsMember({"grid", "magnitude", "j1991", "j2000"}))
+      ->capture_default_str();
   cmd->add_option("--merge-radius", a.merge_radius_arcsec,
                   "merge entries of the same HIP number closer than this, arcsec (0: off)")
       ->capture_default_str();
@@ -76,14 +68,22 @@ StarCatalog load(const CatalogArgs& a) {
   }
   if (!(a.merge_radius_arcsec >= 0)) throw Error("--merge-radius must be ≥ 0");
   CatalogOptions o;
-  o.source = a.source;
+  const std::map<std::string, CatalogSource> sources{{"stellarium", CatalogSource::stellarium},
+                                                     {"hip_main", CatalogSource::hip_main},
+                                                     {"csv", CatalogSource::csv}};
+  const std::map<std::string, StellariumEpochRule> rules{
+      {"grid", StellariumEpochRule::microdegree_grid},
+      {"magnitude", StellariumEpochRule::magnitude},
+      {"j1991", StellariumEpochRule::all_j1991},
+      {"j2000", StellariumEpochRule::all_j2000}};
+  o.source = sources.at(a.source);
   o.dir = a.catalog_dir;
   o.file = a.file;
   o.max_vmag = a.mag;
   o.epoch_jyear = a.epoch;
   o.merge_radius_arcsec = a.merge_radius_arcsec;
-  o.stellarium_epoch_rule = a.epoch_rule;
-  if (a.source != CatalogSource::stellarium && a.file.empty()) {
+  o.stellarium_epoch_rule = rules.at(a.epoch_rule);
+  if (o.source != CatalogSource::stellarium && a.file.empty()) {
     throw Error("--source hip_main/csv needs --file");
   }
   return StarCatalog::load(o);
