@@ -68,6 +68,8 @@ void run_track(const TrackArgs& a) {
   std::printf("points assigned:     %zu\n", s.points_assigned);
   std::printf("unassigned points:   %zu\n", s.points_unassigned);
   std::printf("coasted frames:      %zu\n", s.coasts);
+  std::printf("motion prior:        affine fit %zu frames, bootstrap vote %zu frames\n",
+              s.global_fits, s.global_votes);
   std::printf("time:                %.1f ms\n", s.elapsed_s * 1e3);
   std::printf("wrote %s%s%s\n", a.out.c_str(), a.trail.empty() ? "" : " and ", a.trail.c_str());
 }
