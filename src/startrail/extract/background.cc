@@ -29,7 +29,8 @@ RobustStats robust_stats(std::vector<float>& values, double clip_sigma, int iter
   RobustStats s;
   std::size_t n = values.size();
   if (n == 0) return s;
-  std::vector<float> dev(n);
+  thread_local std::vector<float> dev;  // scratch, reused across calls
+  dev.resize(n);
   double med = 0, sigma = 0, prev_med = 0;
   for (int it = 0; it <= iterations; ++it) {
     med = median_of(values.data(), n);

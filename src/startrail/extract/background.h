@@ -18,7 +18,8 @@ namespace startrail {
 
 struct BackgroundOptions {
   int tile_size = 64;         // tile edge, pixels (clamped to the image size)
-  int sample_step = 4;        // use every n-th pixel in x and y of a tile (1 = all)
+  int sample_step = 5;        // use every n-th pixel in x and y of a tile (1 = all): 169
+                              // samples per 64-px tile, median to ~0.1 σ, σ to ~6 %
   double clip_sigma = 3.0;    // clip samples farther than this many σ from the median
   int clip_iterations = 3;    // clipping passes
   bool median_filter = true;  // 3 × 3 median filter of the tile grid

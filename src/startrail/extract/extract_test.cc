@@ -269,8 +269,9 @@ TEST(Extractor, EmptySaturatedAndNaNImages) {
   synthetic::add_star(img, 70.8, 20.1, 1.2, 20000);
   auto rng = make_rng(4);
   synthetic::add_noise(img, rng, 200, 5);
-  for (int x = 0; x < 96; ++x) img.at(x, 62) = NAN;  // a dead row (a sampled one)
-  img.at(31, 40) = NAN;                              // and a dead pixel in a star
+  for (int y = 55; y < 60; ++y)  // dead rows (5, so the background samples some)
+    for (int x = 0; x < 96; ++x) img.at(x, y) = NAN;
+  img.at(31, 40) = NAN;  // and a dead pixel in a star
   ExtractOptions o;
   o.background.tile_size = 32;
   for (auto method : {CentroidMethod::kCog, CentroidMethod::kIwcog, CentroidMethod::kGauss}) {

@@ -15,7 +15,7 @@
 namespace startrail {
 
 struct ExtractOptions {
-  BackgroundOptions background;  // tiles 64 px, every 4th pixel sampled, 3σ clipping
+  BackgroundOptions background;  // tiles 64 px, every 5th pixel sampled, 3σ clipping
   DetectionOptions detection;    // k = 5σ, ≥ 3 pixels, hot-pixel and blend tests
   CentroidMethod method = CentroidMethod::kCog;
   CentroidOptions centroid;  // windows, PSF σ, iterations, gain

@@ -90,17 +90,22 @@ TEST(RealFrames, PointsAreStableStarsUnderThresholdChanges) {
     ASSERT_GE(r5.points.size(), 20u);
     ASSERT_LE(r5.points.size(), 1000u);
     // ≥ 95 % of the k = 5 points re-found within 0.5 px at k = 4.5 and 5.5 (at 5.5 a point
-    // just above 5σ may drop out: count only those whose peak exceeds 5.5σ + 1σ margin).
-    int refound45 = 0, refound55 = 0, eligible55 = 0;
+    // just above 5σ may drop out: count only those clearly above it, peak > 6.5σ and ≥ 6
+    // pixels at 5σ — an undersampled 3-pixel star loses its pixels between 5σ and 5.5σ).
+    int refound45 = 0, refound55 = 0, eligible55 = 0, refound55_all = 0;
     for (const auto& p : r5.points) {
       refound45 += find_near(r45.points, p, 0.5) >= 0;
-      if (p.peak > 6.5 * d.noise) {
+      refound55_all += find_near(r55.points, p, 0.5) >= 0;
+      if (p.peak > 6.5 * d.noise && p.pixels >= 6) {
         ++eligible55;
         refound55 += find_near(r55.points, p, 0.5) >= 0;
       }
     }
     EXPECT_GE(refound45, 0.95 * static_cast<double>(r5.points.size())) << path;
     EXPECT_GE(refound55, 0.95 * eligible55) << path;
+    std::printf(
+        "  re-found within 0.5 px: k=4.5 %d of %zu; k=5.5 %d of %d (peak > 6.5 sigma, >= 6 px)\n",
+        refound45, r5.points.size(), refound55, eligible55);
     // The brightest 20 are the same stars at all three thresholds: each is among the
     // brightest 25 at k = 4.5 and 5.5 (flux ranks near the cut may swap), within 0.25 px
     // (the CoG of a 6–10 pixel component moves by ~0.1 px when a pixel joins it).
