@@ -24,12 +24,13 @@ namespace {
 constexpr double kSigma = 1.2, kSky = 100, kRead = 5;
 
 struct Errors {
-  double sum2 = 0, sum_along = 0, sum2_along = 0, sum2_across = 0;
+  double sum2 = 0, sum_along = 0, sum2_along = 0, sum2_across = 0, sum_sigma2 = 0;
   int n = 0, missed = 0;
   double rms() const { return std::sqrt(sum2 / (2.0 * n)); }  // per axis
   double rms_along() const { return std::sqrt(sum2_along / n); }
   double rms_across() const { return std::sqrt(sum2_across / n); }
   double bias_along() const { return sum_along / n; }
+  double reported() const { return std::sqrt(sum_sigma2 / n); }  // RMS of sigma_xy
 };
 
 ExtractOptions options_for(CentroidMethod m) {
@@ -81,6 +82,7 @@ TEST(Accuracy, StaticStarsAgainstCramerRao) {
           continue;
         }
         err[m].sum2 += (p.x - cx) * (p.x - cx) + (p.y - cy) * (p.y - cy);
+        err[m].sum_sigma2 += p.sigma_xy * p.sigma_xy;
         ++err[m].n;
       }
       if (t % 10 == 0) {  // the bound varies little with the sub-pixel phase: sample it
@@ -103,8 +105,20 @@ TEST(Accuracy, StaticStarsAgainstCramerRao) {
     std::printf("%8.0f %8.1f | %9.5f %9.5f %9.5f %9.5f | %5.2f %5.2f %5.2f\n", flux, peak_snr, crb,
                 err[0].rms(), err[1].rms(), err[2].rms(), err[0].rms() / crb, err[1].rms() / crb,
                 err[2].rms() / crb);
+    std::printf("%8s %8s | reported sigma_xy / measured RMS: %5.2f %5.2f %5.2f\n", "", "",
+                err[0].reported() / err[0].rms(), err[1].reported() / err[1].rms(),
+                err[2].reported() / err[2].rms());
     for (int m = 0; m < 3; ++m) {
       EXPECT_EQ(err[m].missed, 0) << flux;
+      // The reported uncertainty (error propagation / fit covariance) is calibrated for the
+      // windowed methods; the CoG's propagation misses the threshold truncation error, so it
+      // is only a lower limit (measured 0.44–0.78 of the RMS).
+      if (m > 0) {
+        EXPECT_GT(err[m].reported(), 0.7 * err[m].rms()) << m << " " << flux;
+        EXPECT_LT(err[m].reported(), 1.4 * err[m].rms()) << m << " " << flux;
+      } else {
+        EXPECT_LT(err[m].reported(), 1.1 * err[m].rms()) << flux;
+      }
       // No estimator beats the bound (beyond the sampling error of the RMS: ~4 % at 300).
       EXPECT_GT(err[m].rms(), 0.85 * crb) << m << " " << flux;
     }

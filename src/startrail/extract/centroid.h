@@ -17,7 +17,10 @@
 //
 // Uncertainty (sigma_xy, pixels per axis): for CoG and IWCoG linear error propagation of the
 // pixel noise (background σ, plus photon noise when gain > 0) through the estimator; for the
-// fits the covariance (JᵀWJ)⁻¹ scaled by max(1, χ²/dof).
+// fits the covariance (JᵀWJ)⁻¹ scaled by max(1, χ²/dof). Measured against truth
+// (accuracy_test.cc) IWCoG and Gaussian-fit values are calibrated (reported/actual ≈ 1.0);
+// the CoG value misses the error from the threshold truncation of the pixel set and is a
+// lower limit (0.4–0.8 of the actual error, lowest for faint stars).
 #include <cstdint>
 #include <memory>
 #include <optional>
