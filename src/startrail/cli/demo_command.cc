@@ -5,10 +5,8 @@
 
 #include <chrono>
 #include <cstdio>
-#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
-#include <tuple>
 
 #include "startrail/cli/commands.h"
 #include "startrail/core/atomic_output.h"
@@ -16,7 +14,7 @@
 #include "startrail/core/parallel.h"
 #include "startrail/core/star_point.h"
 #include "startrail/evaluate/point_matching.h"
-#include "startrail/evaluate/tracking_metrics.h"
+#include "startrail/evaluate/track_labels.h"
 #include "startrail/evaluate/truth.h"
 #include "startrail/extract/extractor.h"
 #include "startrail/image/image_io.h"
@@ -25,6 +23,7 @@
 #include "startrail/simulate/frame_renderer.h"
 #include "startrail/simulate/scenario.h"
 #include "startrail/track/star_trail.h"
+#include "startrail/track/track_metrics.h"
 #include "startrail/track/tracker.h"
 
 namespace startrail::cli {
@@ -103,30 +102,10 @@ void run_demo(const DemoArgs& a) {
   mopt.image_height = config.camera.height;
   PointMatchReport match = match_points_to_truth(points, truth, mopt);
 
-  std::vector<StarPoint> track_points;
-  std::vector<long long> traj_of_point;
-  for (const auto& t : tracks.trajectories)
-    for (const auto& p : t.points) {
-      track_points.push_back(p);
-      traj_of_point.push_back(t.id);
-    }
-  // Every extracted point takes part: points left out of trajectories count against
-  // completeness.
-  std::vector<long long> star_of_point(points.size(), 0), traj_all(points.size(), -1);
-  for (std::size_t i = 0; i < points.size(); ++i)
-    if (match.truth_index[i] >= 0)
-      star_of_point[i] = truth[static_cast<std::size_t>(match.truth_index[i])].hip;
-  {
-    // Points in trajectories are copies of extracted points: find each by (frame, x, y).
-    std::map<std::tuple<int, double, double>, std::size_t> index;
-    for (std::size_t i = 0; i < points.size(); ++i)
-      index[{points[i].frame, points[i].x, points[i].y}] = i;
-    for (std::size_t k = 0; k < track_points.size(); ++k) {
-      auto it = index.find({track_points[k].frame, track_points[k].x, track_points[k].y});
-      if (it != index.end()) traj_all[it->second] = traj_of_point[k];
-    }
-  }
-  TrackingMetrics tm = evaluate_tracking(traj_all, star_of_point, 5);
+  // Tracking is scored against the extracted points (extraction misses are the extract
+  // row's business): every matched point should end up in its star's trajectory.
+  TrackScore tm = score_tracks(label_trajectories(tracks.trajectories, truth, mopt),
+                               label_points(points, truth, match), 5);
 
   std::string report = fmt::format(
       "# startrail demo: preset '{}', {} frames, seed {}\n\n"
@@ -136,13 +115,13 @@ void run_demo(const DemoArgs& a) {
       "| extract ({}) | {} points, completeness {:.4f}, false {:.2f}/frame, centroid RMS "
       "{:.4f} px vs exposure-averaged truth ({:.4f} px vs mid-exposure), {:.2f} s |\n"
       "| track | {} trajectories, mean length {:.1f}, purity {:.4f}, completeness {:.4f}, "
-      "{:.2f} trajectories/star, {:.3f} s |\n\n"
-      "## Centroids against truth\n\n```\n{}```\n\n## Trajectories against truth\n\n```\n{}```\n",
+      "{} of {} stars fragmented, {:.3f} s |\n\n"
+      "## Centroids against truth\n\n```\n{}```\n",
       a.preset, a.frames, a.seed, sim.frames, sim.stars_mean, sim.stars_min, sim.stars_max,
       sim.rate_deg_s_mean, sim.smear_px_mean, t_sim, a.method, points.size(), match.completeness(),
       match.false_per_frame(), match.rms_avg_px, match.rms_mid_px, t_extract,
       tracks.trajectories.size(), tracks.stats.mean_length, tm.purity, tm.completeness,
-      tm.trajectories_per_star, t_track, match.to_text(), tm.to_text());
+      tm.fragmented_stars, tm.eligible_stars, t_track, match.to_text());
   nlohmann::json metrics = {
       {"format", "startrail.demo-metrics"},
       {"version", 1},
@@ -162,7 +141,8 @@ void run_demo(const DemoArgs& a) {
       {"trajectories", tracks.trajectories.size()},
       {"tracking_purity", tm.purity},
       {"tracking_completeness", tm.completeness},
-      {"trajectories_per_star", tm.trajectories_per_star},
+      {"tracked_stars", tm.eligible_stars},
+      {"fragmented_stars", tm.fragmented_stars},
       {"seconds", {{"simulate", t_sim}, {"extract", t_extract}, {"track", t_track}}}};
   {
     AtomicFile f(out.file("report.md"));

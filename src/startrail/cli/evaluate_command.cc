@@ -6,11 +6,12 @@
 #include <memory>
 
 #include "startrail/cli/commands.h"
-#include "startrail/core/csv.h"
 #include "startrail/core/error.h"
 #include "startrail/core/star_point.h"
 #include "startrail/evaluate/point_matching.h"
-#include "startrail/evaluate/tracking_metrics.h"
+#include "startrail/evaluate/track_labels.h"
+#include "startrail/track/track_metrics.h"
+#include "startrail/track/trajectory.h"
 
 namespace startrail::cli {
 namespace {
@@ -20,7 +21,8 @@ struct EvaluateArgs {
   std::string truth;
   double radius = 3.0;
   int width = 0, height = 0;
-  std::size_t min_points = 2;
+  std::string points;
+  int min_length = 5;
 };
 
 void add_common(CLI::App* cmd, EvaluateArgs& a) {
@@ -71,33 +73,36 @@ void add_evaluate_command(CLI::App& app) {
       ->check(CLI::ExistingFile);
   add_common(tracks, *ta);
   tracks
-      ->add_option("--min-points", ta->min_points,
-                   "stars detected in fewer points are left out of completeness")
+      ->add_option("--points", ta->points,
+                   "points.csv the trajectories were made from: completeness against the "
+                   "extracted points (default: against every true star image)")
+      ->check(CLI::ExistingFile);
+  tracks
+      ->add_option("--min-length", ta->min_length,
+                   "stars with fewer points are left out of completeness")
       ->capture_default_str();
   tracks->callback([ta] {
-    CsvTable t = CsvTable::read(ta->input);
-    const std::size_t c_traj = t.column("trajectory"), c_frame = t.column("frame"),
-                      c_x = t.column("x"), c_y = t.column("y");
-    std::vector<StarPoint> pts(t.rows());
-    std::vector<long long> traj(t.rows());
-    for (std::size_t r = 0; r < t.rows(); ++r) {
-      traj[r] = t.integer(r, c_traj);
-      pts[r].frame = static_cast<int>(t.integer(r, c_frame));
-      pts[r].x = t.number(r, c_x);
-      pts[r].y = t.number(r, c_y);
-    }
+    auto trajectories = read_trajectories(ta->input);
     auto truth = read_truth_stars(ta->truth);
-    PointMatchReport match = match_points_to_truth(pts, truth, match_options(*ta));
-    std::vector<long long> star(pts.size(), 0);
-    for (std::size_t i = 0; i < pts.size(); ++i)
-      if (match.truth_index[i] >= 0)
-        star[i] = truth[static_cast<std::size_t>(match.truth_index[i])].hip;
-    TrackingMetrics m = evaluate_tracking(traj, star, ta->min_points);
-    std::fputs(
-        fmt::format("points in trajectories {}, matched to truth {}\n", pts.size(), match.matched)
-            .c_str(),
-        stdout);
-    std::fputs(m.to_text().c_str(), stdout);
+    PointMatchOptions o = match_options(*ta);
+    std::vector<StarPoint> reference;
+    if (ta->points.empty()) {
+      reference = truth_as_points(truth);
+    } else {
+      auto pts = read_star_points(ta->points);
+      reference = label_points(pts, truth, match_points_to_truth(pts, truth, o));
+    }
+    TrackScore s =
+        score_tracks(label_trajectories(trajectories, truth, o), reference, ta->min_length);
+    std::fputs(fmt::format("trajectories {}, points in them {}\n"
+                           "purity {:.5f} ({} points false or of another star)\n"
+                           "completeness {:.5f} ({} of {} points of {} stars with >= {} points; "
+                           "{} stars fragmented, {} missed)\n",
+                           trajectories.size(), s.points_in_trajectories, s.purity, s.wrong_points,
+                           s.completeness, s.correct_points, s.eligible_points, s.eligible_stars,
+                           ta->min_length, s.fragmented_stars, s.missed_stars)
+                   .c_str(),
+               stdout);
   });
 }
 

@@ -1,10 +1,10 @@
 #include "startrail/evaluate/point_matching.h"
+#include "startrail/evaluate/track_labels.h"
+#include "startrail/track/track_metrics.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
-
-#include "startrail/evaluate/tracking_metrics.h"
 
 namespace startrail {
 namespace {
@@ -74,22 +74,29 @@ TEST(PointMatching, BorderStarsLeftOutOfCompleteness) {
   EXPECT_DOUBLE_EQ(r.completeness(), 1.0);
 }
 
-TEST(TrackingMetrics, PurityCompletenessFragmentation) {
-  // Star 1: 6 points, split into trajectories 0 (4) and 1 (2). Star 2: 4 points in
-  // trajectory 2, one of star 1's points wrongly in trajectory 2 too. One false point (star
-  // 0) in trajectory 2, one point unassigned.
-  std::vector<long long> traj = {0, 0, 0, 0, 1, 1, 2, 2, 2, 2, 2, 2, -1};
-  std::vector<long long> star = {1, 1, 1, 1, 1, 2, 2, 2, 2, 2, 1, 0, 2};
-  // Counts: traj0 = {1:4}, traj1 = {1:1, 2:1} (tie → first, star 1), traj2 = {2:4, 1:1, 0:1}.
-  TrackingMetrics m = evaluate_tracking(traj, star);
-  EXPECT_EQ(m.trajectories, 3u);
-  EXPECT_EQ(m.points_in_tracks, 11u);
-  EXPECT_EQ(m.wrong_star_points, 2u);  // star 2's point in traj 1, star 1's point in traj 2
-  EXPECT_EQ(m.false_points_in_tracks, 1u);
-  EXPECT_NEAR(m.purity, 9.0 / 11.0, 1e-12);
-  // Star 1 has 6 points, best trajectory holds 4; star 2 has 6 points (one unassigned), best 4.
-  EXPECT_NEAR(m.completeness, 8.0 / 12.0, 1e-12);
-  EXPECT_NEAR(m.trajectories_per_star, 1.5, 1e-12);
+TEST(TrackLabels, ScoresTrajectoriesAgainstTruth) {
+  // Two stars over 6 frames; the tracker's (here hand-made) trajectory 1 holds star 1 but
+  // takes star 2's point in frame 5; trajectory 2 holds the rest of star 2.
+  std::vector<TruthStar> truth;
+  for (int f = 0; f < 6; ++f) {
+    truth.push_back(star(f, 1, 4, 100 + 2.0 * f, 100));
+    truth.push_back(star(f, 2, 4, 300 + 2.0 * f, 300));
+  }
+  Trajectory t1, t2;
+  t1.id = 1;
+  t2.id = 2;
+  for (int f = 0; f < 5; ++f) t1.points.push_back(point(f, 100 + 2.0 * f + 0.1, 100));
+  t1.points.push_back(point(5, 300 + 10.0, 300.2));  // star 2's image
+  for (int f = 0; f < 5; ++f) t2.points.push_back(point(f, 300 + 2.0 * f, 299.9));
+  auto labelled = label_trajectories({t1, t2}, truth);
+  EXPECT_EQ(labelled[0].points[0].hip, 1);
+  EXPECT_EQ(labelled[0].points[5].hip, 2);
+  TrackScore s = score_tracks(labelled, truth_as_points(truth), 2);
+  EXPECT_EQ(s.points_in_trajectories, 11u);
+  EXPECT_EQ(s.wrong_points, 1u);
+  EXPECT_NEAR(s.purity, 10.0 / 11.0, 1e-12);
+  // Star 1: 5 of 6 true images in its trajectory (frame 5 missed); star 2: 5 of 6.
+  EXPECT_NEAR(s.completeness, 10.0 / 12.0, 1e-12);
 }
 
 }  // namespace
