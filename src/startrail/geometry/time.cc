@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -71,10 +72,28 @@ UtcTime parse_iso8601(const std::string& text) {
 }
 
 std::string format_iso8601(const UtcTime& t, int decimals) {
-  double sec = t.second;
-  int width = decimals > 0 ? 3 + decimals : 2;
-  return fmt::format("{:04d}-{:02d}-{:02d}T{:02d}:{:02d}:{:0{}.{}f}Z", t.year, t.month, t.day,
-                     t.hour, t.minute, sec, width, decimals);
+  // Round the time of day as a whole, so 59.9996 s prints as the next minute (carrying into
+  // the hour and the date), never as "60.000".
+  decimals = std::clamp(decimals, 0, 9);
+  const long long units = static_cast<long long>(std::llround(std::pow(10.0, decimals)));
+  const long long day_units = 86400LL * units;
+  long long tod = std::llround(((t.hour * 60.0 + t.minute) * 60.0 + t.second) * double(units));
+  UtcTime d = t;
+  if (tod >= day_units) {
+    // Midnight of the next day is exact in Julian dates (x.5).
+    UtcTime next =
+        utc_from_julian_date(julian_date_from_utc({t.year, t.month, t.day, 0, 0, 0}) + 1.0);
+    d.year = next.year;
+    d.month = next.month;
+    d.day = next.day;
+    tod -= day_units;
+  }
+  const long long hour = tod / (3600 * units), minute = tod / (60 * units) % 60;
+  const long long sec_units = tod % (60 * units);
+  std::string sec = fmt::format("{:02d}", sec_units / units);
+  if (decimals > 0) sec += fmt::format(".{:0{}d}", sec_units % units, decimals);
+  return fmt::format("{:04d}-{:02d}-{:02d}T{:02d}:{:02d}:{}Z", d.year, d.month, d.day, hour, minute,
+                     sec);
 }
 
 double julian_epoch(double jd) { return 2000.0 + (jd - kJ2000JulianDate) / kDaysPerJulianYear; }

@@ -37,6 +37,10 @@ TEST(Time, Iso8601) {
   EXPECT_DOUBLE_EQ(t.second, 5.5);
   EXPECT_EQ(format_iso8601(t), "2016-07-12T03:04:05.500Z");
   EXPECT_EQ(parse_iso8601("2016-07-12").hour, 0);
+  // Rounding carries into the minute, hour and date instead of printing 60 s.
+  EXPECT_EQ(format_iso8601({2016, 7, 2, 9, 59, 59.9996}), "2016-07-02T10:00:00.000Z");
+  EXPECT_EQ(format_iso8601({2016, 12, 31, 23, 59, 59.9999}), "2017-01-01T00:00:00.000Z");
+  EXPECT_EQ(format_iso8601({2016, 7, 2, 9, 5, 7.25}, 0), "2016-07-02T09:05:07Z");
   EXPECT_THROW(parse_iso8601("yesterday"), Error);
   EXPECT_THROW(parse_iso8601("2016-13-01T00:00:00"), Error);
   EXPECT_THROW(parse_iso8601("2016-07-01T00:00:00+08:00"), Error);
