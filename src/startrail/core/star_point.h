@@ -6,7 +6,10 @@
 // pixel at (0, 0). Times in seconds from the data set's start (time_s), UTC.
 #include <cstdint>
 #include <filesystem>
+#include <string>
 #include <vector>
+
+#include "startrail/core/csv.h"
 
 namespace startrail {
 
@@ -41,5 +44,22 @@ struct StarPoint {
 // file and line on malformed or non-finite values. Writing is atomic.
 std::vector<StarPoint> read_star_points(const std::filesystem::path& path);
 void write_star_points(const std::filesystem::path& path, const std::vector<StarPoint>& points);
+
+// For files that embed star points among other columns (e.g. trajectories):
+inline constexpr const char* kStarPointCsvColumns =
+    "frame,time_s,x,y,flux,peak,pixels,sigma_xy,flags,streak_length,streak_angle_deg,hip";
+// Where a table's star point columns are; frame,time_s,x,y required (Error if missing).
+class StarPointColumns {
+ public:
+  explicit StarPointColumns(const CsvTable& table);
+  // The star point of a row; Error naming file:line for bad or non-finite values.
+  StarPoint read(const CsvTable& table, std::size_t row) const;
+
+ private:
+  std::size_t frame_, time_, x_, y_;
+  long long flux_, peak_, pixels_, sigma_, flags_, length_, angle_, hip_;  // -1: absent
+};
+// Appends the fields of kStarPointCsvColumns for p (no newline).
+void append_star_point_fields(std::string& out, const StarPoint& p);
 
 }  // namespace startrail
