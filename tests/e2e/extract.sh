@@ -76,6 +76,50 @@ awk -F, 'NR > 1 && !(($1 == 0 && $2 == 5.5) || ($1 == 1 && $2 == 6.5)) { bad = 1
 "$BIN" extract frames/b.pgm --out idx.csv --quiet 2> idx.err || fail "index times"
 grep -q "frame index" idx.err || fail "no warning about frame-index times"
 
+# 3b. Time order (one rule, image/frame_times.h): --times CSV, then --frame-rate, then the
+# file's TIME_S card, then the frame index. FITS copies of the frames with TIME_S = 100, 101.
+mkdir -p fits
+python3 - frames/a.pgm fits/a.fits 100 frames/b.pgm fits/b.fits 101 <<'PY' || fail "making FITS frames"
+import struct, sys
+a = sys.argv[1:]
+for src, dst, t in zip(a[0::3], a[1::3], a[2::3]):
+    tok = open(src).read().split()
+    w, h = int(tok[1]), int(tok[2])
+    rows = [[int(v) for v in tok[4 + y * w:4 + (y + 1) * w]] for y in range(h)]
+    pix = [v for row in reversed(rows) for v in row]  # FITS row 1 = the bottom row
+    cards = [("SIMPLE", "T"), ("BITPIX", "16"), ("NAXIS", "2"), ("NAXIS1", str(w)),
+             ("NAXIS2", str(h)), ("BZERO", "32768"), ("BSCALE", "1"), ("TIME_S", t + ".0")]
+    hdr = "".join(f"{k:<8}= {v:>20}".ljust(80) for k, v in cards) + "END".ljust(80)
+    hdr = hdr.ljust((len(hdr) + 2879) // 2880 * 2880)
+    data = struct.pack(">%dh" % len(pix), *[v - 32768 for v in pix])
+    data += b"\0" * ((-len(data)) % 2880)
+    open(dst, "wb").write(hdr.encode() + data)
+PY
+"$BIN" extract fits --out hdr.csv --quiet 2> hdr.err || { cat hdr.err; fail "FITS frames"; }
+check_positions hdr.csv 0 0 || fail "positions from FITS"
+awk -F, 'NR > 1 && !(($1 == 0 && $2 == 100) || ($1 == 1 && $2 == 101)) { bad = 1 } END { exit bad }' hdr.csv \
+  || { cat hdr.csv; fail "TIME_S header times not used"; }
+! grep -q "frame index" hdr.err || fail "index warning despite TIME_S cards"
+printf 'file,time_s\na.fits,5.5\nb.fits,6.5\n' > fits_times.csv
+"$BIN" extract fits --out csvwins.csv --times fits_times.csv --frame-rate 10 --quiet \
+  || fail "--times with FITS"
+awk -F, 'NR > 1 && !(($1 == 0 && $2 == 5.5) || ($1 == 1 && $2 == 6.5)) { bad = 1 } END { exit bad }' csvwins.csv \
+  || { cat csvwins.csv; fail "the --times CSV must win over TIME_S and --frame-rate"; }
+"$BIN" extract fits --out ratewins.csv --frame-rate 4 --quiet || fail "--frame-rate with FITS"
+awk -F, 'NR > 1 && !(($1 == 0 && $2 == 0) || ($1 == 1 && $2 == 0.25)) { bad = 1 } END { exit bad }' ratewins.csv \
+  || { cat ratewins.csv; fail "--frame-rate must win over TIME_S"; }
+printf 'file,time_s\na.fits,5.5\n' > partial.csv
+if "$BIN" extract fits --out partial.out.csv --times partial.csv 2> partial.err; then
+  fail "a frame missing from --times accepted"
+fi
+grep -q "b.fits" partial.err || { cat partial.err; fail "message does not name the unlisted frame"; }
+
+# 3c. Detection filter: both work, an unknown one is refused.
+"$BIN" extract frames/a.pgm --out none.csv --filter none --quiet || fail "--filter none"
+check_positions none.csv 0 0 || fail "positions (--filter none)"
+if "$BIN" extract frames/a.pgm --out f.csv --filter fancy 2> f.err; then fail "unknown filter accepted"; fi
+grep -q "none|psf" f.err || fail "unknown filter message does not list the choices"
+
 # 4. Nonexistent input: non-zero exit, no output.
 if "$BIN" extract does_not_exist.pgm --out nope.csv 2> nope.err; then fail "nonexistent input accepted"; fi
 [ ! -e nope.csv ] || fail "output written for a nonexistent input"

@@ -1,8 +1,9 @@
 // `startrail extract`: star points (centroids) from frames.
 //   startrail extract DIR_OR_FILES... --out points.csv [--method cog|iwcog|gauss|streak] ...
-// Frame times: the file's TIME_S header card, else the --times CSV (file,time_s), else
-// --frame-rate, else the frame index (with a warning). Frames are numbered 0.. in input
-// order (a directory's image files sorted by name).
+// Frame times (resolve_frame_time, image/frame_times.h): explicit user input wins — the
+// --times CSV (file,time_s; a frame it does not list is an error), then --frame-rate — then
+// the file's TIME_S header card, else the frame index (with a warning). Frames are numbered
+// 0.. in input order (a directory's image files sorted by name).
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -35,6 +36,8 @@ struct ExtractArgs {
   std::vector<std::string> inputs;
   std::string out;
   std::string method = "cog";
+  std::string filter = std::string(detection_filter_name(DetectionOptions{}.filter));
+  double filter_sigma = DetectionOptions{}.filter_sigma;
   double sigma_k = 5.0;
   int min_pixels = 3;
   unsigned threads = 0;
@@ -86,14 +89,12 @@ std::vector<fs::path> expand_inputs(const std::vector<std::string>& inputs) {
   return files;
 }
 
-enum class TimeSource { kHeader, kCsv, kRate, kIndex };
-
 struct FrameOutcome {
   bool ok = false;
   std::string error;
   int width = 0, height = 0;
   double time_s = 0;
-  TimeSource time_source = TimeSource::kIndex;
+  bool index_time = false;  // no source had a time: time_s is the frame index
   ExtractResult result;
 };
 
@@ -119,15 +120,22 @@ void run_extract(const ExtractArgs& a) {
   if (!method)
     throw Error(fmt::format("--method: unknown centroid method '{}' (expected {})", a.method,
                             centroid_method_names()));
+  const auto filter = parse_detection_filter(a.filter);
+  if (!filter)
+    throw Error(fmt::format("--filter: unknown detection filter '{}' (expected {})", a.filter,
+                            detection_filter_names()));
   if (a.out.empty()) throw Error("--out is required");
   if (a.frame_rate_hz < 0 || !std::isfinite(a.frame_rate_hz))
     throw Error(fmt::format("--frame-rate must be > 0, got {}", a.frame_rate_hz));
   const std::vector<fs::path> files = expand_inputs(a.inputs);
-  std::optional<std::map<std::string, double>> csv_times;
-  if (!a.times_csv.empty()) csv_times = read_frame_times(a.times_csv);
+  FrameTimeSources time_sources;
+  if (!a.times_csv.empty()) time_sources.csv_times = read_frame_times(a.times_csv);
+  if (a.frame_rate_hz > 0) time_sources.rate_hz = a.frame_rate_hz;
 
   ExtractOptions opt;
   opt.method = *method;
+  opt.detection.filter = *filter;
+  opt.detection.filter_sigma = a.filter_sigma;
   opt.detection.sigma_k = a.sigma_k;
   opt.detection.min_pixels = a.min_pixels;
   opt.background.tile_size = a.tile;
@@ -147,19 +155,11 @@ void run_extract(const ExtractArgs& a) {
           const Image image = read_image(files[i]);
           f.width = image.width;
           f.height = image.height;
-          if (image.info.time_s) {
-            f.time_s = *image.info.time_s;
-            f.time_source = TimeSource::kHeader;
-          } else if (auto t = csv_times ? lookup_frame_time(*csv_times, files[i])
-                                        : std::optional<double>()) {
-            f.time_s = *t;
-            f.time_source = TimeSource::kCsv;
-          } else if (a.frame_rate_hz > 0) {
-            f.time_s = frame_time_from_rate(i, a.frame_rate_hz);
-            f.time_source = TimeSource::kRate;
+          if (time_sources.csv_times || time_sources.rate_hz || image.info.time_s) {
+            f.time_s = resolve_frame_time(time_sources, files[i], i, image.info);
           } else {
             f.time_s = static_cast<double>(i);
-            f.time_source = TimeSource::kIndex;
+            f.index_time = true;
           }
           f.result = extract_star_points(image, opt);
           for (auto& p : f.result.points) {
@@ -216,7 +216,7 @@ void run_extract(const ExtractArgs& a) {
     if (!f.ok) continue;
     ++used;
     total_ms += f.result.diagnostics.elapsed_ms;
-    if (f.time_source == TimeSource::kIndex) index_times = true;
+    if (f.index_time) index_times = true;
     const ExtractDiagnostics& d = f.result.diagnostics;
     if (d.empty_image)
       std::fprintf(stderr, "startrail extract: warning: frame %zu (%s) is empty\n", i,
@@ -232,18 +232,20 @@ void run_extract(const ExtractArgs& a) {
     points.insert(points.end(), f.result.points.begin(), f.result.points.end());
   }
   if (index_times)
-    std::fprintf(stderr,
-                 "startrail extract: warning: some frames have no time (no TIME_S card, not in "
-                 "--times, no --frame-rate): their time_s is the frame index\n");
+    std::fprintf(
+        stderr,
+        "startrail extract: warning: some frames have no time (no --times, no --frame-rate, "
+        "no TIME_S card): their time_s is the frame index\n");
   write_star_points(a.out, points);
   if (overlay) overlay->commit();
   if (!a.quiet)
     std::printf(
-        "extract: %d frame(s)%s, %zu star point(s), method %s, k = %g, %.2f ms/frame "
+        "extract: %d frame(s)%s, %zu star point(s), method %s, filter %s, k = %g, %.2f ms/frame "
         "(extraction only) -> %s\n",
         used, skipped ? fmt::format(" ({} skipped)", skipped).c_str() : "", points.size(),
-        std::string(centroid_method_name(*method)).c_str(), a.sigma_k, used ? total_ms / used : 0.0,
-        a.out.c_str());
+        std::string(centroid_method_name(*method)).c_str(),
+        std::string(detection_filter_name(*filter)).c_str(), a.sigma_k,
+        used ? total_ms / used : 0.0, a.out.c_str());
 }
 
 }  // namespace
@@ -253,7 +255,8 @@ void add_extract_command(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "extract",
       "Extract star points (centroids) from frames: background and noise from sigma-clipped "
-      "tiles, threshold at k sigma, 8-connected components, hot-pixel rejection, then the "
+      "tiles, matched filter (or none) and threshold at k sigma, 8-connected components, hot-pixel "
+      "rejection, then the "
       "chosen centroid method. Writes a CSV: frame,time_s,x,y,flux,peak,pixels,sigma_xy,flags,"
       "streak_length,streak_angle_deg,hip (pixels: x right, y down, (0,0) = centre of the "
       "top-left pixel; flags: 1 saturated, 2 edge, 4 blended, 8 streak fit, 16 fit failed).");
@@ -266,7 +269,18 @@ void add_extract_command(CLI::App& app) {
                   "Centroid method: cog (centre of gravity), iwcog (iteratively weighted CoG), "
                   "gauss (2-D Gaussian fit), streak (smeared-star streak fit)")
       ->capture_default_str();
-  cmd->add_option("--sigma", args->sigma_k, "Detection threshold k: background + k * noise sigma")
+  cmd->add_option("--filter", args->filter,
+                  "Detection filter: psf (matched filter: threshold the image convolved with a "
+                  "Gaussian PSF of --filter-sigma at k times its noise; finds stars of peak SNR "
+                  "4-5 that none misses) or none (threshold the raw image)")
+      ->capture_default_str();
+  cmd->add_option("--filter-sigma", args->filter_sigma,
+                  "PSF sigma of the matched filter's kernel, pixels (--filter psf)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.1, 50.0));
+  cmd->add_option("--sigma", args->sigma_k,
+                  "Detection threshold k: k * noise sigma of the thresholded image (raw "
+                  "background sigma for --filter none, the filtered image's sigma for psf)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   cmd->add_option("--min-pixels", args->min_pixels,
@@ -276,11 +290,12 @@ void add_extract_command(CLI::App& app) {
   cmd->add_option("--threads", args->threads, "Frames processed in parallel (0 = all cores)")
       ->capture_default_str();
   cmd->add_option("--frame-rate", args->frame_rate_hz,
-                  "Frame rate, Hz, for frames without a TIME_S card or --times entry "
-                  "(frame i at i / rate s); 0 = none")
+                  "Frame rate, Hz: frame i at i / rate s, overriding TIME_S header cards "
+                  "(--times wins over it); 0 = none")
       ->capture_default_str();
   cmd->add_option("--times", args->times_csv,
-                  "Frame time CSV with columns file,time_s (s), for frames without TIME_S")
+                  "Frame time CSV with columns file,time_s (s); overrides --frame-rate and "
+                  "TIME_S header cards; every input must be listed")
       ->capture_default_str();
   cmd->add_option("--overlay", args->overlay_dir,
                   "Folder for one PNG per frame with the points circled (green; yellow "

@@ -12,6 +12,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <string>
 
 #include "startrail/core/random.h"
 #include "startrail/extract/cramer_rao.h"
@@ -207,68 +208,148 @@ TEST(Accuracy, SmearedStarsAgainstCramerRao) {
   }
 }
 
+// Completeness vs peak SNR for the raw-image threshold (kNone) and the matched filter (kPsf,
+// kernel σ 1 px on σ = 1.2 px stars), k = 5 each. Measured (8 frames × 49 stars):
+//   peak SNR      3      4      5      7     10
+//   none      0.000  0.003  0.036  0.681  1.000
+//   psf       0.668  0.987  1.000  1.000  1.000
 TEST(Accuracy, CompletenessAndFalseDetectionsVsSnr) {
   const int n = 256, per_side = 7, frames = 4;
   const double sb = std::sqrt(kSky + kRead * kRead);
-  std::printf("detection (k=5σ, min 3 px): peak SNR = F/(2πσ²)/σ_sky\n%8s %12s %10s\n", "peakSNR",
-              "completeness", "false/frm");
-  for (double snr : {3.0, 5.0, 7.0, 10.0, 15.0, 25.0}) {
-    const double flux = snr * sb * 2 * M_PI * kSigma * kSigma;
-    auto rng = make_rng(11, static_cast<std::uint64_t>(snr * 10));
-    std::uniform_real_distribution<double> phase(-0.5, 0.5);
-    int found = 0, total = 0, spurious = 0;
-    for (int f = 0; f < frames; ++f) {
-      Image img(n, n);
-      std::vector<Eigen::Vector2d> truth;
-      for (int i = 0; i < per_side; ++i)
-        for (int j = 0; j < per_side; ++j) {
-          Eigen::Vector2d c(20 + 36 * i + phase(rng), 20 + 36 * j + phase(rng));
-          synthetic::add_star(img, c.x(), c.y(), kSigma, flux);
-          truth.push_back(c);
-        }
-      synthetic::add_noise(img, rng, kSky, kRead);
-      ExtractResult r = extract_star_points(img);
-      std::vector<char> used(r.points.size(), 0);
-      for (const auto& c : truth) {
-        ++total;
-        for (std::size_t k = 0; k < r.points.size(); ++k)
-          if (!used[k] && std::hypot(r.points[k].x - c.x(), r.points[k].y - c.y()) < 1.5) {
-            used[k] = 1;
-            ++found;
-            break;
+  const double snrs[] = {3.0, 4.0, 5.0, 7.0, 10.0};
+  double comp[2][5] = {};
+  for (int fi = 0; fi < 2; ++fi) {
+    const DetectionFilter filter = fi == 0 ? DetectionFilter::kNone : DetectionFilter::kPsf;
+    std::printf("detection (filter %s, k=5, min 3 px): peak SNR = F/(2πσ²)/σ_sky\n%8s %12s %10s\n",
+                std::string(detection_filter_name(filter)).c_str(), "peakSNR", "completeness",
+                "false/frm");
+    for (int si = 0; si < 5; ++si) {
+      const double snr = snrs[si];
+      const double flux = snr * sb * 2 * M_PI * kSigma * kSigma;
+      auto rng = make_rng(11, static_cast<std::uint64_t>(snr * 10));
+      std::uniform_real_distribution<double> phase(-0.5, 0.5);
+      int found = 0, total = 0, spurious = 0;
+      for (int f = 0; f < frames; ++f) {
+        Image img(n, n);
+        std::vector<Eigen::Vector2d> truth;
+        for (int i = 0; i < per_side; ++i)
+          for (int j = 0; j < per_side; ++j) {
+            Eigen::Vector2d c(20 + 36 * i + phase(rng), 20 + 36 * j + phase(rng));
+            synthetic::add_star(img, c.x(), c.y(), kSigma, flux);
+            truth.push_back(c);
           }
+        synthetic::add_noise(img, rng, kSky, kRead);
+        ExtractOptions o;
+        o.detection.filter = filter;
+        ExtractResult r = extract_star_points(img, o);
+        std::vector<char> used(r.points.size(), 0);
+        for (const auto& c : truth) {
+          ++total;
+          for (std::size_t k = 0; k < r.points.size(); ++k)
+            if (!used[k] && std::hypot(r.points[k].x - c.x(), r.points[k].y - c.y()) < 1.5) {
+              used[k] = 1;
+              ++found;
+              break;
+            }
+        }
+        for (char u : used) spurious += !u;
       }
-      for (char u : used) spurious += !u;
+      const double completeness = static_cast<double>(found) / total;
+      comp[fi][si] = completeness;
+      std::printf("%8.1f %12.3f %10.2f\n", snr, completeness,
+                  static_cast<double>(spurious) / frames);
+      EXPECT_LE(spurious, frames) << snr;  // < 1 false detection per frame
     }
-    const double completeness = static_cast<double>(found) / total;
-    std::printf("%8.1f %12.3f %10.2f\n", snr, completeness, static_cast<double>(spurious) / frames);
-    if (snr >= 10) {
-      EXPECT_GT(completeness, 0.95) << snr;
-    }
-    if (snr <= 3) {
-      EXPECT_LT(completeness, 0.5) << snr;  // the threshold really is 5σ
-    }
-    EXPECT_LE(spurious, frames) << snr;  // < 1 false detection per frame
   }
-  // Pure noise: false detections per 512 × 512 frame at k = 3, 4, 5.
-  for (double k : {3.0, 4.0, 5.0}) {
+  // Raw threshold: 5σ on the peak pixel and ≥ 3 pixels above it.
+  EXPECT_GT(comp[0][4], 0.95);  // SNR 10
+  EXPECT_LT(comp[0][0], 0.05);  // SNR 3
+  EXPECT_LT(comp[0][2], 0.2);   // SNR 5
+  // Matched filter: SNR gain ≈ 2.3 for σ = 1.2 px stars, all pixels count.
+  EXPECT_GT(comp[1][1], 0.95);  // SNR 4
+  EXPECT_GT(comp[1][2], 0.99);  // SNR 5
+  EXPECT_GT(comp[1][0], 0.4);   // SNR 3 (filtered SNR ≈ 6.8 minus the kernel mismatch)
+  EXPECT_LT(comp[1][0], 0.9);   // ... but the threshold is real
+  for (int si = 0; si < 5; ++si) EXPECT_GE(comp[1][si], comp[0][si]) << snrs[si];
+
+  // Pure noise: false detections per 1024 × 1024 frame. The filtered noise is correlated
+  // (≈ 1M/2.4² resels), so its excursions above 5σ_f are more frequent than the raw image's
+  // above 5σ: measured over 300 frames 0.027 per frame at k = 5 (0.010 at 5.25; raw: 0).
+  for (int fi = 0; fi < 2; ++fi) {
+    const DetectionFilter filter = fi == 0 ? DetectionFilter::kNone : DetectionFilter::kPsf;
     int detections = 0;
-    const int noise_frames = 10;
+    const int noise_frames = 12;
+    for (int f = 0; f < noise_frames; ++f) {
+      auto rng = make_rng(13, static_cast<std::uint64_t>(f));
+      Image img(1024, 1024);
+      synthetic::add_noise(img, rng, kSky, kRead);
+      ExtractOptions o;
+      o.detection.filter = filter;
+      detections += static_cast<int>(extract_star_points(img, o).points.size());
+    }
+    const double per_frame = static_cast<double>(detections) / noise_frames;
+    std::printf("pure noise 1024x1024, filter %s, k=5: %.3f false detections per frame\n",
+                std::string(detection_filter_name(filter)).c_str(), per_frame);
+    EXPECT_LE(per_frame, 0.1);
+  }
+  // Raw threshold at lower k (512 × 512).
+  for (double k : {3.0, 4.0}) {
+    int detections = 0;
+    const int noise_frames = 4;
     for (int f = 0; f < noise_frames; ++f) {
       auto rng = make_rng(13, static_cast<std::uint64_t>(f));
       Image img(512, 512);
       synthetic::add_noise(img, rng, kSky, kRead);
       ExtractOptions o;
+      o.detection.filter = DetectionFilter::kNone;
       o.detection.sigma_k = k;
       detections += static_cast<int>(extract_star_points(img, o).points.size());
     }
     const double per_frame = static_cast<double>(detections) / noise_frames;
-    std::printf("pure noise 512x512, k=%.0f: %.2f false detections per frame\n", k, per_frame);
-    if (k >= 5) {
-      EXPECT_LT(per_frame, 0.2);
-    }
+    std::printf("pure noise 512x512, filter none, k=%.0f: %.2f false detections per frame\n", k,
+                per_frame);
     if (k >= 4) {
       EXPECT_LT(per_frame, 2.0);
+    }
+  }
+}
+
+// Centroid RMS with the matched filter's component pixels vs the raw threshold's, same
+// frames: within 10 % at high SNR for every method (the CoG's aperture is the filtered
+// pixels at >= 5 % of the filtered peak; the windowed methods see nearly the same window).
+TEST(Accuracy, MatchedFilterKeepsCentroidAccuracy) {
+  const int n = 31, trials = 150;
+  const CentroidMethod methods[3] = {CentroidMethod::kCog, CentroidMethod::kIwcog,
+                                     CentroidMethod::kGauss};
+  std::printf("centroid RMS per axis, px: filter none / psf\n");
+  for (double flux : {10000.0, 50000.0, 200000.0}) {
+    Errors err[2][3];
+    auto rng = make_rng(43, static_cast<std::uint64_t>(flux));
+    std::uniform_real_distribution<double> phase(-0.5, 0.5);
+    for (int t = 0; t < trials; ++t) {
+      const double cx = 15 + phase(rng), cy = 15 + phase(rng);
+      Image img(n, n);
+      synthetic::add_star(img, cx, cy, kSigma, flux);
+      synthetic::add_noise(img, rng, kSky, kRead);
+      for (int fi = 0; fi < 2; ++fi)
+        for (int m = 0; m < 3; ++m) {
+          ExtractOptions o = options_for(methods[m]);
+          o.detection.filter = fi == 0 ? DetectionFilter::kNone : DetectionFilter::kPsf;
+          StarPoint p;
+          if (!nearest(extract_star_points(img, o), cx, cy, 3, p)) {
+            ++err[fi][m].missed;
+            continue;
+          }
+          err[fi][m].sum2 += (p.x - cx) * (p.x - cx) + (p.y - cy) * (p.y - cy);
+          ++err[fi][m].n;
+        }
+    }
+    std::printf("flux %7.0f: cog %.5f / %.5f, iwcog %.5f / %.5f, gauss %.5f / %.5f\n", flux,
+                err[0][0].rms(), err[1][0].rms(), err[0][1].rms(), err[1][1].rms(), err[0][2].rms(),
+                err[1][2].rms());
+    for (int m = 0; m < 3; ++m) {
+      EXPECT_EQ(err[1][m].missed, 0);
+      EXPECT_LT(err[1][m].rms(), 1.1 * err[0][m].rms()) << flux << " " << m;
     }
   }
 }

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cfloat>
 #include <cmath>
 #include <numeric>
 
@@ -83,7 +84,170 @@ bool is_blended(const Image& image, const Component& c, const DetectionOptions& 
   return false;
 }
 
+struct FilterName {
+  DetectionFilter filter;
+  std::string_view name;
+};
+constexpr FilterName kFilters[] = {{DetectionFilter::kNone, "none"},
+                                   {DetectionFilter::kPsf, "psf"}};
+
+// Runs of one row above its threshold, appended to `runs` and joined (8-connectivity) with
+// the previous row's runs [prev_begin, prev_end).
+class RunCollector {
+ public:
+  explicit RunCollector(bool keep_values) : keep_values_(keep_values) {
+    runs.reserve(1024);
+    parent.reserve(1024);
+  }
+  // row[0..w) against t[0..w): pixels with row[x] > t[x] (NaN never is).
+  void add_row(int y, int w, const float* row, const float* t) {
+    const std::size_t cur_begin = runs.size();
+    int x = 0;
+    while (x < w) {
+      // Fast skip of pixels at or below the threshold: blocks of 16 first (vectorised),
+      // then single pixels.
+      while (x + 16 <= w) {
+        int any = 0;
+        for (int j = 0; j < 16; ++j) any |= row[x + j] > t[x + j];
+        if (any) break;
+        x += 16;
+      }
+      while (x < w && !(row[x] > t[x])) ++x;
+      if (x >= w) break;
+      const int x0 = x;
+      while (x < w && row[x] > t[x]) ++x;
+      runs.push_back({y, x0, x});
+      parent.push_back(static_cast<int>(runs.size() - 1));
+      if (keep_values_) {
+        value_begin.push_back(values.size());
+        values.insert(values.end(), row + x0, row + x);
+      }
+    }
+    const std::size_t cur_end = runs.size();
+    // 8-connectivity with the previous row: [a.x0, a.x1) and [b.x0, b.x1) touch if
+    // a.x0 <= b.x1 and b.x0 <= a.x1.
+    std::size_t p = prev_begin_;
+    for (std::size_t c = cur_begin; c < cur_end; ++c) {
+      while (p < prev_end_ && runs[p].x1 < runs[c].x0) ++p;
+      for (std::size_t q = p; q < prev_end_ && runs[q].x0 <= runs[c].x1; ++q)
+        unite(parent, static_cast<int>(c), static_cast<int>(q));
+    }
+    prev_begin_ = cur_begin;
+    prev_end_ = cur_end;
+  }
+
+  std::vector<PixelRun> runs;
+  std::vector<int> parent;
+  std::vector<float> values;             // thresholded-image values of the run pixels
+  std::vector<std::size_t> value_begin;  // per run, its first value in `values`
+
+ private:
+  bool keep_values_;
+  std::size_t prev_begin_ = 0, prev_end_ = 0;
+};
+
+// Matched filter, streamed row by row: the background-subtracted rows are convolved along x
+// into a ring of 2r+1 rows, the ring along y into `out`, which is then thresholded. All
+// scratch is allocated once per call (thread-local, reused across calls).
+void filtered_rows(const Image& image, const BackgroundMap& bg, const std::vector<float>& g,
+                   const std::vector<float>& thr_grid, RunCollector& collect) {
+  const int w = image.width, h = image.height;
+  const int r = static_cast<int>(g.size() / 2);
+  const int n = 2 * r + 1;
+  const std::size_t ws = static_cast<std::size_t>(w);
+  thread_local std::vector<float> scratch;
+  scratch.assign(ws * static_cast<std::size_t>(n + 5) + 2 * static_cast<std::size_t>(r), 0.0f);
+  float* ring = scratch.data();    // n rows of w
+  float* zero = ring + ws * n;     // a row of zeros (outside the image)
+  float* level = zero + ws;        // level row
+  float* out = level + ws;         // filtered row
+  float* thr = out + ws;           // threshold row
+  float* padded = thr + ws;        // w + 2r: r zeros, the row, r zeros
+  const float* gc = g.data() + r;  // gc[-r..r]
+  std::vector<const float*> rows(static_cast<std::size_t>(n));
+  auto horizontal = [&](int y) {  // convolves row y along x into its ring slot
+    bg.level_row(y, level);
+    const float* src = image.data.data() + static_cast<std::size_t>(y) * ws;
+    float* s = padded + r;
+    for (int x = 0; x < w; ++x) {
+      const float d = src[x] - level[x];
+      s[x] = std::fabs(d) <= FLT_MAX ? d : 0.0f;  // non-finite: background
+    }
+    float* dst = ring + static_cast<std::size_t>(y % n) * ws;
+    for (int x = 0; x < w; ++x) dst[x] = gc[0] * s[x];
+    for (int k = 1; k <= r; ++k) {
+      const float gk = gc[k];
+      const float* a = s - k;
+      const float* b = s + k;
+      for (int x = 0; x < w; ++x) dst[x] += gk * (a[x] + b[x]);
+    }
+  };
+  for (int y = 0; y < std::min(r, h); ++y) horizontal(y);
+  for (int y = 0; y < h; ++y) {
+    if (y + r < h) horizontal(y + r);
+    for (int k = -r; k <= r; ++k) {
+      const int yy = y + k;
+      rows[static_cast<std::size_t>(k + r)] =
+          yy < 0 || yy >= h ? zero : ring + static_cast<std::size_t>(yy % n) * ws;
+    }
+    const float* c0 = rows[static_cast<std::size_t>(r)];
+    for (int x = 0; x < w; ++x) out[x] = gc[0] * c0[x];
+    for (int k = 1; k <= r; ++k) {
+      const float gk = gc[k];
+      const float* a = rows[static_cast<std::size_t>(r - k)];
+      const float* b = rows[static_cast<std::size_t>(r + k)];
+      for (int x = 0; x < w; ++x) out[x] += gk * (a[x] + b[x]);
+    }
+    bg.row(thr_grid, y, thr);
+    collect.add_row(y, w, out, thr);
+  }
+}
+
 }  // namespace
+
+std::optional<DetectionFilter> parse_detection_filter(std::string_view name) {
+  for (const auto& f : kFilters)
+    if (f.name == name) return f.filter;
+  return std::nullopt;
+}
+
+std::string_view detection_filter_name(DetectionFilter filter) {
+  for (const auto& f : kFilters)
+    if (f.filter == filter) return f.name;
+  return "unknown";
+}
+
+std::string detection_filter_names() {
+  std::string s;
+  for (const auto& f : kFilters) {
+    if (!s.empty()) s += '|';
+    s += f.name;
+  }
+  return s;
+}
+
+std::vector<float> psf_filter_weights(double sigma) {
+  if (!(sigma > 0) || !(sigma <= 50))
+    throw Error(fmt::format("detection: filter_sigma must be in (0, 50] pixels, got {}", sigma));
+  const int r = static_cast<int>(std::ceil(3 * sigma));
+  std::vector<double> g(static_cast<std::size_t>(2 * r + 1));
+  const double k = 1.0 / (std::sqrt(2.0) * sigma);
+  double sum = 0;
+  for (int i = -r; i <= r; ++i) {
+    const double v = 0.5 * (std::erf((i + 0.5) * k) - std::erf((i - 0.5) * k));
+    g[static_cast<std::size_t>(i + r)] = v;
+    sum += v;
+  }
+  std::vector<float> out(g.size());
+  for (std::size_t i = 0; i < g.size(); ++i) out[i] = static_cast<float>(g[i] / sum);
+  return out;
+}
+
+double psf_filter_noise_factor(double sigma) {
+  double s2 = 0;
+  for (float v : psf_filter_weights(sigma)) s2 += static_cast<double>(v) * v;
+  return s2;
+}
 
 DetectionResult detect_components(const Image& image, const BackgroundMap& bg,
                                   const DetectionOptions& o) {
@@ -100,51 +264,34 @@ DetectionResult detect_components(const Image& image, const BackgroundMap& bg,
     throw Error(fmt::format("detection: background map is {}x{}, image {}x{}", bg.width, bg.height,
                             image.width, image.height));
   const int w = image.width, h = image.height;
+  const bool psf = o.filter == DetectionFilter::kPsf;
+  if (psf && !(o.measure_fraction >= 0 && o.measure_fraction < 1))
+    throw Error(
+        fmt::format("detection: measure_fraction must be in [0, 1), got {}", o.measure_fraction));
   // Threshold grid: bilinear interpolation is linear, so interpolating level + k·σ per tile
-  // equals level + k·σ of the interpolated maps; one row pass instead of three.
+  // equals level + k·σ of the interpolated maps; one row pass instead of three. For the
+  // filtered image (background already subtracted): k·σ_f = k·factor·σ.
   std::vector<float> thr_grid(bg.level.size());
-  for (std::size_t i = 0; i < thr_grid.size(); ++i)
-    thr_grid[i] = bg.level[i] + static_cast<float>(o.sigma_k) * bg.noise[i];
-  std::vector<float> thr(static_cast<std::size_t>(w));
-  std::vector<PixelRun> runs;
-  runs.reserve(1024);
-  std::vector<int> parent;
-  parent.reserve(1024);
-  std::size_t prev_begin = 0, prev_end = 0;
-  for (int y = 0; y < h; ++y) {
-    bg.row(thr_grid, y, thr.data());
-    const float* t = thr.data();
-    const float* row = image.data.data() + static_cast<std::size_t>(y) * w;
-    const std::size_t cur_begin = runs.size();
-    int x = 0;
-    while (x < w) {
-      // Fast skip of pixels at or below the threshold (NaN compares false: never above):
-      // blocks of 16 first (vectorised), then single pixels.
-      while (x + 16 <= w) {
-        int any = 0;
-        for (int j = 0; j < 16; ++j) any |= row[x + j] > t[x + j];
-        if (any) break;
-        x += 16;
-      }
-      while (x < w && !(row[x] > t[x])) ++x;
-      if (x >= w) break;
-      const int x0 = x;
-      while (x < w && row[x] > t[x]) ++x;
-      runs.push_back({y, x0, x});
-      parent.push_back(static_cast<int>(runs.size() - 1));
+  double noise_factor = 1;
+  RunCollector collect(psf);
+  if (psf) {
+    const std::vector<float> g = psf_filter_weights(o.filter_sigma);
+    noise_factor = psf_filter_noise_factor(o.filter_sigma);
+    result.filtered_noise = noise_factor * bg.global_noise;
+    for (std::size_t i = 0; i < thr_grid.size(); ++i)
+      thr_grid[i] = static_cast<float>(o.sigma_k * noise_factor) * bg.noise[i];
+    filtered_rows(image, bg, g, thr_grid, collect);
+  } else {
+    for (std::size_t i = 0; i < thr_grid.size(); ++i)
+      thr_grid[i] = bg.level[i] + static_cast<float>(o.sigma_k) * bg.noise[i];
+    std::vector<float> thr(static_cast<std::size_t>(w));
+    for (int y = 0; y < h; ++y) {
+      bg.row(thr_grid, y, thr.data());
+      collect.add_row(y, w, image.data.data() + static_cast<std::size_t>(y) * w, thr.data());
     }
-    const std::size_t cur_end = runs.size();
-    // 8-connectivity with the previous row: [a.x0, a.x1) and [b.x0, b.x1) touch if
-    // a.x0 <= b.x1 and b.x0 <= a.x1.
-    std::size_t p = prev_begin;
-    for (std::size_t c = cur_begin; c < cur_end; ++c) {
-      while (p < prev_end && runs[p].x1 < runs[c].x0) ++p;
-      for (std::size_t q = p; q < prev_end && runs[q].x0 <= runs[c].x1; ++q)
-        unite(parent, static_cast<int>(c), static_cast<int>(q));
-    }
-    prev_begin = cur_begin;
-    prev_end = cur_end;
   }
+  std::vector<PixelRun>& runs = collect.runs;
+  std::vector<int>& parent = collect.parent;
   if (runs.empty()) return result;
   // Group runs by root (roots are the smallest index of their set: raster order).
   const int nruns = static_cast<int>(runs.size());
@@ -159,59 +306,102 @@ DetectionResult detect_components(const Image& image, const BackgroundMap& bg,
     }
     label[i] = root_to_component[r];
   }
-  for (auto& c : all) {
+  // Runs of each component (raster order), its pixel count and, for the filtered image,
+  // its filtered peak.
+  std::vector<std::vector<int>> members(all.size());
+  std::vector<float> filtered_peak(all.size(), -INFINITY);
+  std::vector<int> detected_pixels(all.size(), 0);
+  for (int i = 0; i < nruns; ++i) {
+    const int c = label[i];
+    members[c].push_back(i);
+    const PixelRun& r = runs[i];
+    detected_pixels[c] += r.x1 - r.x0;
+    if (psf) {
+      const float* v = collect.values.data() + collect.value_begin[i];
+      for (int x = 0; x < r.x1 - r.x0; ++x) filtered_peak[c] = std::max(filtered_peak[c], v[x]);
+    }
+  }
+  result.found = static_cast<int>(all.size());
+  const float saturation = static_cast<float>(image.info.saturation);
+  for (std::size_t ci = 0; ci < all.size(); ++ci) {
+    Component& c = all[ci];
+    if (detected_pixels[ci] < o.min_pixels) {
+      ++result.rejected_small;
+      continue;
+    }
+    if (detected_pixels[ci] > o.max_pixels) {
+      ++result.rejected_large;
+      continue;
+    }
+    // The pixels measured: all (kNone) or those at >= measure_fraction of the filtered peak.
+    const float cut = psf ? static_cast<float>(o.measure_fraction) * filtered_peak[ci] : 0.0f;
+    for (int i : members[ci]) {
+      const PixelRun& r = runs[i];
+      if (!psf) {
+        c.runs.push_back(r);
+        continue;
+      }
+      // Non-finite original pixels (counted as background by the filter) are left out.
+      const float* v = collect.values.data() + collect.value_begin[i];
+      const float* row = image.data.data() + static_cast<std::size_t>(r.y) * w;
+      auto keep = [&](int x) { return v[x - r.x0] >= cut && std::isfinite(row[x]); };
+      int x = r.x0;
+      while (x < r.x1) {
+        while (x < r.x1 && !keep(x)) ++x;
+        const int x0 = x;
+        while (x < r.x1 && keep(x)) ++x;
+        if (x > x0) c.runs.push_back({r.y, x0, x});
+      }
+    }
     c.x_min = w;
     c.y_min = h;
     c.x_max = -1;
     c.y_max = -1;
     c.peak_value = -INFINITY;
-  }
-  const float saturation = static_cast<float>(image.info.saturation);
-  for (int i = 0; i < nruns; ++i) {
-    Component& c = all[label[i]];
-    const PixelRun& r = runs[i];
-    c.runs.push_back(r);
-    c.pixels += r.x1 - r.x0;
-    c.x_min = std::min(c.x_min, r.x0);
-    c.x_max = std::max(c.x_max, r.x1 - 1);
-    c.y_min = std::min(c.y_min, r.y);
-    c.y_max = std::max(c.y_max, r.y);
-    const float* row = image.data.data() + static_cast<std::size_t>(r.y) * w;
-    for (int x = r.x0; x < r.x1; ++x) {
-      if (row[x] > c.peak_value) {
-        c.peak_value = row[x];
-        c.peak_x = x;
-        c.peak_y = r.y;
+    for (const PixelRun& r : c.runs) {
+      c.pixels += r.x1 - r.x0;
+      c.x_min = std::min(c.x_min, r.x0);
+      c.x_max = std::max(c.x_max, r.x1 - 1);
+      c.y_min = std::min(c.y_min, r.y);
+      c.y_max = std::max(c.y_max, r.y);
+      const float* row = image.data.data() + static_cast<std::size_t>(r.y) * w;
+      for (int x = r.x0; x < r.x1; ++x) {
+        if (row[x] > c.peak_value) {
+          c.peak_value = row[x];
+          c.peak_x = x;
+          c.peak_y = r.y;
+        }
+        if (row[x] >= saturation) c.saturated = true;
       }
-      if (row[x] >= saturation) c.saturated = true;
     }
-  }
-  result.found = static_cast<int>(all.size());
-  for (auto& c : all) {
-    if (c.pixels < o.min_pixels) {
+    if (c.runs.empty() || !std::isfinite(c.peak_value)) {  // only non-finite raw pixels
       ++result.rejected_small;
-      continue;
-    }
-    if (c.pixels > o.max_pixels) {
-      ++result.rejected_large;
       continue;
     }
     c.background = bg.level_at(c.peak_x, c.peak_y);
     c.noise = bg.noise_at(c.peak_x, c.peak_y);
-    if (o.min_neighbour_fraction > 0) {
-      const double peak = c.peak_value - c.background;
-      double best = -INFINITY;
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dx = -1; dx <= 1; ++dx) {
-          const int u = c.peak_x + dx, v = c.peak_y + dy;
-          if ((dx == 0 && dy == 0) || u < 0 || v < 0 || u >= w || v >= h) continue;
-          const float val = image.at(u, v);
-          if (std::isfinite(val)) best = std::max(best, val - c.background);
+    const double peak = c.peak_value - c.background;
+    c.detection_snr = psf ? filtered_peak[ci] / (noise_factor * c.noise) : peak / c.noise;
+    // Hot-pixel tests on the original image's 3 × 3 pixels about the peak.
+    double best = -INFINITY, cross = 0;
+    int ncross = 0;
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int u = c.peak_x + dx, v = c.peak_y + dy;
+        if ((dx == 0 && dy == 0) || u < 0 || v < 0 || u >= w || v >= h) continue;
+        const float val = image.at(u, v);
+        if (!std::isfinite(val)) continue;
+        best = std::max(best, val - c.background);
+        if (dx == 0 || dy == 0) {
+          cross += val - c.background;
+          ++ncross;
         }
-      if (best < o.min_neighbour_fraction * peak) {
-        ++result.rejected_hot;
-        continue;
       }
+    if (ncross > 0) cross *= 4.0 / ncross;  // at the border: scaled to four neighbours
+    if ((o.min_neighbour_fraction > 0 && best < o.min_neighbour_fraction * peak) ||
+        (psf && o.min_cross_fraction > 0 && cross < o.min_cross_fraction * peak)) {
+      ++result.rejected_hot;
+      continue;
     }
     c.touches_edge = c.x_min == 0 || c.y_min == 0 || c.x_max == w - 1 || c.y_max == h - 1;
     c.blended = is_blended(image, c, o);

@@ -1,18 +1,48 @@
 #pragma once
-// Detection: threshold at background + k·σ (local, from a BackgroundMap), then 8-connected
-// components of the pixels above it (run-length encoding, one pass with union-find over
-// the runs), then rejection of hot pixels / single-pixel events and a blend flag.
+// Detection: threshold, then 8-connected components of the pixels above it (run-length
+// encoding, one pass with union-find over the runs), then rejection of hot pixels /
+// single-pixel events and a blend flag. Two ways to threshold (DetectionFilter):
 //
-// Rejected: components with fewer than min_pixels pixels (single-pixel events, noise), or
-// more than max_pixels (glare, the Moon); and "hot pixels": components whose brightest
-// 8-neighbour of the peak is below min_neighbour_fraction of the peak (both above the local
-// background) — a star's image, even one sharp as σ = 0.4 px, spreads > 10 % into its
-// neighbours, a hot pixel or a cosmic-ray hit does not.
+//   kNone  the raw image at background + k·σ (local level and σ from a BackgroundMap).
+//   kPsf   matched filter: the background-subtracted image convolved with the PSF (a
+//          pixel-integrated Gaussian of σ = filter_sigma, truncated at ±3σ, normalised to a
+//          sum of 1; separable: one pass along the rows, one along the columns; pixels
+//          outside the image and non-finite pixels count as background), thresholded at
+//          k·σ_f. σ_f is derived from the kernel weights, not measured: for white noise of
+//          σ, σ_f = σ·Σ_ij w_ij² ^ ½ = σ·Σ_i g_i² (g the 1-D weights, Σ g = 1; the 2-D sum of
+//          squares of a separable kernel is the square of the 1-D one). It is exact for
+//          uncorrelated pixel noise (the test measures it on noise frames); noise correlated
+//          between pixels (demosaiced or JPEG frames) has a larger σ_f than derived. Near the
+//          border the truncated kernel lowers both signal and noise, so the interior σ_f is
+//          conservative there. The filter raises a faint star's SNR by ~1.85× (σ = 1 px) to
+//          ~2.3× (σ = 1.2 px) over its peak pixel's, and uses all its pixels instead of
+//          needing min_pixels of them above k·σ each.
+//          The component's pixels (runs, bounding box, pixel count) are the filtered-image
+//          pixels above max(k·σ_f, measure_fraction·filtered peak): the centroid methods then
+//          use the ORIGINAL image's pixels there (CoG) or in a window around them (iwcog,
+//          gauss, streak). The cut at a fraction of the filtered peak keeps the CoG aperture
+//          of a bright star at its size in kNone mode (the filtered blob above k·σ_f is far
+//          wider and would add background noise); for faint stars k·σ_f is the cut.
+//          Peak, saturation, hot-pixel and blend tests use the original image's pixels.
+//
+// Rejected: components with fewer than min_pixels pixels (single-pixel events, noise; in the
+// filtered image: above k·σ_f), or more than max_pixels (glare, the Moon); and "hot pixels",
+// by the original image's 3 × 3 pixels about the peak (all values above the local
+// background): components whose brightest 8-neighbour of the peak is below
+// min_neighbour_fraction of the peak, or whose 4 edge neighbours sum to less than
+// min_cross_fraction of the peak — a star's image, even one sharp as σ = 0.4 px, spreads
+// > 10 % into each edge neighbour (> 50 % into the four), a hot pixel or a cosmic-ray hit
+// does not. The second test is noise-robust (a sum of 4 noise values): it is what rejects
+// a moderate hot pixel (15–50 σ) in kPsf mode, where the filter turns it into a PSF-shaped
+// blob of many pixels above the threshold (in kNone mode it has only one).
 // Blended: another local maximum of the component, at least deblend_min_separation pixels
 // from the brightest and at least k·σ above the background, from which the straight path to
 // the brightest dips by more than max(deblend_contrast_sigma·σ, deblend_contrast_fraction·h)
 // (h = the secondary's height above the background). Blends are flagged, not split.
 #include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
 #include <vector>
 
 #include "startrail/extract/background.h"
@@ -20,14 +50,35 @@
 
 namespace startrail {
 
+enum class DetectionFilter { kNone, kPsf };
+
+// "none", "psf" → filter; nullopt for anything else. The CLI maps a name to the enum once.
+std::optional<DetectionFilter> parse_detection_filter(std::string_view name);
+std::string_view detection_filter_name(DetectionFilter filter);
+std::string detection_filter_names();  // "none|psf", for help texts
+
+// Noise σ of the kPsf filtered image per unit of pixel noise σ (white noise): Σ_i g_i² of
+// the normalised 1-D weights, e.g. 0.2710 for σ = 1 px. Throws Error unless sigma > 0.
+double psf_filter_noise_factor(double sigma);
+// The normalised 1-D weights g_{-r..r}, r = ceil(3σ) (pixel-integrated Gaussian).
+std::vector<float> psf_filter_weights(double sigma);
+
 struct DetectionOptions {
-  double sigma_k = 5.0;                    // threshold above the local background, in σ
-  int min_pixels = 3;                      // fewer pixels: rejected (single-pixel events)
+  // Threshold in σ of the thresholded image: the raw image's local background σ (kNone) or
+  // the filtered image's σ_f (kPsf). Measured false detections on white noise per 1024²
+  // frame: < 0.02 for both (accuracy_test.cc).
+  double sigma_k = 5.0;
+  int min_pixels = 3;                      // fewer pixels above the threshold: rejected
   int max_pixels = 200000;                 // more pixels: rejected (glare, extended objects)
   double min_neighbour_fraction = 0.05;    // hot-pixel test (see above); 0 disables it
   double deblend_min_separation = 2.0;     // pixels
   double deblend_contrast_sigma = 3.0;     // dip needed, in σ of the background noise
   double deblend_contrast_fraction = 0.2;  // dip needed, fraction of the secondary's height
+  DetectionFilter filter = DetectionFilter::kPsf;  // matched filter (see above)
+  double filter_sigma = 1.0;                       // kPsf: the kernel's PSF σ, pixels
+  double measure_fraction = 0.05;    // kPsf: pixels kept for the centroid: filtered value at
+                                     // least this fraction of the component's filtered peak
+  double min_cross_fraction = 0.25;  // kPsf hot-pixel test (see above); 0 disables it
 };
 
 // A horizontal run of pixels above the threshold: row y, columns [x0, x1).
@@ -46,6 +97,7 @@ struct Component {
   bool touches_edge = false;   // bounding box on the image border
   bool saturated = false;      // some pixel >= image.info.saturation
   bool blended = false;        // see above
+  double detection_snr = 0;    // peak of the thresholded image in its σ (raw σ or σ_f)
 };
 
 struct DetectionResult {
@@ -54,6 +106,7 @@ struct DetectionResult {
   int rejected_small = 0;
   int rejected_large = 0;
   int rejected_hot = 0;
+  double filtered_noise = 0;  // kPsf: global σ_f of the filtered image, ADU (0 for kNone)
 };
 
 // Throws Error for options out of range or a background map of another size.

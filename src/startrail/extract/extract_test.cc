@@ -77,6 +77,15 @@ BackgroundMap flat_map(int w, int h) {
   return m;
 }
 
+// Raw-image thresholding (no matched filter) at k σ, min_pixels: the hand-made shapes below.
+DetectionOptions raw(double k, int min_pixels) {
+  DetectionOptions o;
+  o.sigma_k = k;
+  o.min_pixels = min_pixels;
+  o.filter = DetectionFilter::kNone;
+  return o;
+}
+
 TEST(Detection, EightConnectedComponentsAndRejections) {
   Image img(20, 12);
   // Component A: a diagonal chain (only 8-connected) of 4 pixels with a peak.
@@ -99,7 +108,7 @@ TEST(Detection, EightConnectedComponentsAndRejections) {
   img.at(3, 9) = 10;
   // A NaN is never above the threshold.
   img.at(7, 10) = NAN;
-  DetectionResult r = detect_components(img, flat_map(20, 12), {5.0, 3});
+  DetectionResult r = detect_components(img, flat_map(20, 12), raw(5.0, 3));
   EXPECT_EQ(r.found, 4);
   EXPECT_EQ(r.rejected_small, 2);  // hot pixel (1 px) and the pair
   ASSERT_EQ(r.components.size(), 2u);
@@ -119,7 +128,7 @@ TEST(Detection, EightConnectedComponentsAndRejections) {
   hot.at(5, 5) = 1000;
   hot.at(4, 4) = 6;
   hot.at(6, 6) = 6;
-  DetectionResult h = detect_components(hot, flat_map(10, 10), {5.0, 3});
+  DetectionResult h = detect_components(hot, flat_map(10, 10), raw(5.0, 3));
   EXPECT_EQ(h.found, 1);
   EXPECT_EQ(h.rejected_hot, 1);
   EXPECT_TRUE(h.components.empty());
@@ -133,7 +142,7 @@ TEST(Detection, EdgeSaturationAndBlendFlags) {
   synthetic::add_star(img, 40, 16, 1.2, 3000);   // a blend of two:
   synthetic::add_star(img, 45, 16, 1.2, 2000);   //   5 px apart
   for (float& v : img.data) v = std::min(v, 1000.0f);
-  DetectionResult r = detect_components(img, flat_map(64, 32), {5.0, 3});
+  DetectionResult r = detect_components(img, flat_map(64, 32), raw(5.0, 3));
   ASSERT_EQ(r.components.size(), 3u);
   EXPECT_TRUE(r.components[0].touches_edge);
   EXPECT_FALSE(r.components[0].saturated);
@@ -161,6 +170,80 @@ TEST(Detection, BlendFlagNotRaisedByNoiseOnSingleBrightStars) {
   EXPECT_EQ(blended, 0);
 }
 
+TEST(Detection, FilterNamesAndKernel) {
+  for (auto f : {DetectionFilter::kNone, DetectionFilter::kPsf}) {
+    auto parsed = parse_detection_filter(detection_filter_name(f));
+    ASSERT_TRUE(parsed.has_value());
+    EXPECT_EQ(*parsed, f);
+  }
+  EXPECT_FALSE(parse_detection_filter("PSF").has_value());
+  EXPECT_EQ(detection_filter_names(), "none|psf");
+  // σ = 1: 7 taps (±3σ), symmetric, sum 1, centre = erf(0.5/√2) / (sum of the 7).
+  const std::vector<float> g = psf_filter_weights(1.0);
+  ASSERT_EQ(g.size(), 7u);
+  double sum = 0, sum2 = 0;
+  for (float v : g) {
+    sum += v;
+    sum2 += static_cast<double>(v) * v;
+  }
+  EXPECT_NEAR(sum, 1.0, 1e-6);
+  EXPECT_NEAR(g[3], std::erf(0.5 / std::sqrt(2.0)) / std::erf(3.5 / std::sqrt(2.0)), 1e-6);
+  EXPECT_FLOAT_EQ(g[0], g[6]);
+  EXPECT_NEAR(psf_filter_noise_factor(1.0), sum2, 1e-9);
+  EXPECT_NEAR(psf_filter_noise_factor(1.0), 0.2710, 5e-4);
+  EXPECT_EQ(psf_filter_weights(1.2).size(), 9u);  // r = ceil(3.6) = 4
+  EXPECT_THROW(psf_filter_weights(0.0), Error);
+  // The derived σ_f: the 2-D separable filter of white noise, computed directly here, has
+  // σ·Σg² (measured over 256² = 65536 correlated values: within 2 %).
+  auto rng = make_rng(21);
+  std::normal_distribution<double> n01(0, 1);
+  const int n = 262;
+  std::vector<double> img(static_cast<std::size_t>(n * n));
+  for (double& v : img) v = 7.0 * n01(rng);
+  double s2 = 0;
+  int count = 0;
+  for (int y = 3; y < n - 3; ++y)
+    for (int x = 3; x < n - 3; ++x) {
+      double f = 0;
+      for (int j = -3; j <= 3; ++j)
+        for (int i = -3; i <= 3; ++i) f += g[i + 3] * g[j + 3] * img[(y + j) * n + x + i];
+      s2 += f * f;
+      ++count;
+    }
+  EXPECT_NEAR(std::sqrt(s2 / count) / (7.0 * psf_filter_noise_factor(1.0)), 1.0, 0.02);
+}
+
+TEST(Detection, MatchedFilterRejectsHotPixelsKeepsStars) {
+  // 49 hot pixels per frame of 10–1000 σ on white noise: a hot pixel becomes a PSF-shaped
+  // blob of several pixels in the filtered image; the original-image 3 × 3 tests reject it.
+  auto rng = make_rng(31);
+  const double sb = std::sqrt(125.0);
+  for (double a : {10.0, 15.0, 20.0, 30.0, 100.0, 1000.0}) {
+    Image img(256, 256);
+    synthetic::add_noise(img, rng, 100, 5);
+    for (int i = 0; i < 7; ++i)
+      for (int j = 0; j < 7; ++j) img.at(20 + 36 * i, 20 + 36 * j) += static_cast<float>(a * sb);
+    ExtractResult r = extract_star_points(img);
+    if (a >= 20) {
+      EXPECT_EQ(r.points.size(), 0u) << a;
+    } else {
+      EXPECT_LE(r.points.size(), 5u) << a;  // measured 3–8 % leak at 10–15 σ
+    }
+    ExtractOptions none;
+    none.detection.filter = DetectionFilter::kNone;
+    EXPECT_EQ(extract_star_points(img, none).points.size(), 0u) << a;
+  }
+  // Stars of the same peak pixel values (σ = 1 px, peak 10–1000 σ) are all kept.
+  for (double a : {10.0, 100.0, 1000.0}) {
+    Image img(256, 256);
+    const double flux = a * sb / std::pow(synthetic::pixel_fraction(0, 1.0), 2);
+    for (int i = 0; i < 7; ++i)
+      for (int j = 0; j < 7; ++j) synthetic::add_star(img, 20 + 36 * i, 20 + 36 * j, 1.0, flux);
+    synthetic::add_noise(img, rng, 100, 5);
+    EXPECT_EQ(extract_star_points(img).points.size(), 49u) << a;
+  }
+}
+
 TEST(Centroid, MethodNamesRoundTrip) {
   for (auto m : {CentroidMethod::kCog, CentroidMethod::kIwcog, CentroidMethod::kGauss,
                  CentroidMethod::kStreak}) {
@@ -182,7 +265,7 @@ TEST(Centroid, NoiseFreeStarsExact) {
   synthetic::add_star(img, cx, cy, 1.3, 10000);
   BackgroundMap m = flat_map(32, 32);
   m.noise = {1e-3f};
-  DetectionResult r = detect_components(img, m, {5.0, 3});
+  DetectionResult r = detect_components(img, m, raw(5.0, 3));
   ASSERT_EQ(r.components.size(), 1u);
   const Component& c = r.components[0];
   CentroidOptions o;
@@ -210,7 +293,7 @@ TEST(Centroid, StreakFitRecoversSegmentOfNoiseFreeStreak) {
   synthetic::add_streak(img, cx, cy, L, angle, sigma, 50000, 400);
   BackgroundMap m = flat_map(64, 64);
   m.noise = {1e-2f};
-  DetectionResult r = detect_components(img, m, {5.0, 3});
+  DetectionResult r = detect_components(img, m, raw(5.0, 3));
   ASSERT_EQ(r.components.size(), 1u);
   auto s = fit_streak(img, r.components[0]);
   ASSERT_TRUE(s.flags & kFlagStreak) << s.flags;

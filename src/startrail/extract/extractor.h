@@ -1,6 +1,6 @@
 #pragma once
 // Star point extraction from one frame: background → threshold + components → centroids.
-//   ExtractResult r = extract_star_points(image);            // defaults: k = 5σ, CoG
+//   ExtractResult r = extract_star_points(image);  // defaults: matched filter, k = 5σ_f, CoG
 // Points carry frame 0 and the image's info.time_s (0 when absent); a caller processing a
 // sequence sets frame and time_s. Nothing is printed: empty or saturated frames show up in
 // the diagnostics (the CLI warns).
@@ -16,7 +16,8 @@ namespace startrail {
 
 struct ExtractOptions {
   BackgroundOptions background;  // tiles 64 px, every 5th pixel sampled, 3σ clipping
-  DetectionOptions detection;    // k = 5σ, ≥ 3 pixels, hot-pixel and blend tests
+  DetectionOptions detection;    // matched filter (PSF σ 1 px), k = 5σ_f, ≥ 3 pixels,
+                                 // hot-pixel and blend tests
   CentroidMethod method = CentroidMethod::kCog;
   CentroidOptions centroid;  // windows, PSF σ, iterations, gain
   // Saturation level, ADU; NaN = use image.info.saturation.
@@ -26,6 +27,7 @@ struct ExtractOptions {
 struct ExtractDiagnostics {
   double background = 0;          // global clipped median, ADU
   double noise = 0;               // global background σ, ADU
+  double filtered_noise = 0;      // global σ_f of the matched-filtered image, ADU (kPsf)
   int components_found = 0;       // above the threshold, before rejection
   int rejected_small = 0;         // fewer than min_pixels
   int rejected_large = 0;         // more than max_pixels

@@ -4,7 +4,8 @@
 //   2. a frame rate (frame i at t0 + i / rate),
 //   3. the frame's own header (FrameInfo::time_s, FITS card TIME_S).
 // resolve_frame_time uses them in that order: what the user gives explicitly (CSV, rate)
-// overrides what the files say.
+// overrides what the files say. This is the project's one rule (the CLI's `extract` uses it);
+// a caller with none of the three falls back to the frame index and warns.
 #include <cstddef>
 #include <filesystem>
 #include <map>
