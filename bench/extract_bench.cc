@@ -1,6 +1,7 @@
 // Extraction speed on a 1024 × 1024 16-bit-like frame: 30 stars (σ = 1.2 px, 2000–60000 e⁻)
 // on a 100 e⁻ sky with read noise 5 e⁻, values rounded to integers as a 16-bit file holds.
-// Target: centre of gravity ≤ 3 ms median on one core.
+// Target: centre of gravity ≤ 3–4 ms median on one core, with the default matched filter
+// (BM_ExtractCog) and without it (BM_ExtractCogNoFilter, raw-image threshold).
 //   build/bench/bench_extract --benchmark_repetitions=10 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
@@ -28,10 +29,12 @@ const Image& frame() {
   return img;
 }
 
-void run(benchmark::State& state, CentroidMethod method) {
+void run(benchmark::State& state, CentroidMethod method,
+         DetectionFilter filter = DetectionOptions{}.filter) {
   const Image& img = frame();
   ExtractOptions o;
   o.method = method;
+  o.detection.filter = filter;
   std::size_t points = 0;
   for (auto _ : state) {
     ExtractResult r = extract_star_points(img, o);
@@ -42,6 +45,9 @@ void run(benchmark::State& state, CentroidMethod method) {
 }
 
 void BM_ExtractCog(benchmark::State& s) { run(s, CentroidMethod::kCog); }
+void BM_ExtractCogNoFilter(benchmark::State& s) {
+  run(s, CentroidMethod::kCog, DetectionFilter::kNone);
+}
 void BM_ExtractIwcog(benchmark::State& s) { run(s, CentroidMethod::kIwcog); }
 void BM_ExtractGauss(benchmark::State& s) { run(s, CentroidMethod::kGauss); }
 void BM_ExtractStreak(benchmark::State& s) { run(s, CentroidMethod::kStreak); }
@@ -56,6 +62,7 @@ void BM_Background(benchmark::State& state) {
 
 BENCHMARK(BM_Background)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ExtractCog)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ExtractCogNoFilter)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ExtractIwcog)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ExtractGauss)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ExtractStreak)->Unit(benchmark::kMillisecond);

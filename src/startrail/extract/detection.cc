@@ -146,6 +146,36 @@ class RunCollector {
   std::size_t prev_begin_ = 0, prev_end_ = 0;
 };
 
+// out[x] = g0·t0[x] + Σ_{k=1..r} g_k·(t_{2k}[x] + t_{2k+1}[x]) (taps[2k] and taps[2k+1]
+// the two sides at distance k; taps[1] unused). One pass with the taps unrolled for the
+// common radii (σ ≤ 1.33 px), tap by tap otherwise.
+template <int R>
+void symmetric_taps_fixed(const float* g, const float* const* t, float* out, int w) {
+  for (int x = 0; x < w; ++x) {
+    float v = g[0] * t[0][x];
+    for (int k = 1; k <= R; ++k) v += g[k] * (t[2 * k][x] + t[2 * k + 1][x]);
+    out[x] = v;
+  }
+}
+
+void symmetric_taps(const float* g, int r, const float* const* t, float* out, int w) {
+  switch (r) {
+    case 1:
+      return symmetric_taps_fixed<1>(g, t, out, w);
+    case 2:
+      return symmetric_taps_fixed<2>(g, t, out, w);
+    case 3:
+      return symmetric_taps_fixed<3>(g, t, out, w);
+    case 4:
+      return symmetric_taps_fixed<4>(g, t, out, w);
+    default:
+      break;
+  }
+  for (int x = 0; x < w; ++x) out[x] = g[0] * t[0][x];
+  for (int k = 1; k <= r; ++k)
+    for (int x = 0; x < w; ++x) out[x] += g[k] * (t[2 * k][x] + t[2 * k + 1][x]);
+}
+
 // Matched filter, streamed row by row: the background-subtracted rows are convolved along x
 // into a ring of 2r+1 rows, the ring along y into `out`, which is then thresholded. All
 // scratch is allocated once per call (thread-local, reused across calls).
@@ -165,6 +195,8 @@ void filtered_rows(const Image& image, const BackgroundMap& bg, const std::vecto
   float* padded = thr + ws;        // w + 2r: r zeros, the row, r zeros
   const float* gc = g.data() + r;  // gc[-r..r]
   std::vector<const float*> rows(static_cast<std::size_t>(n));
+  std::vector<const float*> htaps(static_cast<std::size_t>(2 * r + 2)),
+      vtaps(static_cast<std::size_t>(2 * r + 2));
   auto horizontal = [&](int y) {  // convolves row y along x into its ring slot
     bg.level_row(y, level);
     const float* src = image.data.data() + static_cast<std::size_t>(y) * ws;
@@ -174,13 +206,8 @@ void filtered_rows(const Image& image, const BackgroundMap& bg, const std::vecto
       s[x] = std::fabs(d) <= FLT_MAX ? d : 0.0f;  // non-finite: background
     }
     float* dst = ring + static_cast<std::size_t>(y % n) * ws;
-    for (int x = 0; x < w; ++x) dst[x] = gc[0] * s[x];
-    for (int k = 1; k <= r; ++k) {
-      const float gk = gc[k];
-      const float* a = s - k;
-      const float* b = s + k;
-      for (int x = 0; x < w; ++x) dst[x] += gk * (a[x] + b[x]);
-    }
+    for (int k = 0; k <= r; ++k) htaps[2 * k] = s - k, htaps[2 * k + 1] = s + k;
+    symmetric_taps(gc, r, htaps.data(), dst, w);
   };
   for (int y = 0; y < std::min(r, h); ++y) horizontal(y);
   for (int y = 0; y < h; ++y) {
@@ -190,14 +217,11 @@ void filtered_rows(const Image& image, const BackgroundMap& bg, const std::vecto
       rows[static_cast<std::size_t>(k + r)] =
           yy < 0 || yy >= h ? zero : ring + static_cast<std::size_t>(yy % n) * ws;
     }
-    const float* c0 = rows[static_cast<std::size_t>(r)];
-    for (int x = 0; x < w; ++x) out[x] = gc[0] * c0[x];
-    for (int k = 1; k <= r; ++k) {
-      const float gk = gc[k];
-      const float* a = rows[static_cast<std::size_t>(r - k)];
-      const float* b = rows[static_cast<std::size_t>(r + k)];
-      for (int x = 0; x < w; ++x) out[x] += gk * (a[x] + b[x]);
+    for (int k = 0; k <= r; ++k) {
+      vtaps[2 * k] = rows[static_cast<std::size_t>(r - k)];
+      vtaps[2 * k + 1] = rows[static_cast<std::size_t>(r + k)];
     }
+    symmetric_taps(gc, r, vtaps.data(), out, w);
     bg.row(thr_grid, y, thr);
     collect.add_row(y, w, out, thr);
   }
