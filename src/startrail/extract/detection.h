@@ -16,25 +16,32 @@
 //          border the truncated kernel lowers both signal and noise, so the interior σ_f is
 //          conservative there. The filter raises a faint star's SNR by ~1.85× (σ = 1 px) to
 //          ~2.3× (σ = 1.2 px) over its peak pixel's, and uses all its pixels instead of
-//          needing min_pixels of them above k·σ each.
+//          needing min_pixels of them above k·σ each: completeness at peak SNR 3/4/5 is
+//          0.67/0.99/1.00 instead of 0.00/0.00/0.04 (σ = 1.2 px stars, accuracy_test.cc).
+//          Cost: close pairs merge more often (a 6:1 pair 7.8 px apart becomes one blended
+//          component), and ~1.3 ms more per 1024² frame.
 //          The component's pixels (runs, bounding box, pixel count) are the filtered-image
 //          pixels above max(k·σ_f, measure_fraction·filtered peak): the centroid methods then
 //          use the ORIGINAL image's pixels there (CoG) or in a window around them (iwcog,
 //          gauss, streak). The cut at a fraction of the filtered peak keeps the CoG aperture
-//          of a bright star at its size in kNone mode (the filtered blob above k·σ_f is far
-//          wider and would add background noise); for faint stars k·σ_f is the cut.
+//          of a bright star near its size in kNone mode (the filtered blob above k·σ_f is far
+//          wider and adds background noise); for faint stars k·σ_f is the cut. Measured CoG
+//          RMS (σ = 1.2 px) is below or within 3 % of kNone's at 2000–200000 e⁻; above that the
+//          fixed aperture's truncation bias shows (1e6 e⁻: 0.0022 vs 0.0013 px).
 //          Peak, saturation, hot-pixel and blend tests use the original image's pixels.
 //
-// Rejected: components with fewer than min_pixels pixels (single-pixel events, noise; in the
-// filtered image: above k·σ_f), or more than max_pixels (glare, the Moon); and "hot pixels",
-// by the original image's 3 × 3 pixels about the peak (all values above the local
-// background): components whose brightest 8-neighbour of the peak is below
-// min_neighbour_fraction of the peak, or whose 4 edge neighbours sum to less than
-// min_cross_fraction of the peak — a star's image, even one sharp as σ = 0.4 px, spreads
+// Rejected: components with fewer than min_pixels pixels above the threshold (single-pixel
+// events, noise), or more than max_pixels (glare, the Moon); and "hot pixels", by the
+// original image's 3 × 3 pixels about the peak (values above the local background):
+// components whose brightest 8-neighbour of the peak is below min_neighbour_fraction of the
+// peak, or (kPsf only) whose 4 edge neighbours sum to less than min_cross_fraction of it
+// (scaled to 4 at the border) — a star's image, even one sharp as σ = 0.4 px, spreads
 // > 10 % into each edge neighbour (> 50 % into the four), a hot pixel or a cosmic-ray hit
-// does not. The second test is noise-robust (a sum of 4 noise values): it is what rejects
-// a moderate hot pixel (15–50 σ) in kPsf mode, where the filter turns it into a PSF-shaped
-// blob of many pixels above the threshold (in kNone mode it has only one).
+// does not. The second test is the noise-robust one (a sum of 4 noise values): it rejects
+// the moderate hot pixels (15–50 σ) that the filter turns into PSF-shaped blobs of several
+// pixels above k·σ_f; in kNone mode such a pixel has one pixel above k·σ and fails
+// min_pixels. Measured (extract_test.cc): all hot pixels ≥ 20σ rejected, 3–8 % of those at
+// 10–15σ kept.
 // Blended: another local maximum of the component, at least deblend_min_separation pixels
 // from the brightest and at least k·σ above the background, from which the straight path to
 // the brightest dips by more than max(deblend_contrast_sigma·σ, deblend_contrast_fraction·h)
@@ -66,7 +73,7 @@ std::vector<float> psf_filter_weights(double sigma);
 struct DetectionOptions {
   // Threshold in σ of the thresholded image: the raw image's local background σ (kNone) or
   // the filtered image's σ_f (kPsf). Measured false detections on white noise per 1024²
-  // frame: < 0.02 for both (accuracy_test.cc).
+  // frame at 5: 0 (kNone), 0.027 (kPsf, 8 in 300 frames; 0.010 at 5.25, 0.41 at 4.5).
   double sigma_k = 5.0;
   int min_pixels = 3;                      // fewer pixels above the threshold: rejected
   int max_pixels = 200000;                 // more pixels: rejected (glare, extended objects)
