@@ -209,10 +209,10 @@ TEST(Accuracy, SmearedStarsAgainstCramerRao) {
 }
 
 // Completeness vs peak SNR for the raw-image threshold (kNone) and the matched filter (kPsf,
-// kernel σ 1 px on σ = 1.2 px stars), k = 5 each. Measured (8 frames × 49 stars):
+// kernel σ 1 px on σ = 1.2 px stars), k = 5 each. Measured (4 frames × 49 stars):
 //   peak SNR      3      4      5      7     10
-//   none      0.000  0.003  0.036  0.681  1.000
-//   psf       0.668  0.987  1.000  1.000  1.000
+//   none      0.000  0.000  0.041  0.699  1.000
+//   psf       0.663  0.995  1.000  1.000  1.000
 TEST(Accuracy, CompletenessAndFalseDetectionsVsSnr) {
   const int n = 256, per_side = 7, frames = 4;
   const double sb = std::sqrt(kSky + kRead * kRead);
@@ -274,11 +274,12 @@ TEST(Accuracy, CompletenessAndFalseDetectionsVsSnr) {
 
   // Pure noise: false detections per 1024 × 1024 frame. The filtered noise is correlated
   // (≈ 1M/2.4² resels), so its excursions above 5σ_f are more frequent than the raw image's
-  // above 5σ: measured over 300 frames 0.027 per frame at k = 5 (0.010 at 5.25; raw: 0).
+  // above 5σ: measured over 300 frames 0.027 per frame at k = 5 (0.010 at 5.25; raw: 0);
+  // here 24 frames (at most 2 allowed; expected 0.65).
   for (int fi = 0; fi < 2; ++fi) {
     const DetectionFilter filter = fi == 0 ? DetectionFilter::kNone : DetectionFilter::kPsf;
     int detections = 0;
-    const int noise_frames = 12;
+    const int noise_frames = filter == DetectionFilter::kPsf ? 24 : 6;
     for (int f = 0; f < noise_frames; ++f) {
       auto rng = make_rng(13, static_cast<std::uint64_t>(f));
       Image img(1024, 1024);
