@@ -11,12 +11,11 @@
 #include "startrail/cli/commands.h"
 #include "startrail/core/atomic_output.h"
 #include "startrail/core/error.h"
-#include "startrail/core/parallel.h"
 #include "startrail/core/star_point.h"
 #include "startrail/evaluate/point_matching.h"
 #include "startrail/evaluate/track_labels.h"
 #include "startrail/evaluate/truth.h"
-#include "startrail/extract/extractor.h"
+#include "startrail/extract/frame_sequence.h"
 #include "startrail/image/image_io.h"
 #include "startrail/image/render_png.h"
 #include "startrail/simulate/dataset_writer.h"
@@ -67,23 +66,13 @@ void run_demo(const DemoArgs& a) {
   // 2. Extract star points from every frame, in parallel; frame index = file order.
   t0 = std::chrono::steady_clock::now();
   std::vector<std::filesystem::path> frames = list_image_files(sim_dir);
-  std::vector<std::vector<StarPoint>> per_frame(frames.size());
   ExtractOptions eopt;
   eopt.method = *method;
-  parallel_for(
-      frames.size(),
-      [&](std::size_t i) {
-        Image image = read_image(frames[i]);
-        ExtractResult r = extract_star_points(image, eopt);
-        for (auto& p : r.points) {
-          p.frame = static_cast<int>(i);
-          p.time_s = image.info.time_s.value_or(config.frame_time_s(static_cast<int>(i)));
-        }
-        per_frame[i] = std::move(r.points);
-      },
-      a.threads);
   std::vector<StarPoint> points;
-  for (auto& f : per_frame) points.insert(points.end(), f.begin(), f.end());
+  for (const FrameOutcome& f : extract_frame_sequence(frames, eopt, {}, a.threads)) {
+    if (!f.ok) throw Error(f.error);
+    points.insert(points.end(), f.result.points.begin(), f.result.points.end());
+  }
   write_star_points(out.file("points.csv"), points);
   double t_extract = seconds_since(t0);
 

@@ -20,9 +20,9 @@
 #include "startrail/cli/commands.h"
 #include "startrail/core/atomic_output.h"
 #include "startrail/core/error.h"
-#include "startrail/core/parallel.h"
 #include "startrail/core/star_point.h"
 #include "startrail/extract/extractor.h"
+#include "startrail/extract/frame_sequence.h"
 #include "startrail/image/frame_times.h"
 #include "startrail/image/image_io.h"
 #include "startrail/image/render_png.h"
@@ -89,15 +89,6 @@ std::vector<fs::path> expand_inputs(const std::vector<std::string>& inputs) {
   return files;
 }
 
-struct FrameOutcome {
-  bool ok = false;
-  std::string error;
-  int width = 0, height = 0;
-  double time_s = 0;
-  bool index_time = false;  // no source had a time: time_s is the frame index
-  ExtractResult result;
-};
-
 void write_overlay(const fs::path& path, const Image& image, const std::vector<StarPoint>& pts) {
   RgbImage rgb = render_grey(image);
   for (const auto& p : pts) {
@@ -146,38 +137,13 @@ void run_extract(const ExtractArgs& a) {
   std::unique_ptr<AtomicDirectory> overlay;
   if (!a.overlay_dir.empty()) overlay = std::make_unique<AtomicDirectory>(a.overlay_dir);
 
-  std::vector<FrameOutcome> frames(files.size());
-  parallel_for(
-      files.size(),
-      [&](std::size_t i) {
-        FrameOutcome& f = frames[i];
-        try {
-          const Image image = read_image(files[i]);
-          f.width = image.width;
-          f.height = image.height;
-          if (time_sources.csv_times || time_sources.rate_hz || image.info.time_s) {
-            f.time_s = resolve_frame_time(time_sources, files[i], i, image.info);
-          } else {
-            f.time_s = static_cast<double>(i);
-            f.index_time = true;
-          }
-          f.result = extract_star_points(image, opt);
-          for (auto& p : f.result.points) {
-            p.frame = static_cast<int>(i);
-            p.time_s = f.time_s;
-          }
-          if (overlay)
-            write_overlay(overlay->file(fmt::format("frame_{:05d}.png", i)), image,
-                          f.result.points);
-          f.ok = true;
-        } catch (const Error& e) {
-          std::string msg = e.what();
-          const std::string name = files[i].string();
-          if (msg.find(name) == std::string::npos) msg = name + ": " + msg;
-          f.error = msg;
-        }
-      },
-      a.threads);
+  FrameCallback draw_overlay;
+  if (overlay)
+    draw_overlay = [&](std::size_t i, const Image& image, const std::vector<StarPoint>& pts) {
+      write_overlay(overlay->file(fmt::format("frame_{:05d}.png", i)), image, pts);
+    };
+  const std::vector<FrameOutcome> frames =
+      extract_frame_sequence(files, opt, time_sources, a.threads, draw_overlay);
 
   // Bad files: abort on the first (in input order) unless --skip-bad.
   int skipped = 0;
