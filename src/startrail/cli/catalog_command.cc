@@ -15,6 +15,7 @@
 #include "startrail/core/atomic_output.h"
 #include "startrail/core/csv.h"
 #include "startrail/core/error.h"
+#include "startrail/core/output_plan.h"
 #include "startrail/geometry/rotation.h"
 
 namespace startrail::cli {
@@ -166,10 +167,14 @@ void add_catalog_command(CLI::App& app) {
   add_epoch_option(exp, *ea);
   auto out = std::make_shared<std::string>();
   exp->add_option("--mag", ea->mag, "export stars with V < mag")->capture_default_str();
-  exp->add_option("--out", *out, "output CSV file")->required();
+  exp->add_option("--out", *out, "output CSV file (- = standard output)")->required();
   exp->callback([ea, out] {
-    StarCatalog c = load(*ea);  // before touching the output: a failed load writes nothing
-    AtomicFile f(*out);
+    // The output is checked and staged first; it appears only if the whole export worked.
+    OutputPlan plan;
+    plan.add_input(ea->file);
+    plan.add_input(ea->catalog_dir);
+    AtomicFile f(plan.add_file("--out", *out, /*allow_stdout=*/true));
+    StarCatalog c = load(*ea);
     auto& os = f.stream();
     os << fmt::format("# startrail catalog export: {} stars with V < {:g}\n", c.size(), ea->mag);
     os << fmt::format("# epoch J{:g}\n", c.epoch());
@@ -184,6 +189,7 @@ void add_catalog_command(CLI::App& app) {
                         format_number(c.epoch()));
     }
     f.commit();
+    plan.commit();
     std::fprintf(stderr, "wrote %zu stars (V < %g, epoch J%g) to %s\n", c.size(), ea->mag,
                  c.epoch(), out->c_str());
   });

@@ -11,6 +11,7 @@
 #include "startrail/cli/commands.h"
 #include "startrail/core/atomic_output.h"
 #include "startrail/core/error.h"
+#include "startrail/core/output_plan.h"
 #include "startrail/core/star_point.h"
 #include "startrail/evaluate/point_matching.h"
 #include "startrail/evaluate/track_labels.h"
@@ -35,6 +36,7 @@ struct DemoArgs {
   std::uint64_t seed = 1;
   unsigned threads = 0;
   std::string method = "cog";
+  bool force = false;
 };
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
@@ -52,8 +54,9 @@ void run_demo(const DemoArgs& a) {
   config.imaging.frames = a.frames;
   config.seed = a.seed;
 
-  AtomicDirectory out(a.out);
-  const auto sim_dir = out.file("simulated");
+  OutputPlan plan;
+  const std::filesystem::path out = plan.add_folder("--out", a.out, a.force);
+  const auto sim_dir = out / "simulated";
 
   // 1. Simulate.
   auto t0 = std::chrono::steady_clock::now();
@@ -73,16 +76,16 @@ void run_demo(const DemoArgs& a) {
     if (!f.ok) throw Error(f.error);
     points.insert(points.end(), f.result.points.begin(), f.result.points.end());
   }
-  write_star_points(out.file("points.csv"), points);
+  write_star_points(out / "points.csv", points);
   double t_extract = seconds_since(t0);
 
   // 3. Track.
   t0 = std::chrono::steady_clock::now();
   TrackResult tracks = track_star_points(points);
-  write_trajectories(out.file("tracks.csv"), tracks.trajectories);
+  write_trajectories(out / "tracks.csv", tracks.trajectories);
   double t_track = seconds_since(t0);
   Image stack = max_stack(frames);
-  write_png_rgb(out.file("trail.png"), render_star_trail(tracks.trajectories, {}, &stack));
+  write_png_rgb(out / "trail.png", render_star_trail(tracks.trajectories, {}, &stack));
 
   // 4. Evaluate against the truth.
   std::vector<TruthStar> truth = read_truth_stars(sim_dir / "truth_stars.csv");
@@ -134,14 +137,14 @@ void run_demo(const DemoArgs& a) {
       {"fragmented_stars", tm.fragmented_stars},
       {"seconds", {{"simulate", t_sim}, {"extract", t_extract}, {"track", t_track}}}};
   {
-    AtomicFile f(out.file("report.md"));
+    AtomicFile f(out / "report.md");
     f.stream() << report;
     f.commit();
-    AtomicFile m(out.file("metrics.json"));
+    AtomicFile m(out / "metrics.json");
     m.stream() << metrics.dump(2) << "\n";
     m.commit();
   }
-  out.commit();
+  plan.commit();
   std::fputs(report.c_str(), stdout);
   std::fputs(fmt::format("\nwrote {}/: simulated/ (frames + truth), points.csv, tracks.csv, "
                          "trail.png, report.md, metrics.json\n",
@@ -158,8 +161,12 @@ void add_demo_command(CLI::App& app) {
       "demo",
       "Run the pipeline on the default scenario (the paper's sensor): simulate → extract → "
       "track → evaluate against truth");
-  cmd->add_option("--out", a->out, "output folder (replaced as a whole at the end)")
+  cmd->add_option("--out", a->out,
+                  "output folder, replaced as a whole at the end; an existing folder only if "
+                  "it is empty or startrail wrote it (else --force)")
       ->capture_default_str();
+  cmd->add_flag("--force", a->force,
+                "let --out replace an existing non-empty folder that startrail did not write");
   cmd->add_option("--preset", a->preset, "scenario preset")->capture_default_str();
   cmd->add_option("--frames", a->frames, "number of frames to simulate")->capture_default_str();
   cmd->add_option("--seed", a->seed, "random seed")->capture_default_str();

@@ -20,6 +20,7 @@
 #include "startrail/cli/commands.h"
 #include "startrail/core/atomic_output.h"
 #include "startrail/core/error.h"
+#include "startrail/core/output_plan.h"
 #include "startrail/core/star_point.h"
 #include "startrail/extract/extractor.h"
 #include "startrail/extract/frame_sequence.h"
@@ -50,6 +51,7 @@ struct ExtractArgs {
   double gain = 0;
   double saturation = NAN;
   bool quiet = false;
+  bool force = false;
 };
 
 bool is_image_name(const fs::path& p) {
@@ -134,13 +136,19 @@ void run_extract(const ExtractArgs& a) {
   opt.centroid.gain = a.gain;
   opt.saturation = a.saturation;
 
-  std::unique_ptr<AtomicDirectory> overlay;
-  if (!a.overlay_dir.empty()) overlay = std::make_unique<AtomicDirectory>(a.overlay_dir);
+  // Every output checked and staged before any frame is read (core/output_plan.h).
+  OutputPlan plan;
+  for (const auto& in : a.inputs) plan.add_input(in);
+  for (const auto& f : files) plan.add_input(f);
+  plan.add_input(a.times_csv);
+  const fs::path out_path = plan.add_file("--out", a.out, /*allow_stdout=*/true);
+  fs::path overlay;
+  if (!a.overlay_dir.empty()) overlay = plan.add_folder("--overlay", a.overlay_dir, a.force);
 
   FrameCallback draw_overlay;
-  if (overlay)
+  if (!overlay.empty())
     draw_overlay = [&](std::size_t i, const Image& image, const std::vector<StarPoint>& pts) {
-      write_overlay(overlay->file(fmt::format("frame_{:05d}.png", i)), image, pts);
+      write_overlay(overlay / fmt::format("frame_{:05d}.png", i), image, pts);
     };
   const std::vector<FrameOutcome> frames =
       extract_frame_sequence(files, opt, time_sources, a.threads, draw_overlay);
@@ -202,10 +210,11 @@ void run_extract(const ExtractArgs& a) {
         stderr,
         "startrail extract: warning: some frames have no time (no --times, no --frame-rate, "
         "no TIME_S card): their time_s is the frame index\n");
-  write_star_points(a.out, points);
-  if (overlay) overlay->commit();
+  write_star_points(out_path, points);
+  plan.commit();
   if (!a.quiet)
-    std::printf(
+    std::fprintf(
+        a.out == "-" ? stderr : stdout,
         "extract: %d frame(s)%s, %zu star point(s), method %s, filter %s, k = %g, %.2f ms/frame "
         "(extraction only) -> %s\n",
         used, skipped ? fmt::format(" ({} skipped)", skipped).c_str() : "", points.size(),
@@ -230,7 +239,9 @@ void add_extract_command(CLI::App& app) {
                   "Image files (FITS, PNG, TIFF, JPEG, PGM) or folders (their image files, "
                   "sorted by name); frames are numbered in this order from 0")
       ->required();
-  cmd->add_option("--out", args->out, "Output star point CSV (written atomically)")->required();
+  cmd->add_option("--out", args->out,
+                  "Output star point CSV (written atomically; - = standard output)")
+      ->required();
   cmd->add_option("--method", args->method,
                   "Centroid method: cog (centre of gravity), iwcog (iteratively weighted CoG), "
                   "gauss (2-D Gaussian fit), streak (smeared-star streak fit)")
@@ -263,9 +274,11 @@ void add_extract_command(CLI::App& app) {
                   "Frame time CSV with columns file,time_s (s); overrides --frame-rate and "
                   "TIME_S header cards; every input must be listed")
       ->capture_default_str();
-  cmd->add_option("--overlay", args->overlay_dir,
-                  "Folder for one PNG per frame with the points circled (green; yellow "
-                  "saturated, magenta blended, cyan line = fitted streak); replaced atomically")
+  cmd->add_option(
+         "--overlay", args->overlay_dir,
+         "Folder for one PNG per frame with the points circled (green; yellow "
+         "saturated, magenta blended, cyan line = fitted streak); replaced as a whole at the end, "
+         "only if it is empty or startrail wrote it (else --force)")
       ->capture_default_str();
   cmd->add_flag("--skip-bad", args->skip_bad,
                 "Warn about and skip unreadable files instead of aborting");
@@ -283,6 +296,9 @@ void add_extract_command(CLI::App& app) {
                   "Saturation level, ADU (default: from the file: its type's maximum or "
                   "SATURATE card)");
   cmd->add_flag("--quiet", args->quiet, "No summary line on stdout");
+  cmd->add_flag("--force", args->force,
+                "Let --overlay replace an existing non-empty folder that startrail did not "
+                "write (its files are deleted)");
   cmd->callback([args] { run_extract(*args); });
 }
 

@@ -5,9 +5,12 @@
 #include <exception>
 
 #include "startrail/cli/commands.h"
+#include "startrail/core/atomic_output.h"
 #include "startrail/core/error.h"
 
 int main(int argc, char** argv) {
+  // First: block termination signals before any thread starts (temporaries are removed on them).
+  startrail::install_interrupt_cleanup();
   CLI::App app{
       "startrail: star sensor toolkit — simulate, extract, track, correct dynamic imaging "
       "errors, identify, attitude, evaluate"};

@@ -3,11 +3,13 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 
 #include "startrail/cli/commands.h"
 #include "startrail/core/error.h"
+#include "startrail/core/output_plan.h"
 #include "startrail/geometry/rotation.h"
 #include "startrail/simulate/dataset_writer.h"
 #include "startrail/simulate/frame_renderer.h"
@@ -32,6 +34,7 @@ struct SimulateArgs {
   bool no_aberration = false;
   bool print_config = false;
   bool quiet = false;
+  bool force = false;
 };
 
 std::string preset_list() {
@@ -56,7 +59,12 @@ void add_simulate_command(CLI::App& app) {
                                    "Scenario JSON (startrail.scenario v1, e.g. a previous "
                                    "run's scenario.json) instead of a preset");
   o_config->excludes(o_preset);
-  cmd->add_option("--out", args->out, "Output folder (replaced atomically)");
+  cmd->add_option("--out", args->out,
+                  "Output folder, replaced as a whole at the end; an existing folder only if "
+                  "it is empty or startrail wrote it (else --force)");
+  cmd->add_flag("--force", args->force,
+                "Let --out replace an existing non-empty folder that startrail did not write "
+                "(its files are deleted)");
   auto* o_frames = cmd->add_option("--frames", args->frames,
                                    "Number of frames (default: the "
                                    "scenario's, paper: 240)");
@@ -139,12 +147,21 @@ void add_simulate_command(CLI::App& app) {
       return;
     }
     if (a.out.empty()) throw Error("--out: an output folder is required");
+    // The output folder is checked and staged before the catalog is read or a frame rendered.
+    OutputPlan plan;
+    plan.add_input(a.config);
+    const char* env_dir = std::getenv(kCatalogDirEnv);
+    plan.add_input(!c.catalog_dir.empty()           ? c.catalog_dir
+                   : env_dir != nullptr && *env_dir ? std::string(env_dir)
+                                                    : std::string(kDefaultStellariumDir));
+    const std::filesystem::path out_dir = plan.add_folder("--out", a.out, a.force);
     FrameRenderer renderer = FrameRenderer::create(c);
     DatasetOptions opt;
     opt.png = a.png;
     opt.points_only = a.points_only;
     opt.threads = a.threads;
-    const DatasetSummary s = write_dataset(renderer, a.out, opt);
+    const DatasetSummary s = write_dataset(renderer, out_dir, opt);
+    plan.commit();
     if (a.quiet) return;
     const CameraModel& cam = c.camera;
     std::printf(

@@ -6,6 +6,7 @@
 
 #include "startrail/cli/commands.h"
 #include "startrail/core/error.h"
+#include "startrail/core/output_plan.h"
 #include "startrail/core/star_point.h"
 #include "startrail/image/image_io.h"
 #include "startrail/image/render_png.h"
@@ -31,10 +32,18 @@ struct TrackArgs {
 void run_track(const TrackArgs& a) {
   namespace fs = std::filesystem;
   validate(a.options);
-  std::vector<StarPoint> points = read_star_points(a.points);
-  if (points.empty()) throw Error(fmt::format("{}: no star points (header only)", a.points));
   std::vector<fs::path> frames;
   if (!a.images.empty()) frames = list_image_files(a.images);  // fail before any output
+  // Both outputs checked and staged before the work, committed together at the end.
+  OutputPlan plan;
+  plan.add_input(a.points);
+  plan.add_input(a.images);
+  for (const auto& f : frames) plan.add_input(f);
+  const fs::path out_path = plan.add_file("--out", a.out, /*allow_stdout=*/true);
+  fs::path trail_path;
+  if (!a.trail.empty()) trail_path = plan.add_file("--trail", a.trail);
+  std::vector<StarPoint> points = read_star_points(a.points);
+  if (points.empty()) throw Error(fmt::format("{}: no star points (header only)", a.points));
   TrackResult r;
   try {
     r = track_star_points(points, a.options);
@@ -57,21 +66,25 @@ void run_track(const TrackArgs& a) {
       trail = render_star_trail(r.trajectories, so);
     }
   }
-  write_trajectories(a.out, r.trajectories);
-  if (!a.trail.empty()) write_png_rgb(a.trail, trail);
+  write_trajectories(out_path, r.trajectories);
+  if (!a.trail.empty()) write_png_rgb(trail_path, trail);
+  plan.commit();
   if (a.quiet) return;
+  // With --out - the CSV is on stdout: the summary goes to stderr.
+  std::FILE* const info = a.out == "-" ? stderr : stdout;
   const TrackStats& s = r.stats;
-  std::printf("points in:           %zu (%zu frames)\n", s.points_in, s.frames);
-  std::printf("trajectories out:    %zu (confirmed %zu, too short %zu)\n", s.trajectories,
-              s.tracks_confirmed, s.tracks_too_short);
-  std::printf("mean length:         %.1f points\n", s.mean_length);
-  std::printf("points assigned:     %zu\n", s.points_assigned);
-  std::printf("unassigned points:   %zu\n", s.points_unassigned);
-  std::printf("coasted frames:      %zu\n", s.coasts);
-  std::printf("motion prior:        affine fit %zu frames, bootstrap vote %zu frames\n",
-              s.global_fits, s.global_votes);
-  std::printf("time:                %.1f ms\n", s.elapsed_s * 1e3);
-  std::printf("wrote %s%s%s\n", a.out.c_str(), a.trail.empty() ? "" : " and ", a.trail.c_str());
+  std::fprintf(info, "points in:           %zu (%zu frames)\n", s.points_in, s.frames);
+  std::fprintf(info, "trajectories out:    %zu (confirmed %zu, too short %zu)\n", s.trajectories,
+               s.tracks_confirmed, s.tracks_too_short);
+  std::fprintf(info, "mean length:         %.1f points\n", s.mean_length);
+  std::fprintf(info, "points assigned:     %zu\n", s.points_assigned);
+  std::fprintf(info, "unassigned points:   %zu\n", s.points_unassigned);
+  std::fprintf(info, "coasted frames:      %zu\n", s.coasts);
+  std::fprintf(info, "motion prior:        affine fit %zu frames, bootstrap vote %zu frames\n",
+               s.global_fits, s.global_votes);
+  std::fprintf(info, "time:                %.1f ms\n", s.elapsed_s * 1e3);
+  std::fprintf(info, "wrote %s%s%s\n", a.out.c_str(), a.trail.empty() ? "" : " and ",
+               a.trail.c_str());
 }
 
 }  // namespace
@@ -89,7 +102,8 @@ void add_track_command(CLI::App& app) {
                   "Star points CSV (frame,time_s,x,y[,flux,...,hip]), e.g. from 'extract'")
       ->required()
       ->check(CLI::ExistingFile);
-  cmd->add_option("--out,-o", args->out, "Trajectories CSV to write")->required();
+  cmd->add_option("--out,-o", args->out, "Trajectories CSV to write (- = standard output)")
+      ->required();
   cmd->add_option("--trail", args->trail,
                   "Star-trail PNG to write: max over the frames of --images, else the "
                   "trajectories as coloured polylines on black");

@@ -2,9 +2,18 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
+#include <sys/types.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <fstream>
+#include <functional>
+#include <string>
+#include <vector>
 
 #include "startrail/core/error.h"
+#include "startrail/core/output_plan.h"
 #include "startrail/core/parallel.h"
 #include "startrail/core/random.h"
 #include "startrail/core/star_point.h"
@@ -44,6 +53,7 @@ TEST(AtomicDirectory, ReplacesOnlyOnCommit) {
   fs::path target = dir / "set";
   fs::create_directories(target);
   std::ofstream(target / "old.txt") << "old";
+  std::ofstream(target / kOutputMarker) << "";  // an earlier startrail output
   {
     AtomicDirectory d(target);
     std::ofstream(d.file("new.txt")) << "new";
@@ -59,6 +69,272 @@ TEST(AtomicDirectory, ReplacesOnlyOnCommit) {
   std::size_t entries = 0;
   for ([[maybe_unused]] auto& e : fs::directory_iterator(dir)) ++entries;
   EXPECT_EQ(entries, 1u);  // no temporaries left behind
+}
+
+std::string read_all(const fs::path& p) {
+  std::ifstream in(p);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+// Names in `dir` that look like a temporary (`*.tmp-*`).
+std::vector<std::string> temporaries(const fs::path& dir) {
+  std::vector<std::string> t;
+  for (auto& e : fs::recursive_directory_iterator(dir))
+    if (e.path().filename().string().find(".tmp-") != std::string::npos)
+      t.push_back(e.path().string());
+  return t;
+}
+
+template <typename F>
+std::string error_of(F f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(AtomicFile, RefusesDeviceNodesAndLeavesThemAlone) {
+  if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
+  const std::string msg = error_of([] { AtomicFile f("/dev/full", "--out"); });
+  EXPECT_NE(msg.find("character device"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("--out"), std::string::npos) << msg;
+  EXPECT_EQ(fs::status("/dev/full").type(), fs::file_type::character);
+  EXPECT_THROW(check_output_file("/dev/null"), Error);
+}
+
+TEST(AtomicFile, RefusesFifoSocketLikeAndFolder) {
+  fs::path dir = scratch("fifo");
+  ASSERT_EQ(::mkfifo((dir / "pipe").c_str(), 0644), 0);
+  const std::string msg = error_of([&] { AtomicFile f(dir / "pipe"); });
+  EXPECT_NE(msg.find("FIFO"), std::string::npos) << msg;
+  EXPECT_EQ(fs::status(dir / "pipe").type(), fs::file_type::fifo);
+  fs::create_directory(dir / "folder");
+  EXPECT_NE(error_of([&] { AtomicFile f(dir / "folder"); }).find("a folder"), std::string::npos);
+  EXPECT_TRUE(temporaries(dir).empty());
+}
+
+TEST(AtomicFile, WritesThroughASymlinkAndKeepsTheLink) {
+  fs::path dir = scratch("symlink");
+  fs::create_directory(dir / "data");
+  std::ofstream(dir / "data" / "real.csv") << "old\n";
+  fs::create_symlink("data/real.csv", dir / "link.csv");
+  {
+    AtomicFile f(dir / "link.csv");
+    EXPECT_EQ(f.target(), dir / "data" / "real.csv");
+    f.stream() << "new\n";
+    f.commit();
+  }
+  EXPECT_TRUE(fs::is_symlink(fs::symlink_status(dir / "link.csv")));
+  EXPECT_EQ(read_all(dir / "data" / "real.csv"), "new\n");
+  // A dangling link: the file it names is created.
+  fs::create_symlink("data/fresh.csv", dir / "dangling.csv");
+  {
+    AtomicFile f(dir / "dangling.csv");
+    f.stream() << "fresh\n";
+    f.commit();
+  }
+  EXPECT_EQ(read_all(dir / "data" / "fresh.csv"), "fresh\n");
+  // A link to a device is refused like the device.
+  if (fs::exists("/dev/full")) {
+    fs::create_symlink("/dev/full", dir / "full");
+    EXPECT_NE(error_of([&] { AtomicFile f(dir / "full"); }).find("character device"),
+              std::string::npos);
+    EXPECT_TRUE(fs::is_symlink(fs::symlink_status(dir / "full")));
+  }
+  EXPECT_TRUE(temporaries(dir).empty());
+}
+
+TEST(AtomicFile, ParentMessagesNameTheRealProblem) {
+  fs::path dir = scratch("parent");
+  std::ofstream(dir / "afile") << "x";
+  std::string msg = error_of([&] { AtomicFile f(dir / "afile" / "p.csv"); });
+  EXPECT_NE(msg.find("'" + (dir / "afile").string() + "' is not a folder"), std::string::npos)
+      << msg;
+  msg = error_of([&] { AtomicFile f(dir / "afile" / "sub" / "p.csv"); });
+  EXPECT_NE(msg.find("is not a folder"), std::string::npos) << msg;
+  msg = error_of([&] { AtomicFile f(dir / "missing" / "p.csv"); });
+  EXPECT_NE(msg.find("does not exist"), std::string::npos) << msg;
+}
+
+TEST(AtomicFile, StdoutIsStagedAndCopiedOnCommit) {
+  testing::internal::CaptureStdout();
+  {
+    AtomicFile f("-");
+    EXPECT_TRUE(f.to_stdout());
+    EXPECT_TRUE(fs::exists(f.path()));
+    f.stream() << "a,b\n1,2\n";
+    f.commit();
+    EXPECT_FALSE(fs::exists(f.path()));
+  }
+  { AtomicFile f("-"); }  // not committed: nothing printed
+  EXPECT_EQ(testing::internal::GetCapturedStdout(), "a,b\n1,2\n");
+  EXPECT_FALSE(fs::exists("-"));
+}
+
+TEST(AtomicFile, RemovesStaleTemporariesOfDeadProcesses) {
+  fs::path dir = scratch("stale");
+  // A process id that does not run: a child that has exited and been reaped.
+  const pid_t child = ::fork();
+  if (child == 0) ::_exit(0);
+  ASSERT_GT(child, 0);
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  const std::string dead = std::to_string(child);
+  std::ofstream(dir / ("out.csv.tmp-" + dead + "-0")) << "partial";
+  fs::create_directories(dir / ("set.tmp-" + dead + "-3") / "inner");
+  fs::create_directories(dir / ("set.tmp-" + dead + "-3.tmp-" + dead + "-4"));
+  // Alive (this process's parent), another target's, and a look-alike: all kept.
+  const std::string alive = std::to_string(::getppid());
+  std::ofstream(dir / ("out.csv.tmp-" + alive + "-0")) << "alive";
+  std::ofstream(dir / ("other.csv.tmp-" + dead + "-0")) << "not ours";
+  std::ofstream(dir / "out.csv.tmp-notes") << "user file";
+  {
+    AtomicFile f(dir / "out.csv");
+    AtomicDirectory d(dir / "set");
+  }
+  EXPECT_FALSE(fs::exists(dir / ("out.csv.tmp-" + dead + "-0")));
+  EXPECT_FALSE(fs::exists(dir / ("set.tmp-" + dead + "-3")));
+  EXPECT_FALSE(fs::exists(dir / ("set.tmp-" + dead + "-3.tmp-" + dead + "-4")));
+  EXPECT_TRUE(fs::exists(dir / ("out.csv.tmp-" + alive + "-0")));
+  EXPECT_TRUE(fs::exists(dir / ("other.csv.tmp-" + dead + "-0")));
+  EXPECT_TRUE(fs::exists(dir / "out.csv.tmp-notes"));
+}
+
+TEST(AtomicDirectory, ForeignFolderNeedsForceAndOwnFolderDoesNot) {
+  fs::path dir = scratch("foreign");
+  fs::create_directories(dir / "mine");
+  std::ofstream(dir / "mine" / "notes.txt") << "keep me";
+  const std::string msg = error_of([&] { AtomicDirectory d(dir / "mine"); });
+  EXPECT_NE(msg.find("--force"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("notes.txt"), std::string::npos) << msg;
+  EXPECT_EQ(read_all(dir / "mine" / "notes.txt"), "keep me");
+  // Made by startrail (marker): replaced without --force; the marker travels along.
+  {
+    AtomicDirectory d(dir / "ours");
+    std::ofstream(d.file("a.txt")) << "1";
+    d.commit();
+  }
+  EXPECT_TRUE(fs::exists(dir / "ours" / kOutputMarker));
+  {
+    AtomicDirectory d(dir / "ours");
+    std::ofstream(d.file("b.txt")) << "2";
+    d.commit();
+  }
+  EXPECT_FALSE(fs::exists(dir / "ours" / "a.txt"));
+  EXPECT_TRUE(fs::exists(dir / "ours" / "b.txt"));
+  // --force replaces the foreign folder.
+  {
+    AtomicDirectoryOptions o;
+    o.force = true;
+    AtomicDirectory d(dir / "mine", o);
+    d.commit();
+  }
+  EXPECT_FALSE(fs::exists(dir / "mine" / "notes.txt"));
+  // Not a folder, a device, the current folder: refused.
+  std::ofstream(dir / "plain") << "x";
+  EXPECT_THROW(AtomicDirectory(dir / "plain"), Error);
+  EXPECT_EQ(read_all(dir / "plain"), "x");
+  EXPECT_THROW(AtomicDirectory("-"), Error);
+  EXPECT_THROW(AtomicDirectory(fs::current_path()), Error);
+  EXPECT_TRUE(temporaries(dir).empty());
+}
+
+TEST(OutputPlan, RefusesInputsAndOverlappingOutputs) {
+  fs::path dir = scratch("plan");
+  fs::create_directories(dir / "frames");
+  std::ofstream(dir / "frames" / "a.fits") << "frame";
+  std::ofstream(dir / "points.csv") << "frame,time_s,x,y\n";
+  fs::create_hard_link(dir / "points.csv", dir / "hard.csv");
+  fs::create_symlink("points.csv", dir / "soft.csv");
+  auto plan_with_inputs = [&] {
+    OutputPlan p;
+    p.add_input(dir / "frames");
+    p.add_input(dir / "frames" / "a.fits");
+    p.add_input(dir / "points.csv");
+    return p;
+  };
+  struct Case {
+    const char* what;
+    std::function<void(OutputPlan&)> add;
+    const char* message;
+  };
+  const std::vector<Case> cases = {
+      {"file = input", [&](OutputPlan& p) { p.add_file("--out", dir / "points.csv"); },
+       "is an input"},
+      {"hard link to input", [&](OutputPlan& p) { p.add_file("--out", dir / "hard.csv"); },
+       "is an input"},
+      {"symlink to input", [&](OutputPlan& p) { p.add_file("--out", dir / "soft.csv"); },
+       "is an input"},
+      {"file = input frame", [&](OutputPlan& p) { p.add_file("--out", dir / "frames" / "a.fits"); },
+       "is an input"},
+      {"folder = input folder", [&](OutputPlan& p) { p.add_folder("--overlay", dir / "frames"); },
+       "is the input"},
+      {"folder holds input", [&](OutputPlan& p) { p.add_folder("--overlay", dir, true); },
+       "holds the input"},
+      {"same output twice",
+       [&](OutputPlan& p) {
+         p.add_file("--out", dir / "t.csv");
+         p.add_file("--trail", dir / "t.csv");
+       },
+       "also given as --out"},
+      {"file inside output folder",
+       [&](OutputPlan& p) {
+         p.add_folder("--overlay", dir / "ov");
+         p.add_file("--out", dir / "ov" / "p.csv");
+       },
+       "inside the folder of --overlay"},
+      {"stdout for a PNG", [&](OutputPlan& p) { p.add_file("--trail", "-"); }, "only for CSV"},
+      {"stdout twice",
+       [&](OutputPlan& p) {
+         p.add_file("--out", "-", true);
+         p.add_file("--other", "-", true);
+       },
+       "already taken"},
+  };
+  for (const auto& c : cases) {
+    OutputPlan p = plan_with_inputs();
+    const std::string msg = error_of([&] { c.add(p); });
+    EXPECT_NE(msg.find(c.message), std::string::npos) << c.what << ": " << msg;
+  }
+  // Inputs survive, no output or temporary appeared.
+  EXPECT_EQ(read_all(dir / "frames" / "a.fits"), "frame");
+  EXPECT_EQ(read_all(dir / "points.csv"), "frame,time_s,x,y\n");
+  EXPECT_FALSE(fs::exists(dir / "t.csv"));
+  EXPECT_FALSE(fs::exists(dir / "ov"));
+  EXPECT_TRUE(temporaries(dir).empty());
+}
+
+TEST(OutputPlan, AllOutputsOrNone) {
+  fs::path dir = scratch("plan_all");
+  {
+    // The work fails after both outputs were written to their staging paths.
+    OutputPlan p;
+    const fs::path a = p.add_file("--out", dir / "t.csv");
+    const fs::path b = p.add_folder("--overlay", dir / "ov");
+    std::ofstream(a) << "x\n";
+    std::ofstream(b / "f.png") << "png";
+  }
+  EXPECT_TRUE(fs::is_empty(dir));
+  // The second output is unwritable: refused before any work, the first leaves nothing.
+  {
+    OutputPlan p;
+    p.add_file("--out", dir / "t.csv");
+    EXPECT_THROW(p.add_file("--trail", dir / "missing" / "t.png"), Error);
+  }
+  EXPECT_TRUE(fs::is_empty(dir));
+  {
+    OutputPlan p;
+    const fs::path a = p.add_file("--out", dir / "t.csv");
+    const fs::path b = p.add_folder("--overlay", dir / "ov");
+    std::ofstream(a) << "x\n";
+    std::ofstream(b / "f.png") << "png";
+    p.commit();
+  }
+  EXPECT_EQ(read_all(dir / "t.csv"), "x\n");
+  EXPECT_TRUE(fs::exists(dir / "ov" / "f.png"));
+  EXPECT_TRUE(temporaries(dir).empty());
 }
 
 TEST(StarPoints, CsvRoundTrip) {
