@@ -42,6 +42,7 @@ startrail_area(extract DEPS startrail_image)
 startrail_area(track DEPS startrail_core startrail_image)
 startrail_area(evaluate DEPS startrail_track)
 startrail_area(correct DEPS startrail_track)
+startrail_area(attitude DEPS startrail_catalog)
 
 file(GLOB cli_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc")
 add_executable(startrail ${cli_sources})
