@@ -1,0 +1,61 @@
+#pragma once
+// Plane conics A x² + B xy + C y² + D x + E y + F = 0 and all real intersections of two.
+//
+// Method (the pencil of conics): the conics P and Q meet exactly where P and any member
+// D = P + λ Q of their pencil meet Q. The cubic det(P + λ Q) = 0 always has a real root; its
+// member is degenerate (a pair of lines, or a double line), which is split into its lines
+// (the adjugate gives their common point, a skew-symmetric correction makes the matrix rank
+// one); each real line is intersected with Q by a quadratic in the line parameter. Every
+// point is polished by Newton steps on (P, Q) and duplicates are merged. Nothing is a local
+// search from a starting guess, so no root is missed.
+//
+// Conditioning: pixel-scale coefficients (x ≈ 1000, a ≈ 1e-10) are hopeless in raw form, so
+// intersect_conics works in a frame u = (x − centre) / scale chosen by the caller (e.g. the
+// image centre and half-size), with each conic scaled to unit largest coefficient; results
+// are returned in the original coordinates. Tolerances below are relative to that frame.
+//
+// Special cases: tangency (a double point) is reported once; parallel or disjoint conics give
+// no point; coincident conics, or conics sharing a whole line (degenerate line pairs), have
+// infinitely many common points: `infinite` is set and `count` holds only isolated points
+// found off the shared curve (usually none).
+#include <array>
+
+namespace startrail {
+
+struct Vec2 {
+  double x = 0, y = 0;
+};
+
+struct Conic {
+  double a = 0, b = 0, c = 0, d = 0, e = 0, f = 0;  // A, B, C, D, E, F
+
+  double operator()(double x, double y) const {
+    return a * x * x + b * x * y + c * y * y + d * x + e * y + f;
+  }
+  // The same point set in coordinates u = (x − cx) / s, v = (y − cy) / s.
+  Conic in_frame(double cx, double cy, double s) const;
+  // Largest absolute coefficient (0 for the zero "conic").
+  double max_abs() const;
+};
+
+// Where the computation happens: u = (x − centre) / scale. The defaults (0, 0, 1) suit
+// conics of unit scale; pass the image centre and half-size for pixel coordinates.
+struct ConicFrame {
+  double cx = 0, cy = 0;
+  double scale = 1;
+};
+
+struct ConicIntersection {
+  static constexpr int kMaxPoints = 4;
+  std::array<Vec2, kMaxPoints> points{};  // the first `count` are the real intersections
+  int count = 0;
+  // The conics share a curve (coincident, or a common line): infinitely many points.
+  bool infinite = false;
+};
+
+// All real intersection points of p and q (at most 4), in the coordinates of p and q.
+// Points at infinity are not reported. A zero conic (all coefficients 0) is "everything":
+// infinite. Never throws; NaN coefficients give count 0.
+ConicIntersection intersect_conics(const Conic& p, const Conic& q, const ConicFrame& frame = {});
+
+}  // namespace startrail
