@@ -59,7 +59,7 @@ void add_simulate_command(CLI::App& app) {
   cmd->add_option("--out", args->out, "Output folder (replaced atomically)");
   auto* o_frames = cmd->add_option("--frames", args->frames,
                                    "Number of frames (default: the "
-                                   "scenario's, paper: 240)");
+                                   "scenario's, paper: 300)");
   auto* o_seed = cmd->add_option("--seed", args->seed, "Random seed for noise and jitter")
                      ->capture_default_str();
   cmd->add_flag("--png", args->png, "Also write 16-bit PNG copies of the frames");
@@ -69,9 +69,12 @@ void add_simulate_command(CLI::App& app) {
       ->capture_default_str();
   auto* o_exp = cmd->add_option("--exposure", args->exposure_s, "Exposure time, s (paper: 0.1)");
   auto* o_rate = cmd->add_option("--frame-rate", args->frame_rate_hz, "Frame rate, Hz (paper: 1)");
-  auto* o_snr = cmd->add_option("--snr-db", args->snr_db,
-                                "White-noise SNR, dB = 20 log10(mean star peak / sigma); "
-                                "sets the noise mode to snr (paper: 5)");
+  auto* o_snr = cmd->add_option(
+      "--snr-db", args->snr_db,
+      "White-noise SNR, dB, by the scenario's snr_reference (paper: image_power, 10 log10 of "
+      "mean squared star signal / sigma^2; paper-flat: mean_peak, 20 log10(mean star "
+      "peak / sigma)); "
+      "sets the noise mode to snr (paper: 5)");
   auto* o_noise = cmd->add_option("--noise", args->noise, "Noise mode: none, physical, snr")
                       ->check(CLI::IsMember({"none", "physical", "snr"}));
   auto* o_mag =

@@ -32,7 +32,7 @@ struct Small {
 Small small(std::uint64_t seed, NoiseMode mode = NoiseMode::kPhysical) {
   Small s;
   ScenarioConfig& c = s.config;
-  c = scenario_preset("paper");
+  c = scenario_preset("paper-flat");  // sensor x = body x, mean-peak SNR
   c.seed = seed;
   c.camera.width = c.camera.height = 160;
   c.camera.focal_length_mm = 10.0;  // 4.7° field: ≈ 5 stars of 3000 per frame

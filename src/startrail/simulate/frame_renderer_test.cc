@@ -19,7 +19,7 @@ constexpr double kRa = 123.4, kDec = -35.6;
 
 // Inertial pointing at (kRa, kDec), sensor = body, no aberration, no noise.
 ScenarioConfig inertial_config() {
-  ScenarioConfig c = scenario_preset("paper");
+  ScenarioConfig c = scenario_preset("paper-flat");  // snr_reference mean_peak
   c.attitude.pointing = AttitudeProfileOptions::Pointing::kInertial;
   c.attitude.inertial_attitude = attitude_from_pointing(kRa, kDec, 30.0);
   c.attitude.body_to_sensor = Eigen::Quaterniond::Identity();

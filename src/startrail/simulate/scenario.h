@@ -75,16 +75,43 @@ ScenarioConfig scenario_from_json(const nlohmann::json& j, const std::string& so
 ScenarioConfig load_scenario(const std::filesystem::path& path);
 void save_scenario(const std::filesystem::path& path, const ScenarioConfig& c);  // atomic
 
+// The paper's geometry, from its own fitted trajectories (Eq. 3–4): the six arcs' centres of
+// curvature (of the y = a'x² + b'x + c' fits, at the arcs' middles) agree within ±40 px at
+// (1093, −860) px, 1490 px from the image centre towards the upper right. For a star sensor
+// turning rigidly about an axis at angle α from its boresight, the stars move on small
+// circles about that axis whose images near the centre have their centre of curvature at the
+// axis' image, f·tan α from the centre (f = 2887 px): α = atan(1490 / 2887) = 27.3°, and the
+// axis' image lies 23.0° from image "up" (−y) towards +x. An Earth-pointing satellite turns
+// about its orbit normal, so the paper's data are those of a star sensor mounted with its
+// boresight 27.3° from the orbit normal.
+constexpr double kPaperAxisAngleDeg = 27.3;
+constexpr double kPaperAxisRollDeg = 23.0;
+// Body→sensor mounting with the boresight `axis_angle_deg` from body +y (= −orbit normal,
+// the Earth-pointing body's rotation axis) tilted from it towards the zenith (body −z), then
+// rolled about the boresight by `roll_deg` so that the image of body +y lies `roll_deg`
+// from image −y towards image +x. Earth limb margin 90° + α − 68° (49° for α = 27.3° at
+// 505 km); the Sun of the 10:30 orbit is on the +orbit-normal side, ≥ 90° from the boresight.
+// Throws Error unless 0 < axis_angle_deg < 90 and roll_deg is finite.
+Eigen::Quaterniond paper_mounting(double axis_angle_deg, double roll_deg);
+
 // Presets (presets.cc):
 //  paper        the paper's simulation: f = 43.3 mm, 15 µm pixels, 1024 × 1024, V < 6,
-//               white noise at SNR 5 dB (mean_peak definition), Earth-pointing ZY-3-like
-//               orbit, 240 frames at 1 Hz (4 min, stars move ≈ 15° ≈ 750 px on long arcs),
-//               exposure 0.1 s, PSF σ 1 px. Date 2016-06-22.
+//               white noise at SNR 5 dB as MATLAB's awgn(img, 5, 'measured') on the
+//               background-free star image (snr_reference image_power: the per-star peak
+//               SNR is then ≈ 24–66 dB, see simulate/README.md), Earth-pointing ZY-3-like orbit
+//               with the paper's mounting (paper_mounting above: the rotation axis 27.3° from
+//               the boresight), 300 frames at 1 Hz (stars move 0.9–1.9 px/s on arcs of
+//               250–560 px, radius of curvature 900–2,800 px), exposure 0.1 s, PSF σ 1 px.
+//               Date 2016-06-22.
 //  paper-0702   the same sensor on 2016-07-02 (like the paper's real group 0702)
 //  paper-0712   the same sensor on 2016-07-12 at another orbit phase: a different sky, for
 //               transferring a model fitted on paper-0702 (the paper's group 0712)
-//  zy3-physical the same sensor and orbit with the physical noise model (shot, dark, read
-//               noise) instead of the SNR mode, 4 Hz, 60 s.
+//  paper-flat   what `paper` was before: boresight 45° from the zenith (rotation axis 45° from
+//               the boresight), 240 frames, SNR 5 dB as the mean star peak (mean_peak): flat,
+//               nearly horizontal arcs (radius 2,500–3,800 px) and only stars brighter than
+//               V ≈ 4 detectable.
+//  zy3-physical the paper-flat sensor and orbit with the physical noise model (shot, dark,
+//               read noise) instead of the SNR mode, 4 Hz, 60 s.
 std::vector<std::string> preset_names();
 // Throws Error "unknown preset 'x'; valid presets: ..." for an unknown name.
 ScenarioConfig scenario_preset(const std::string& name);
