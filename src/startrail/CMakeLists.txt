@@ -40,11 +40,13 @@ startrail_area(image DEPS startrail_core PkgConfig::CFITSIO PNG::PNG TIFF::TIFF 
 startrail_area(simulate DEPS startrail_catalog startrail_image)
 startrail_area(extract DEPS startrail_image)
 startrail_area(track DEPS startrail_core startrail_image)
-startrail_area(evaluate DEPS startrail_track)
+startrail_area(evaluate DEPS startrail_track startrail_correct)
 startrail_area(correct DEPS startrail_track)
+startrail_area(experiment DEPS startrail_simulate startrail_extract startrail_track startrail_correct startrail_evaluate)
 
 file(GLOB cli_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc")
 add_executable(startrail ${cli_sources})
 target_link_libraries(startrail PRIVATE startrail_simulate startrail_extract startrail_track
   startrail_evaluate CLI11::CLI11)
+target_link_libraries(startrail PRIVATE startrail_experiment)
 set_target_properties(startrail PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

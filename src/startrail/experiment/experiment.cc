@@ -1,0 +1,585 @@
+#include "startrail/experiment/experiment.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+
+#include "startrail/core/atomic_output.h"
+#include "startrail/core/error.h"
+
+namespace startrail {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+nlohmann::json num(double v) {
+  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+}
+
+std::string csv_num(double v) { return std::isfinite(v) ? fmt::format("{:.6g}", v) : ""; }
+
+// The `count` longest trajectories with ≥ min_points points (all when count = 0), longest
+// first, ties by id.
+std::vector<Trajectory> fit_selection(const std::vector<Trajectory>& all, int min_points,
+                                      int count) {
+  std::vector<Trajectory> t;
+  for (const Trajectory& x : all)
+    if (static_cast<int>(x.size()) >= min_points) t.push_back(x);
+  std::stable_sort(t.begin(), t.end(),
+                   [](const Trajectory& a, const Trajectory& b) { return a.size() > b.size(); });
+  if (count > 0 && static_cast<int>(t.size()) > count) t.resize(static_cast<std::size_t>(count));
+  return t;
+}
+
+ScenarioConfig scenario_for(const std::string& preset, std::uint64_t seed,
+                            const ExperimentOptions& o) {
+  ScenarioConfig c = scenario_preset(preset);
+  c.seed = seed;
+  c.attitude.seed = seed;
+  if (o.frames > 0) c.imaging.frames = o.frames;
+  if (o.configure) o.configure(c);
+  c.validate();
+  return c;
+}
+
+void check_options(const ExperimentOptions& o) {
+  if (o.seeds < 1) throw Error(fmt::format("experiment: seeds must be >= 1, got {}", o.seeds));
+  if (o.frames < 0) throw Error(fmt::format("experiment: frames must be >= 0, got {}", o.frames));
+  if (o.min_fit_points < 0 || o.max_fit_trajectories < 0) {
+    throw Error("experiment: min_fit_points and max_fit_trajectories must be >= 0");
+  }
+  for (const CorrectionMethod& m : o.methods) {
+    if (m.name.empty() || !m.run) throw Error("experiment: a correction method has no name or run");
+    for (char ch : m.name) {
+      if (!(std::isalnum(static_cast<unsigned char>(ch)) || ch == '-' || ch == '_')) {
+        throw Error(
+            fmt::format("experiment: method name '{}': use letters, digits, - and _", m.name));
+      }
+    }
+  }
+}
+
+// Fits every method on the fit data set's selection and corrects each data set.
+SeedRun evaluate_seed(
+    std::uint64_t seed,
+    const std::vector<std::pair<std::string, std::shared_ptr<const ChainResult>>>& datasets,
+    const ChainResult& fit_chain, const std::vector<CorrectionMethod>& methods, int min_fit_points,
+    int max_fit, const CorrectionEvaluationOptions& eo) {
+  SeedRun s;
+  s.seed = seed;
+  const std::vector<Trajectory> fit_on =
+      fit_selection(fit_chain.trajectories, min_fit_points, max_fit);
+  s.fit_trajectories = static_cast<int>(fit_on.size());
+  for (const auto& [name, chain] : datasets) {
+    DatasetRun d;
+    d.name = name;
+    d.seed = seed;
+    d.chain = chain;
+    for (const Trajectory& t : chain->trajectories)
+      if (static_cast<int>(t.size()) >= min_fit_points) ++d.trajectories_long;
+    for (const CorrectionMethod& m : methods) {
+      MethodOutcome out = m.run(fit_on, chain->trajectories);
+      MethodOnDataset r;
+      r.method = m.name;
+      r.error = out.error;
+      r.fit_trajectories = out.fit_trajectories;
+      r.seconds_fit = out.seconds_fit;
+      r.seconds_per_point =
+          out.points.empty() ? 0 : out.seconds_correct / static_cast<double>(out.points.size());
+      r.evaluation = evaluate_correction(out.points, chain->truth, eo);
+      r.points = std::move(out.points);
+      d.methods.push_back(std::move(r));
+    }
+    s.datasets.push_back(std::move(d));
+  }
+  return s;
+}
+
+double group_stat(const CorrectionEvaluation& e, const char* group,
+                  double (*get)(const CorrectionGroup&)) {
+  const CorrectionGroup* g = e.group(group);
+  return g && g->before.n ? get(*g) : kNaN;
+}
+
+}  // namespace
+
+std::vector<CorrectionMethod> default_methods(int samples, double epsilon_px, std::uint64_t seed) {
+  EllipsoidFitOptions fit;
+  fit.samples = samples;
+  fit.seed = seed;
+  EllipsoidCorrectOptions whole;
+  whole.epsilon_px = epsilon_px;
+  whole.window = 0;
+  EllipsoidCorrectOptions windowed = whole;
+  windowed.window = 31;
+  return {ellipsoid_method("ellipsoid", fit, whole),
+          ellipsoid_method("ellipsoid-w31", fit, windowed)};
+}
+
+nlohmann::json StatisticOverSeeds::to_json() const {
+  return {{"mean", num(mean)}, {"std", num(std)}, {"seeds", seeds}};
+}
+
+StatisticOverSeeds over_seeds(const std::vector<double>& values) {
+  StatisticOverSeeds s;
+  double sum = 0;
+  for (double v : values)
+    if (std::isfinite(v)) {
+      sum += v;
+      ++s.seeds;
+    }
+  if (s.seeds == 0) {
+    s.mean = s.std = kNaN;
+    return s;
+  }
+  s.mean = sum / s.seeds;
+  double ss = 0;
+  for (double v : values)
+    if (std::isfinite(v)) ss += (v - s.mean) * (v - s.mean);
+  s.std = s.seeds > 1 ? std::sqrt(ss / (s.seeds - 1)) : 0.0;
+  return s;
+}
+
+std::vector<std::pair<std::string, StatisticOverSeeds>> ExperimentResult::statistics(
+    const std::string& dataset, const std::string& method) const {
+  using Get = double (*)(const CorrectionGroup&);
+  struct Key {
+    const char* name;
+    const char* group;
+    Get get;
+  };
+  static const Key keys[] = {
+      {"rms_before_px", "corrected", [](const CorrectionGroup& g) { return g.before.rms_px; }},
+      {"rms_after_px", "corrected", [](const CorrectionGroup& g) { return g.after.rms_px; }},
+      {"rms_all_before_px", "all", [](const CorrectionGroup& g) { return g.before.rms_px; }},
+      {"rms_all_after_px", "all", [](const CorrectionGroup& g) { return g.after.rms_px; }},
+      {"paper_metric_before_px2", "corrected",
+       [](const CorrectionGroup& g) { return g.before.paper_metric_px2; }},
+      {"paper_metric_after_px2", "corrected",
+       [](const CorrectionGroup& g) { return g.after.paper_metric_px2; }},
+      {"rms_along_before_px", "corrected",
+       [](const CorrectionGroup& g) { return g.before.rms_along_px; }},
+      {"rms_along_after_px", "corrected",
+       [](const CorrectionGroup& g) { return g.after.rms_along_px; }},
+      {"rms_across_before_px", "corrected",
+       [](const CorrectionGroup& g) { return g.before.rms_across_px; }},
+      {"rms_across_after_px", "corrected",
+       [](const CorrectionGroup& g) { return g.after.rms_across_px; }},
+      {"mean_before_px", "corrected", [](const CorrectionGroup& g) { return g.before.mean_px; }},
+      {"mean_after_px", "corrected", [](const CorrectionGroup& g) { return g.after.mean_px; }},
+      {"mse_before_px2", "corrected", [](const CorrectionGroup& g) { return g.before.mse_px2; }},
+      {"mse_after_px2", "corrected", [](const CorrectionGroup& g) { return g.after.mse_px2; }},
+  };
+  std::vector<std::pair<std::string, StatisticOverSeeds>> out;
+  std::map<std::string, std::vector<double>> values;
+  std::vector<double> fraction, trajectories, fit_traj, us;
+  for (const SeedRun& s : seeds) {
+    for (const DatasetRun& d : s.datasets) {
+      if (d.name != dataset) continue;
+      for (const MethodOnDataset& m : d.methods) {
+        if (m.method != method) continue;
+        for (const Key& k : keys)
+          values[k.name].push_back(group_stat(m.evaluation, k.group, k.get));
+        fraction.push_back(m.evaluation.fraction_corrected());
+        trajectories.push_back(static_cast<double>(d.trajectories_long));
+        fit_traj.push_back(m.error.empty() ? m.fit_trajectories : kNaN);
+        us.push_back(m.seconds_per_point * 1e6);
+      }
+    }
+  }
+  for (const Key& k : keys) {
+    out.emplace_back(k.name, over_seeds(values[k.name]));
+    if (std::string(k.name) == "rms_after_px")
+      out.emplace_back("fraction_corrected", over_seeds(fraction));
+  }
+  out.emplace_back("trajectories", over_seeds(trajectories));
+  out.emplace_back("fit_trajectories", over_seeds(fit_traj));
+  out.emplace_back("us_per_point", over_seeds(us));
+  return out;
+}
+
+nlohmann::json ExperimentResult::summary_json() const {
+  nlohmann::json j = {{"format", "startrail.experiment-summary"},
+                      {"version", 1},
+                      {"experiment", experiment},
+                      {"fit_preset", fit_preset},
+                      {"datasets_corrected", datasets},
+                      {"methods", methods},
+                      {"samples_per_trajectory", samples},
+                      {"epsilon_px", epsilon_px},
+                      {"frames", frames},
+                      {"seeds", seeds.size()},
+                      {"seconds", seconds}};
+  if (!datasets.empty() && !methods.empty()) {
+    for (const auto& [k, v] : statistics(datasets.back(), methods.front())) j[k] = v.to_json();
+    j["main"] = {{"dataset", datasets.back()}, {"method", methods.front()}};
+  }
+  nlohmann::json per = nlohmann::json::object();
+  for (const std::string& d : datasets) {
+    for (const std::string& m : methods) {
+      nlohmann::json s = nlohmann::json::object();
+      for (const auto& [k, v] : statistics(d, m)) s[k] = v.to_json();
+      per[d][m] = s;
+    }
+  }
+  j["by_dataset"] = per;
+  std::vector<std::string> errors;
+  for (const SeedRun& s : seeds)
+    for (const DatasetRun& d : s.datasets)
+      for (const MethodOnDataset& m : d.methods)
+        if (!m.error.empty())
+          errors.push_back(fmt::format("seed {} {} {}: {}", s.seed, d.name, m.method, m.error));
+  j["method_errors"] = errors;
+  return j;
+}
+
+std::string ExperimentResult::to_text() const {
+  std::string s = fmt::format(
+      "experiment {}: fit on {}, N = {}, epsilon = {} px, {} frames, {} seeds, {:.1f} s\n",
+      experiment, fit_preset, samples, epsilon_px, frames, seeds.size(), seconds);
+  s += "mean ± std over seeds; 'corrected' = the points the method corrected, 'all' = every "
+       "matched point (uncorrected ones unchanged)\n";
+  s += fmt::format("{:<11} {:<14} {:>6} {:>17} {:>17} {:>17} {:>17} {:>15} {:>15}\n", "data set",
+                   "method", "traj", "RMS before px", "RMS after px", "all before px",
+                   "all after px", "fraction corr.", "paper metric a");
+  for (const std::string& d : datasets) {
+    for (const std::string& m : methods) {
+      std::map<std::string, StatisticOverSeeds> st;
+      for (auto& [k, v] : statistics(d, m)) st[k] = v;
+      auto pm = [](const StatisticOverSeeds& v, int digits) {
+        return fmt::format("{:.{}f} ± {:.{}f}", v.mean, digits, v.std, digits);
+      };
+      s += fmt::format("{:<11} {:<14} {:>6.1f} {:>17} {:>17} {:>17} {:>17} {:>15} {:>15}\n", d, m,
+                       st["trajectories"].mean, pm(st["rms_before_px"], 4),
+                       pm(st["rms_after_px"], 4), pm(st["rms_all_before_px"], 4),
+                       pm(st["rms_all_after_px"], 4), pm(st["fraction_corrected"], 4),
+                       pm(st["paper_metric_after_px2"], 5));
+    }
+  }
+  return s;
+}
+
+ExperimentResult run_experiment(const std::string& experiment, const std::string& fit_preset,
+                                const std::vector<std::string>& correct_presets, int samples,
+                                double epsilon_px, const ExperimentOptions& o) {
+  check_options(o);
+  const auto t0 = std::chrono::steady_clock::now();
+  ExperimentResult r;
+  r.experiment = experiment;
+  r.fit_preset = fit_preset;
+  r.datasets = correct_presets;
+  r.samples = samples;
+  r.epsilon_px = epsilon_px;
+  const int min_points = o.min_fit_points > 0 ? o.min_fit_points : samples;
+  for (int k = 0; k < o.seeds; ++k) {
+    const std::uint64_t seed = o.first_seed + static_cast<std::uint64_t>(k);
+    const std::vector<CorrectionMethod> methods =
+        o.methods.empty() ? default_methods(samples, epsilon_px, seed) : o.methods;
+    if (r.methods.empty())
+      for (const CorrectionMethod& m : methods) r.methods.push_back(m.name);
+    std::map<std::string, std::shared_ptr<const ChainResult>> chains;
+    auto chain_of = [&](const std::string& preset) {
+      auto& c = chains[preset];
+      if (!c)
+        c = std::make_shared<const ChainResult>(run_chain(scenario_for(preset, seed, o), o.chain));
+      return c;
+    };
+    const auto fit_chain = chain_of(fit_preset);
+    r.frames = fit_chain->config.imaging.frames;
+    std::vector<std::pair<std::string, std::shared_ptr<const ChainResult>>> datasets;
+    for (const std::string& p : correct_presets) datasets.emplace_back(p, chain_of(p));
+    r.seeds.push_back(evaluate_seed(seed, datasets, *fit_chain, methods, min_points,
+                                    o.max_fit_trajectories, o.evaluation));
+    if (o.progress) {
+      const MethodOnDataset& m = r.seeds.back().datasets.back().methods.front();
+      const CorrectionGroup* g = m.evaluation.group("corrected");
+      o.progress(fmt::format(
+          "seed {}: {} trajectories (fit on {}), {} corrected, RMS {:.4f} -> {:.4f} px{}", seed,
+          fit_chain->trajectories.size(), r.seeds.back().fit_trajectories, g ? g->points : 0,
+          g ? g->before.rms_px : kNaN, g ? g->after.rms_px : kNaN,
+          m.error.empty() ? std::string() : fmt::format(" ({})", m.error)));
+    }
+  }
+  r.seconds = seconds_since(t0);
+  return r;
+}
+
+ExperimentResult run_paper_experiment(const ExperimentOptions& o) {
+  return run_experiment("paper", "paper", {"paper"}, 100, 2.0, o);
+}
+
+ExperimentResult run_transfer_experiment(const ExperimentOptions& o) {
+  return run_experiment("transfer", "paper-0702", {"paper-0702", "paper-0712"}, 120, 15.0, o);
+}
+
+namespace {
+
+// Rows: every point some method corrected; columns per method.
+void write_point_table(const ExperimentResult& r, const std::string& dataset,
+                       const std::filesystem::path& path) {
+  AtomicFile f(path);
+  auto& out = f.stream();
+  out << "seed,trajectory,frame,time_s,hip,x_true,y_true,x_before,y_before";
+  for (const std::string& m : r.methods) {
+    out << ",x_after_" << m << ",y_after_" << m << ",dx_" << m << ",dy_" << m << ",status_" << m
+        << ",us_per_point_" << m;
+  }
+  out << "\n";
+  for (const SeedRun& s : r.seeds) {
+    for (const DatasetRun& d : s.datasets) {
+      if (d.name != dataset || d.methods.empty()) continue;
+      const std::size_t n = d.methods.front().points.size();
+      // Truth of each point, from the first method's evaluation (all methods see the same
+      // points in the same order).
+      std::vector<const EvaluatedPoint*> ev(n, nullptr);
+      for (const EvaluatedPoint& e : d.methods.front().evaluation.evaluated)
+        if (e.index < n) ev[e.index] = &e;
+      for (std::size_t i = 0; i < n; ++i) {
+        bool any = false;
+        for (const MethodOnDataset& m : d.methods)
+          any = any || (i < m.points.size() && m.points[i].status == CorrectionStatus::kCorrected);
+        if (!any) continue;
+        const CorrectedPoint& p0 = d.methods.front().points[i];
+        const TruthStar* t = ev[i] ? &d.chain->truth[ev[i]->truth] : nullptr;
+        out << s.seed << ',' << p0.trajectory << ',' << p0.point.frame << ','
+            << csv_num(p0.point.time_s) << ',' << (t ? t->hip : 0) << ','
+            << (ev[i] ? csv_num(ev[i]->x_true) : "") << ',' << (ev[i] ? csv_num(ev[i]->y_true) : "")
+            << ',' << fmt::format("{:.4f},{:.4f}", p0.point.x, p0.point.y);
+        for (const MethodOnDataset& m : d.methods) {
+          const CorrectedPoint& p = m.points[i];
+          out << ','
+              << fmt::format("{:.4f},{:.4f},{:.4f},{:.4f}", p.x_corr, p.y_corr,
+                             p.x_corr - p.point.x, p.y_corr - p.point.y)
+              << ',' << to_string(p.status) << ',' << csv_num(m.seconds_per_point * 1e6);
+        }
+        out << "\n";
+      }
+    }
+  }
+  f.commit();
+}
+
+void write_stats_table(const ExperimentResult& r, const std::filesystem::path& path) {
+  AtomicFile f(path);
+  auto& out = f.stream();
+  out << "seed,dataset,method,group,points,n,rms_before_px,rms_after_px,rms_along_before_px,"
+         "rms_along_after_px,rms_across_before_px,rms_across_after_px,mean_before_px,"
+         "mean_after_px,mse_before_px2,mse_after_px2,paper_metric_before_px2,"
+         "paper_metric_after_px2,diff_rms_x_px,diff_rms_y_px,fit_trajectories,error\n";
+  for (const SeedRun& s : r.seeds) {
+    for (const DatasetRun& d : s.datasets) {
+      for (const MethodOnDataset& m : d.methods) {
+        for (const CorrectionGroup& g : m.evaluation.groups) {
+          // The paper's Table 5: σx, σy of the correction (after − before) over the group.
+          double sx = 0, sy = 0;
+          std::size_t n = 0;
+          for (const CorrectedPoint& p : m.points) {
+            if (g.name != "all" && to_string(p.status) != g.name) continue;
+            sx += (p.x_corr - p.point.x) * (p.x_corr - p.point.x);
+            sy += (p.y_corr - p.point.y) * (p.y_corr - p.point.y);
+            ++n;
+          }
+          const double dn = n ? static_cast<double>(n) : kNaN;
+          out << s.seed << ',' << d.name << ',' << m.method << ',' << g.name << ',' << g.points
+              << ',' << g.before.n << ',' << csv_num(g.before.rms_px) << ','
+              << csv_num(g.after.rms_px) << ',' << csv_num(g.before.rms_along_px) << ','
+              << csv_num(g.after.rms_along_px) << ',' << csv_num(g.before.rms_across_px) << ','
+              << csv_num(g.after.rms_across_px) << ',' << csv_num(g.before.mean_px) << ','
+              << csv_num(g.after.mean_px) << ',' << csv_num(g.before.mse_px2) << ','
+              << csv_num(g.after.mse_px2) << ',' << csv_num(g.before.paper_metric_px2) << ','
+              << csv_num(g.after.paper_metric_px2) << ',' << csv_num(std::sqrt(sx / dn)) << ','
+              << csv_num(std::sqrt(sy / dn)) << ',' << m.fit_trajectories << ','
+              << (m.error.empty() ? std::string() : fmt::format("\"{}\"", m.error.substr(0, 200)))
+              << "\n";
+        }
+      }
+    }
+  }
+  f.commit();
+}
+
+}  // namespace
+
+void write_experiment(const ExperimentResult& r, const std::filesystem::path& dir) {
+  AtomicDirectory out(dir);
+  if (r.experiment == "transfer" && r.datasets.size() == 2) {
+    write_point_table(r, r.datasets[0], out.file("table3.csv"));
+    write_point_table(r, r.datasets[1], out.file("table4.csv"));
+    write_stats_table(r, out.file("table5.csv"));
+  } else {
+    write_point_table(r, r.datasets.back(), out.file("table1.csv"));
+    write_stats_table(r, out.file("table2.csv"));
+  }
+  {
+    AtomicFile j(out.file("summary.json"));
+    j.stream() << r.summary_json().dump(2) << "\n";
+    j.commit();
+    AtomicFile m(out.file("report.md"));
+    m.stream() << "# startrail experiment " << r.experiment << "\n\n```\n"
+               << r.to_text() << "```\n";
+    m.commit();
+  }
+  out.commit();
+}
+
+SweepResult run_sweep(const SweepOptions& so) {
+  SweepResult r;
+  r.levels = so.levels;
+  if (r.levels.empty()) {
+    r.levels = {{"mean_peak 5 dB", SnrReference::kMeanPeak, 5},
+                {"mean_peak 15 dB", SnrReference::kMeanPeak, 15},
+                {"image_power 5 dB (paper)", SnrReference::kImagePower, 5},
+                {"image_power 20 dB", SnrReference::kImagePower, 20},
+                {"image_power 40 dB", SnrReference::kImagePower, 40}};
+  }
+  r.fit_trajectories =
+      so.fit_trajectories.empty() ? std::vector<int>{6, 10, 20, 0} : so.fit_trajectories;
+  check_options(so.base);
+  const int samples = 100;
+  const double eps = 2.0;
+  const int min_points = so.base.min_fit_points > 0 ? so.base.min_fit_points : samples;
+  for (const SweepLevel& level : r.levels) {
+    std::vector<ExperimentResult> cells(r.fit_trajectories.size());
+    for (std::size_t j = 0; j < cells.size(); ++j) {
+      ExperimentResult& c = cells[j];
+      c.experiment = fmt::format(
+          "{}, J = {}", level.label,
+          r.fit_trajectories[j] ? std::to_string(r.fit_trajectories[j]) : std::string("all"));
+      c.fit_preset = "paper";
+      c.datasets = {"paper"};
+      c.samples = samples;
+      c.epsilon_px = eps;
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int k = 0; k < so.base.seeds; ++k) {
+      const std::uint64_t seed = so.base.first_seed + static_cast<std::uint64_t>(k);
+      ExperimentOptions o = so.base;
+      o.configure = [&level, base = so.base.configure](ScenarioConfig& c) {
+        if (base) base(c);
+        c.noise.mode = NoiseMode::kSnr;
+        c.noise.snr_reference = level.reference;
+        c.noise.snr_db = level.snr_db;
+      };
+      const auto chain =
+          std::make_shared<const ChainResult>(run_chain(scenario_for("paper", seed, o), o.chain));
+      const std::vector<CorrectionMethod> methods =
+          o.methods.empty() ? default_methods(samples, eps, seed) : o.methods;
+      for (std::size_t j = 0; j < cells.size(); ++j) {
+        ExperimentResult& c = cells[j];
+        if (c.methods.empty())
+          for (const CorrectionMethod& m : methods) c.methods.push_back(m.name);
+        c.frames = chain->config.imaging.frames;
+        c.seeds.push_back(evaluate_seed(seed, {{"paper", chain}}, *chain, methods, min_points,
+                                        r.fit_trajectories[j], o.evaluation));
+        // The tables of a sweep keep statistics only: drop the per-point copies.
+        for (DatasetRun& d : c.seeds.back().datasets)
+          for (MethodOnDataset& m : d.methods) {
+            m.points.clear();
+            m.points.shrink_to_fit();
+            m.evaluation.evaluated.clear();
+            m.evaluation.evaluated.shrink_to_fit();
+          }
+      }
+      if (so.base.progress) {
+        so.base.progress(fmt::format("{}: seed {} done ({} trajectories)", level.label, seed,
+                                     chain->trajectories.size()));
+      }
+    }
+    for (ExperimentResult& c : cells) {
+      c.seconds = seconds_since(t0);
+      r.cells.push_back(std::move(c));
+    }
+  }
+  return r;
+}
+
+nlohmann::json SweepResult::summary_json() const {
+  nlohmann::json cells_j = nlohmann::json::array();
+  for (std::size_t i = 0; i < cells.size(); ++i) {
+    const SweepLevel& l = levels[i / fit_trajectories.size()];
+    const int J = fit_trajectories[i % fit_trajectories.size()];
+    nlohmann::json c = {{"level", l.label},
+                        {"snr_reference", to_string(l.reference)},
+                        {"snr_db", l.snr_db},
+                        {"fit_trajectories_max", J},
+                        {"seeds", cells[i].seeds.size()}};
+    for (const std::string& m : cells[i].methods) {
+      nlohmann::json s = nlohmann::json::object();
+      for (const auto& [k, v] : cells[i].statistics("paper", m)) s[k] = v.to_json();
+      c["methods"][m] = s;
+    }
+    cells_j.push_back(c);
+  }
+  return {{"format", "startrail.sweep-summary"}, {"version", 1}, {"cells", cells_j}};
+}
+
+std::string SweepResult::to_text() const {
+  std::string s =
+      "sweep of the paper experiment (N 100, eps 2 px): mean ± std over seeds; helps = RMS of "
+      "every matched point after < before\n";
+  s += fmt::format("{:<26} {:>4} {:<14} {:>17} {:>17} {:>17} {:>17} {:>8} {:>6}\n", "noise", "J",
+                   "method", "corr. before px", "corr. after px", "all before px", "all after px",
+                   "fraction", "helps");
+  for (std::size_t i = 0; i < cells.size(); ++i) {
+    const SweepLevel& l = levels[i / fit_trajectories.size()];
+    const int J = fit_trajectories[i % fit_trajectories.size()];
+    for (const std::string& m : cells[i].methods) {
+      std::map<std::string, StatisticOverSeeds> st;
+      for (auto& [k, v] : cells[i].statistics("paper", m)) st[k] = v;
+      auto pm = [](const StatisticOverSeeds& v) {
+        return fmt::format("{:.4f} ± {:.4f}", v.mean, v.std);
+      };
+      const bool helps = st["rms_all_after_px"].mean < st["rms_all_before_px"].mean;
+      s += fmt::format("{:<26} {:>4} {:<14} {:>17} {:>17} {:>17} {:>17} {:>8.4f} {:>6}\n", l.label,
+                       J ? std::to_string(J) : std::string("all"), m, pm(st["rms_before_px"]),
+                       pm(st["rms_after_px"]), pm(st["rms_all_before_px"]),
+                       pm(st["rms_all_after_px"]), st["fraction_corrected"].mean,
+                       helps ? "yes" : "no");
+    }
+  }
+  return s;
+}
+
+void write_sweep(const SweepResult& r, const std::filesystem::path& dir) {
+  AtomicDirectory out(dir);
+  {
+    AtomicFile f(out.file("sweep.csv"));
+    auto& o = f.stream();
+    o << "level,snr_reference,snr_db,fit_trajectories_max,method,seeds";
+    const char* keys[] = {"rms_before_px",          "rms_after_px",       "fraction_corrected",
+                          "rms_all_before_px",      "rms_all_after_px",   "paper_metric_before_px2",
+                          "paper_metric_after_px2", "rms_along_after_px", "rms_across_after_px",
+                          "trajectories",           "fit_trajectories"};
+    for (const char* k : keys) o << ',' << k << "_mean," << k << "_std";
+    o << "\n";
+    for (std::size_t i = 0; i < r.cells.size(); ++i) {
+      const SweepLevel& l = r.levels[i / r.fit_trajectories.size()];
+      const int J = r.fit_trajectories[i % r.fit_trajectories.size()];
+      for (const std::string& m : r.cells[i].methods) {
+        std::map<std::string, StatisticOverSeeds> st;
+        for (auto& [k, v] : r.cells[i].statistics("paper", m)) st[k] = v;
+        o << '"' << l.label << "\"," << to_string(l.reference) << ',' << l.snr_db << ',' << J << ','
+          << m << ',' << r.cells[i].seeds.size();
+        for (const char* k : keys) o << ',' << csv_num(st[k].mean) << ',' << csv_num(st[k].std);
+        o << "\n";
+      }
+    }
+    f.commit();
+    AtomicFile j(out.file("summary.json"));
+    j.stream() << r.summary_json().dump(2) << "\n";
+    j.commit();
+    AtomicFile md(out.file("report.md"));
+    md.stream() << "# startrail experiment sweep\n\n```\n" << r.to_text() << "```\n";
+    md.commit();
+  }
+  out.commit();
+}
+
+}  // namespace startrail

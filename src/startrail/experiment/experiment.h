@@ -1,0 +1,153 @@
+#pragma once
+// The paper's experiments, reproduced from images: simulate → extract → track → fit →
+// correct → evaluate against the truth, over many seeds, for a list of correction methods.
+//
+//  paper     the paper's simulation (§3.2.1, Tables 1–2): the `paper` preset; the model is
+//            fitted on the data set's own trajectories of ≥ N points (N = 100) and corrects
+//            them (ε = 2 px).
+//  transfer  the paper's real-data experiment (§3.2.2, Tables 3–5): fit on `paper-0702`
+//            (N = 120, ε = 15 px), correct `paper-0702` itself (Table 3) and `paper-0712`
+//            (Table 4, another day and sky of the same sensor).
+//  sweep     the paper experiment over noise levels and numbers of fitted trajectories.
+//
+// Each (data set, method, seed) is evaluated with evaluate/correction_evaluation.h; the
+// summaries are mean and sample standard deviation over the seeds (seeds whose statistic is
+// undefined — no corrected point — are left out of that statistic and counted).
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "startrail/evaluate/correction_evaluation.h"
+#include "startrail/experiment/chain.h"
+#include "startrail/experiment/correction_method.h"
+#include "startrail/simulate/scenario.h"
+
+namespace startrail {
+
+struct ExperimentOptions {
+  int seeds = 20;                // K data sets (seeds first_seed … first_seed + K − 1)
+  std::uint64_t first_seed = 1;  //
+  int frames = 0;                // frames per data set; 0 = the preset's (paper: 300)
+  // Trajectories of at least this many points are used for the fit (all are corrected);
+  // 0 = the first method's fit sample size N, as the paper (100 points per trajectory).
+  int min_fit_points = 0;
+  // Fit on at most this many trajectories (the longest ones); 0 = all.
+  int max_fit_trajectories = 0;
+  // Empty = the experiment's default methods (default_methods()).
+  std::vector<CorrectionMethod> methods;
+  // Applied to every scenario after the preset and seed (e.g. a sweep's noise level).
+  std::function<void(ScenarioConfig&)> configure;
+  CorrectionEvaluationOptions evaluation;
+  ChainOptions chain;
+  // Called after each seed with a one-line progress message (may be empty).
+  std::function<void(const std::string&)> progress;
+};
+
+// The paper's ellipsoid model with the experiment's N and ε: `ellipsoid` (κ_A from the whole
+// trajectory, the paper's Table 1) and `ellipsoid-w31` (κ_A from a 31-point window around each
+// point, Tables 3–4).
+std::vector<CorrectionMethod> default_methods(int samples, double epsilon_px, std::uint64_t seed);
+
+struct StatisticOverSeeds {
+  double mean = 0, std = 0;  // sample std (n − 1); 0 for one seed; NaN when no seed has it
+  int seeds = 0;             // seeds where the statistic was defined
+  nlohmann::json to_json() const;
+};
+StatisticOverSeeds over_seeds(const std::vector<double>& values);  // NaNs are skipped
+
+struct MethodOnDataset {
+  std::string method;
+  CorrectionEvaluation evaluation;
+  std::vector<CorrectedPoint> points;  // as corrected (for the tables)
+  std::string error;
+  int fit_trajectories = 0;
+  double seconds_fit = 0, seconds_per_point = 0;
+};
+
+struct DatasetRun {
+  std::string name;  // "paper", "paper-0702", "paper-0712"
+  std::uint64_t seed = 0;
+  std::shared_ptr<const ChainResult> chain;  // shared by the cells of a sweep
+  int trajectories_long = 0;                 // trajectories with ≥ min_fit_points points
+  std::vector<MethodOnDataset> methods;
+};
+
+struct SeedRun {
+  std::uint64_t seed = 0;
+  int fit_trajectories = 0;  // trajectories offered to the fit
+  std::vector<DatasetRun> datasets;
+};
+
+struct ExperimentResult {
+  std::string experiment;  // "paper" / "transfer" / a sweep cell's label
+  std::string fit_preset;
+  std::vector<std::string> datasets;  // corrected data sets, in table order
+  std::vector<std::string> methods;
+  int samples = 0;
+  double epsilon_px = 0;
+  int frames = 0;
+  std::vector<SeedRun> seeds;
+  double seconds = 0;
+
+  // Over seeds, for (data set, method): key → statistic. Keys: rms_before_px,
+  // rms_after_px (status corrected), fraction_corrected, rms_all_before_px,
+  // rms_all_after_px (every matched point), paper_metric_before_px2, paper_metric_after_px2,
+  // rms_along_before_px, rms_along_after_px, rms_across_before_px, rms_across_after_px,
+  // mean_before_px, mean_after_px, mse_before_px2, mse_after_px2, trajectories,
+  // fit_trajectories, us_per_point.
+  std::vector<std::pair<std::string, StatisticOverSeeds>> statistics(
+      const std::string& dataset, const std::string& method) const;
+  // summary.json: format startrail.experiment-summary v1; top-level rms_before_px,
+  // rms_after_px, fraction_corrected of the main data set (the last) and first method, and
+  // every statistic per data set and method.
+  nlohmann::json summary_json() const;
+  std::string to_text() const;  // the before/after table over seeds
+};
+
+// Runs one experiment: fit on `fit_preset`, correct each of `correct_presets` (the fit data
+// set itself when it is listed). Throws Error for an unknown preset, bad options or no catalog.
+ExperimentResult run_experiment(const std::string& experiment, const std::string& fit_preset,
+                                const std::vector<std::string>& correct_presets, int samples,
+                                double epsilon_px, const ExperimentOptions& options);
+
+ExperimentResult run_paper_experiment(const ExperimentOptions& options);     // N 100, ε 2
+ExperimentResult run_transfer_experiment(const ExperimentOptions& options);  // N 120, ε 15
+
+// Tables into `dir` (created atomically, replaced as a whole): paper → table1.csv (corrected
+// points: true / before / after per method, µs per point), table2.csv (statistics per seed,
+// data set, method, status group); transfer → table3.csv (paper-0702 by its own model),
+// table4.csv (paper-0712 by the 0702 model), table5.csv (statistics, with the paper's
+// σx, σy of the after − before differences); both → summary.json, report.md.
+void write_experiment(const ExperimentResult& result, const std::filesystem::path& dir);
+
+struct SweepLevel {
+  std::string label;  // e.g. "image_power 5 dB (paper)"
+  SnrReference reference = SnrReference::kImagePower;
+  double snr_db = 5;
+};
+struct SweepOptions {
+  ExperimentOptions base;  // seeds, frames, methods, ...
+  // Default: mean_peak 5 dB, mean_peak 15 dB, image_power 5 dB (the paper's), image_power
+  // 20 dB, image_power 40 dB (nearly noise-free).
+  std::vector<SweepLevel> levels;
+  // Numbers of fitted trajectories (the longest ones); 0 = all. Default {6, 10, 20, 0}.
+  std::vector<int> fit_trajectories;
+};
+struct SweepResult {
+  std::vector<SweepLevel> levels;
+  std::vector<int> fit_trajectories;
+  std::vector<ExperimentResult> cells;  // level-major, then fit_trajectories
+  nlohmann::json summary_json() const;
+  std::string to_text() const;
+};
+// The paper experiment (N 100, ε 2) over the levels × numbers of trajectories. Each level's
+// data sets are simulated once and reused for every number of trajectories.
+SweepResult run_sweep(const SweepOptions& options);
+// sweep.csv (one row per level × J × method) + summary.json + report.md into `dir`.
+void write_sweep(const SweepResult& result, const std::filesystem::path& dir);
+
+}  // namespace startrail
