@@ -1,0 +1,228 @@
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include "startrail/core/error.h"
+
+#include "startrail/attitude/identification_test_util.h"
+#include "startrail/attitude/pattern_database.h"
+#include "startrail/attitude/star_identifier.h"
+
+namespace startrail {
+namespace {
+
+CameraModel paper_camera() {
+  CameraModel c;  // 43.3 mm, 15 µm, 1024² → 20.1° field
+  return c;
+}
+
+bool have_catalog() {
+  const char* env = std::getenv(kCatalogDirEnv);
+  return std::filesystem::exists(std::filesystem::path(env ? env : kDefaultStellariumDir) /
+                                 "stars_0_0v0_8.cat");
+}
+
+// One database for the whole suite (built once: ≈ 1 s).
+const PatternDatabase& database_20deg() {
+  static const PatternDatabase db = [] {
+    StarCatalog cat = StarCatalog::load_default(6.5);
+    PatternDatabaseOptions o;
+    o.fov_min_deg = o.fov_max_deg = paper_camera().fov_x_deg();
+    o.max_vmag = 6.5;
+    return PatternDatabase::build(cat, o);
+  }();
+  return db;
+}
+
+#define REQUIRE_CATALOG()                             \
+  if (!have_catalog())                                \
+  GTEST_SKIP() << "Stellarium catalog not installed " \
+                  "(apt-get install stellarium-data); skipping"
+
+TEST(PatternDatabase, RatiosAreScaleFreeAndKeysFindEveryPattern) {
+  REQUIRE_CATALOG();
+  const PatternDatabase& db = database_20deg();
+  EXPECT_GT(db.patterns().size(), 10000u);
+  // Every stored pattern is found under its own key (the table loses nothing).
+  for (std::size_t p = 0; p < db.patterns().size(); p += 997) {
+    bool found = false;
+    db.for_each_with_key(db.patterns()[p].key, [&](std::uint32_t i) { found |= (i == p); });
+    EXPECT_TRUE(found) << p;
+  }
+  // Ratios do not change when the pattern is scaled (tangent plane, small field).
+  Eigen::Vector3d v[4] = {{0, 0, 1}, {0.05, 0, 1}, {0, 0.08, 1}, {0.06, 0.07, 1}};
+  Eigen::Vector3d w[4];
+  for (int i = 0; i < 4; ++i) {
+    w[i] = Eigen::Vector3d(v[i].x() * 1.05, v[i].y() * 1.05, 1).normalized();
+    v[i].normalize();
+  }
+  double r1[5], r2[5];
+  pattern_ratios(v, r1);
+  pattern_ratios(w, r2);
+  for (int i = 0; i < 5; ++i) EXPECT_NEAR(r1[i], r2[i], 2e-4);
+}
+
+TEST(PatternDatabase, SaveLoadRoundTripAndRejectsForeignFiles) {
+  REQUIRE_CATALOG();
+  StarCatalog cat = StarCatalog::load_default(5.0);
+  PatternDatabaseOptions o;
+  o.fov_min_deg = o.fov_max_deg = 20;
+  o.max_vmag = 5.0;
+  PatternDatabase db = PatternDatabase::build(cat, o);
+  auto path = std::filesystem::temp_directory_path() / "startrail_db_test.bin";
+  db.save(path);
+  PatternDatabase back = PatternDatabase::load(path);
+  ASSERT_EQ(back.patterns().size(), db.patterns().size());
+  ASSERT_EQ(back.catalog().size(), db.catalog().size());
+  EXPECT_EQ(back.patterns()[123].key, db.patterns()[123].key);
+  EXPECT_LT((back.unit(17) - db.unit(17)).norm(), 1e-12);
+  {
+    std::ofstream bad(path);
+    bad << "not a database";
+  }
+  EXPECT_THROW(PatternDatabase::load(path), Error);
+  std::filesystem::remove(path);
+  EXPECT_THROW(PatternDatabase::load(path), Error);
+}
+
+// The accuracy requirement: 1 px centroid noise, 2 false stars per frame, random attitudes
+// over the whole sky. ≥ 99 % of frames with ≥ 4 detectable stars identified, and no
+// confident wrong answer (error > 10 arcmin; 1 px is 71″ and a 20° field constrains roll to ≈ 1′)
+// over 1000 frames.
+TEST(StarIdentifier, LostInSpaceThousandRandomFrames) {
+  REQUIRE_CATALOG();
+  const PatternDatabase& db = database_20deg();
+  const CameraModel cam = paper_camera();
+  StarIdentifier id(db, cam);
+  StarCatalog cat = db.catalog();
+  std::mt19937_64 rng(7);
+  testing::SyntheticFrameOptions o;
+  int eligible = 0, solved = 0, wrong = 0, wrong_ids = 0, matches = 0;
+  double err2 = 0, pred2 = 0;
+  for (int f = 0; f < 1000; ++f) {
+    auto frame = testing::synthetic_frame(cat, cam, testing::random_attitude(rng), f, o, rng);
+    FrameSolution s = id.lost_in_space(frame.points);
+    if (frame.detectable >= 4) ++eligible;
+    if (!s.solved) continue;
+    AttitudeError e = attitude_error(s.q, frame.q);
+    if (e.total_arcsec > 600) {
+      ++wrong;
+      continue;
+    }
+    if (frame.detectable >= 4) ++solved;
+    // A point is misidentified when its catalog star is not the one imaged (> 3 px from it;
+    // close doubles within a few arcsec are the same image).
+    for (const auto& m : s.matches) {
+      ++matches;
+      if (frame.unit[m.point].isZero() || angle_between(frame.unit[m.point], db.unit(m.star)) >
+                                              3 * cam.pixel_scale_arcsec() * kArcsecToRad)
+        ++wrong_ids;
+    }
+    err2 += e.cross_boresight_arcsec * e.cross_boresight_arcsec;
+    pred2 += s.sigma_cross_arcsec * s.sigma_cross_arcsec;
+  }
+  EXPECT_EQ(wrong, 0);
+  EXPECT_GE(solved, 0.99 * eligible) << solved << " of " << eligible;
+  // A false star can sit on a catalog position by chance; almost all identities are right.
+  EXPECT_LT(wrong_ids, 0.002 * matches) << wrong_ids << " of " << matches;
+  // The error agrees with the covariance.
+  EXPECT_NEAR(std::sqrt(err2 / pred2), 1.0, 0.2);
+}
+
+TEST(StarIdentifier, ToleratesFieldOfViewKnownToFivePercent) {
+  REQUIRE_CATALOG();
+  const PatternDatabase& db = database_20deg();
+  const CameraModel truth = paper_camera();
+  std::mt19937_64 rng(8);
+  StarCatalog cat = db.catalog();
+  for (double factor : {0.95, 1.05}) {
+    CameraModel guess = truth;
+    guess.focal_length_mm *= factor;
+    StarIdentifier id(db, guess);
+    int solved = 0;
+    for (int f = 0; f < 50; ++f) {
+      auto frame = testing::synthetic_frame(cat, truth, testing::random_attitude(rng), f, {}, rng);
+      FrameSolution s = id.lost_in_space(frame.points);
+      if (!s.solved) continue;
+      EXPECT_LT(attitude_error(s.q, frame.q).total_arcsec, 600);
+      EXPECT_NEAR(s.focal_px / truth.focal_px(), 1.0, 0.002);
+      ++solved;
+    }
+    EXPECT_GE(solved, 48) << "focal factor " << factor;
+  }
+}
+
+TEST(StarIdentifier, NoAnswerForFalseStarsOnlyOrTooFew) {
+  REQUIRE_CATALOG();
+  const PatternDatabase& db = database_20deg();
+  StarIdentifier id(db, paper_camera());
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<double> u(0, 1023);
+  int false_solved = 0;
+  for (int f = 0; f < 100; ++f) {
+    std::vector<StarPoint> pts(40);
+    for (auto& p : pts) p.x = u(rng), p.y = u(rng), p.flux = u(rng);
+    FrameSolution s = id.lost_in_space(pts);
+    if (s.solved) ++false_solved;
+    EXPECT_FALSE(s.reason.empty() && !s.solved);
+  }
+  EXPECT_EQ(false_solved, 0);
+  std::vector<StarPoint> three(3);
+  FrameSolution s = id.lost_in_space(three);
+  EXPECT_FALSE(s.solved);
+  EXPECT_NE(s.reason.find("too few"), std::string::npos);
+}
+
+TEST(StarIdentifier, SequenceTracksAndFallsBack) {
+  REQUIRE_CATALOG();
+  const PatternDatabase& db = database_20deg();
+  const CameraModel cam = paper_camera();
+  StarCatalog cat = db.catalog();
+  std::mt19937_64 rng(10);
+  // A slew of 0.5°/s about a tilted axis, 1 Hz, 40 frames; frame 20 holds only false stars.
+  Eigen::Quaterniond q0 = testing::random_attitude(rng);
+  Eigen::Vector3d w = Eigen::Vector3d(0.3, 1, 0.2).normalized() * 0.5 * kDegToRad;
+  std::vector<StarPoint> all;
+  std::vector<Eigen::Quaterniond> truth;
+  for (int f = 0; f < 40; ++f) {
+    Eigen::Quaterniond q = quaternion_from_rotation_vector(-w * f) * q0;
+    truth.push_back(q);
+    testing::SyntheticFrameOptions o;
+    if (f == 20) o.detect_vmag = -10;  // nothing real
+    auto frame = testing::synthetic_frame(cat, cam, q, f, o, rng);
+    for (auto& p : frame.points) p.time_s = f, all.push_back(p);
+  }
+  auto sol = solve_sequence(all, cam, db);
+  ASSERT_EQ(sol.size(), 40u);
+  int tracked = 0;
+  for (int f = 0; f < 40; ++f) {
+    if (f == 20) {
+      EXPECT_FALSE(sol[f].solved);
+      continue;
+    }
+    ASSERT_TRUE(sol[f].solved) << f << ": " << sol[f].reason;
+    EXPECT_LT(attitude_error(sol[f].q, truth[f]).total_arcsec, 600);
+    if (sol[f].mode == SolveMode::kTracking) ++tracked;
+  }
+  EXPECT_EQ(sol[0].mode, SolveMode::kLostInSpace);
+  EXPECT_EQ(sol[21].mode, SolveMode::kLostInSpace);  // re-acquired after the lost frame
+  EXPECT_GE(tracked, 35);
+}
+
+TEST(Pointing, RoundTripsAttitudeFromPointing) {
+  for (double ra : {0.0, 45.0, 200.0})
+    for (double dec : {-60.0, 0.0, 30.0})
+      for (double roll : {-170.0, 0.0, 10.0, 95.0}) {
+        double r, d, l;
+        pointing_from_attitude(attitude_from_pointing(ra, dec, roll), r, d, l);
+        EXPECT_NEAR(r, ra, 1e-9);
+        EXPECT_NEAR(d, dec, 1e-9);
+        EXPECT_NEAR(l, roll, 1e-9);
+      }
+}
+
+}  // namespace
+}  // namespace startrail

@@ -1,0 +1,567 @@
+#include "startrail/attitude/star_identifier.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <numeric>
+
+#include "startrail/core/error.h"
+#include "startrail/geometry/rotation.h"
+
+namespace startrail {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+// log of the binomial upper tail P(X ≥ m), X ~ Binomial(n, p).
+double binomial_tail(int n, int m, double p) {
+  if (m <= 0) return 1.0;
+  if (m > n) return 0.0;
+  if (p <= 0) return 0.0;
+  if (p >= 1) return 1.0;
+  double sum = 0;
+  const double lp = std::log(p), lq = std::log1p(-p);
+  for (int k = m; k <= n; ++k) {
+    const double lt = std::lgamma(n + 1.0) - std::lgamma(k + 1.0) - std::lgamma(n - k + 1.0) +
+                      k * lp + (n - k) * lq;
+    sum += std::exp(lt);
+  }
+  return std::min(1.0, sum);
+}
+
+// Sensor-frame direction of a pixel with the focal length replaced.
+Eigen::Vector3d direction_at_focal(const CameraModel& cam, double focal_px, double x, double y) {
+  CameraModel c = cam;
+  c.focal_length_mm = focal_px * cam.pixel_pitch_mm;
+  return c.pixel_to_direction({x, y});
+}
+
+const std::array<std::array<int, 4>, 24>& permutations() {
+  static const auto perms = [] {
+    std::array<std::array<int, 4>, 24> out{};
+    std::array<int, 4> p = {0, 1, 2, 3};
+    int k = 0;
+    do out[k++] = p;
+    while (std::next_permutation(p.begin(), p.end()));
+    return out;
+  }();
+  return perms;
+}
+
+Eigen::Vector3d aberrate_first_order_local(const Eigen::Vector3d& p,
+                                           const Eigen::Vector3d& v_km_s) {
+  const Eigen::Vector3d V = v_km_s / 299792.458;
+  return (p + V - p.dot(V) * p).normalized();
+}
+
+}  // namespace
+
+const char* to_string(SolveMode mode) {
+  switch (mode) {
+    case SolveMode::kLostInSpace:
+      return "lost_in_space";
+    case SolveMode::kTracking:
+      return "tracking";
+    default:
+      return "none";
+  }
+}
+
+struct StarIdentifier::Prepared {
+  std::vector<std::size_t> index;   // original point index, brightest first
+  std::vector<Eigen::Vector2d> px;  // pixel positions, same order
+  std::vector<double> sigma_px;     // centroid σ per point
+  double time_s = 0;
+  int frame = 0;
+  Eigen::Vector3d velocity = Eigen::Vector3d::Zero();
+  bool aberrate = false;
+};
+
+StarIdentifier::StarIdentifier(const PatternDatabase& database, CameraModel camera,
+                               SolveOptions options)
+    : db_(&database), camera_(camera), options_(std::move(options)) {
+  camera_.validate();
+  if (!(options_.fov_tolerance >= 0 && options_.fov_tolerance < 0.5))
+    throw Error("solve: field-of-view tolerance must be in [0, 0.5)");
+  if (options_.pattern_checking_stars < 4) throw Error("solve: pattern stars must be >= 4");
+  if (!(options_.false_match_threshold > 0 && options_.false_match_threshold < 1))
+    throw Error("solve: false-match threshold must be in (0, 1)");
+  if (database.levels().empty()) throw Error("solve: the pattern database is empty");
+  const double fov = camera_.fov_x_deg();
+  const auto& o = database.options();
+  if (fov < o.fov_min_deg / 1.5 || fov > o.fov_max_deg * 1.5)
+    throw Error(fmt::format(
+        "solve: the camera's field of view ({:.2f} deg) is outside the database's range "
+        "[{:.2f}, {:.2f}] deg; build one with `startrail database --fov-deg {:.2f}`",
+        fov, o.fov_min_deg, o.fov_max_deg, fov));
+}
+
+StarIdentifier::Prepared StarIdentifier::prepare(const std::vector<StarPoint>& points,
+                                                 FrameSolution& out) const {
+  Prepared p;
+  std::vector<std::size_t> order;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const auto& s = points[i];
+    if (!std::isfinite(s.x) || !std::isfinite(s.y))
+      throw Error(fmt::format("frame {}: point {} has a non-finite position", s.frame, i));
+    if (!camera_.in_image({s.x, s.y}, -0.5)) continue;  // outside the picture: not a star
+    order.push_back(i);
+  }
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return points[a].flux > points[b].flux; });
+  for (std::size_t i : order) {
+    p.index.push_back(i);
+    p.px.emplace_back(points[i].x, points[i].y);
+    p.sigma_px.push_back(points[i].sigma_xy > 0 ? points[i].sigma_xy : options_.default_sigma_px);
+  }
+  if (!points.empty()) {
+    p.frame = points.front().frame;
+    p.time_s = points.front().time_s;
+  }
+  out.frame = p.frame;
+  out.time_s = p.time_s;
+  out.points = static_cast<int>(p.index.size());
+  if (options_.observer_velocity_km_s) {
+    p.velocity = options_.observer_velocity_km_s(p.time_s);
+    p.aberrate = p.velocity.squaredNorm() > 0;
+  }
+  return p;
+}
+
+namespace {
+
+// Catalog stars projected into the image at an attitude, brightest first.
+struct Projected {
+  std::vector<std::uint32_t> star;
+  std::vector<Eigen::Vector2d> px;
+};
+
+void project_catalog(const PatternDatabase& db, const CameraModel& cam, const Eigen::Quaterniond& q,
+                     std::size_t max_stars, Projected& out, std::vector<std::size_t>& scratch) {
+  out.star.clear();
+  out.px.clear();
+  const Eigen::Vector3d boresight = q.conjugate() * Eigen::Vector3d::UnitZ();
+  db.catalog().cone_search(boresight, cam.fov_radius_deg() * kDegToRad * 1.02,
+                           db.options().max_vmag, scratch);
+  const Eigen::Matrix3d R = q.toRotationMatrix();
+  for (std::size_t i : scratch) {
+    const Eigen::Vector3d v = R * db.catalog()[i].unit;
+    if (v.z() <= 0) continue;
+    auto pix = cam.project_to_pixel(v);
+    if (!pix || !cam.in_image(*pix)) continue;
+    out.star.push_back(static_cast<std::uint32_t>(i));
+    out.px.push_back(*pix);
+    if (out.star.size() >= max_stars) break;
+  }
+}
+
+// One-to-one nearest matches of points (skipping `skip` flags) to projected stars within r:
+// points in brightness order take their nearest free star.
+int match_points(const std::vector<Eigen::Vector2d>& pts, const std::vector<char>* skip,
+                 const Projected& proj, double radius, std::vector<int>& match_of_point,
+                 std::vector<char>& star_taken) {
+  const double r2 = radius * radius;
+  match_of_point.assign(pts.size(), -1);
+  star_taken.assign(proj.px.size(), 0);
+  int m = 0;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    if (skip && (*skip)[i]) continue;
+    int best = -1;
+    double bd = r2;
+    for (std::size_t j = 0; j < proj.px.size(); ++j) {
+      if (star_taken[j]) continue;
+      const double d = (proj.px[j] - pts[i]).squaredNorm();
+      if (d <= bd) bd = d, best = static_cast<int>(j);
+    }
+    if (best >= 0) {
+      star_taken[best] = 1;
+      match_of_point[i] = best;
+      ++m;
+    }
+  }
+  return m;
+}
+
+}  // namespace
+
+bool StarIdentifier::refine(const Prepared& pts, Eigen::Quaterniond q, double focal_px,
+                            double radius_px, FrameSolution& out) const {
+  CameraModel cam = camera_;
+  Projected proj;
+  std::vector<std::size_t> scratch;
+  std::vector<int> match;
+  std::vector<char> taken;
+  std::vector<DirectionPair> pairs;
+  double radius = radius_px;
+  AttitudeEstimate est;
+  double rms_px = 0;
+  for (int iter = 0; iter < 3; ++iter) {
+    cam.focal_length_mm = focal_px * camera_.pixel_pitch_mm;
+    project_catalog(*db_, cam, q, 100000, proj, scratch);
+    const int m = match_points(pts.px, nullptr, proj, radius, match, taken);
+    if (m < std::max(3, options_.min_matches)) {
+      out.reason =
+          fmt::format("only {} stars matched after refinement (need {})", m, options_.min_matches);
+      return false;
+    }
+    pairs.clear();
+    for (std::size_t i = 0; i < pts.px.size(); ++i) {
+      if (match[i] < 0) continue;
+      DirectionPair d;
+      d.sensor = cam.pixel_to_direction(pts.px[i]);
+      Eigen::Vector3d r = db_->catalog()[proj.star[match[i]]].unit;
+      d.inertial = pts.aberrate ? aberrate_first_order_local(r, pts.velocity) : r;
+      d.sigma_rad = pts.sigma_px[i] / focal_px;
+      pairs.push_back(d);
+    }
+    est = quest(pairs);
+    if (!est.valid) {
+      out.reason = "degenerate star geometry (matched stars nearly collinear)";
+      return false;
+    }
+    q = est.q;
+    // Focal length: least squares of the measured offsets from the principal point on the
+    // normalised projections of the catalog stars (x − cx = f·u).
+    double num = 0, den = 0, ss = 0;
+    const double cx = cam.principal_x(), cy = cam.principal_y();
+    for (std::size_t i = 0, k = 0; i < pts.px.size(); ++i) {
+      if (match[i] < 0) continue;
+      const Eigen::Vector3d v = q * pairs[k++].inertial;
+      Eigen::Vector2d uv = cam.distort({v.x() / v.z(), v.y() / v.z()});
+      const Eigen::Vector2d d(pts.px[i].x() - cx, pts.px[i].y() - cy);
+      num += d.dot(uv);
+      den += uv.squaredNorm();
+      ss += (d - focal_px * uv).squaredNorm();
+    }
+    rms_px = std::sqrt(ss / static_cast<double>(pairs.size()));
+    if (options_.refine_focal_length && pairs.size() >= 6 && den > 0) focal_px = num / den;
+    radius = std::max(options_.final_radius_px, std::min(radius, 5 * rms_px));
+  }
+  // Final statistics with the last focal length and matches.
+  out.q = est.q;
+  out.covariance_rad2 = est.covariance_rad2;
+  out.sigma_cross_arcsec = est.sigma_cross_arcsec();
+  out.sigma_roll_arcsec = est.sigma_roll_arcsec();
+  out.focal_px = focal_px;
+  out.matches.clear();
+  double sum2 = 0;
+  for (std::size_t i = 0, k = 0; i < pts.px.size(); ++i) {
+    if (match[i] < 0) continue;
+    const auto& d = pairs[k++];
+    StarMatch sm;
+    sm.point = pts.index[i];
+    sm.star = proj.star[match[i]];
+    sm.hip = db_->catalog()[sm.star].hip;
+    sm.residual_arcsec = angle_between(d.sensor, est.q * d.inertial) * kRadToArcsec;
+    sum2 += sm.residual_arcsec * sm.residual_arcsec;
+    out.matches.push_back(sm);
+  }
+  std::sort(out.matches.begin(), out.matches.end(),
+            [](const StarMatch& a, const StarMatch& b) { return a.point < b.point; });
+  out.matched = static_cast<int>(out.matches.size());
+  out.residual_arcsec = std::sqrt(sum2 / std::max(1, out.matched));
+  (void)rms_px;
+  return true;
+}
+
+FrameSolution StarIdentifier::lost_in_space(const std::vector<StarPoint>& points) const {
+  const auto t0 = Clock::now();
+  FrameSolution out;
+  out.mode = SolveMode::kNone;
+  Prepared pts = prepare(points, out);
+  const std::size_t n = pts.px.size();
+  auto fail = [&](std::string reason) {
+    out.solved = false;
+    out.reason = std::move(reason);
+    out.time_ms = ms_since(t0);
+    return out;
+  };
+  if (n < 4) return fail(fmt::format("too few stars ({} in the image, need >= 4)", n));
+
+  const double f0 = camera_.focal_px();
+  const double tol = options_.fov_tolerance;
+  const double eps = db_->options().ratio_tolerance;
+  const double bin = db_->ratio_bin();
+  const std::size_t level = db_->nearest_level(camera_.fov_x_deg());
+  const PatternLevel& lv = db_->levels()[level];
+  const double radius_px =
+      options_.match_radius_px > 0 ? options_.match_radius_px : std::max(4.0, 0.01 * camera_.width);
+  const double area = static_cast<double>(camera_.width) * camera_.height;
+
+  // Directions at the nominal focal length, and the thinned pattern candidates.
+  std::vector<Eigen::Vector3d> dir(n);
+  for (std::size_t i = 0; i < n; ++i) dir[i] = camera_.pixel_to_direction(pts.px[i]);
+  const double cos_sep = std::cos(lv.separation_deg * kDegToRad * (1 - tol));
+  std::vector<std::size_t> cand;
+  for (std::size_t i = 0; i < n && static_cast<int>(cand.size()) < options_.pattern_checking_stars;
+       ++i) {
+    bool crowded = false;
+    for (std::size_t j : cand)
+      if (dir[i].dot(dir[j]) > cos_sep) crowded = true;
+    if (!crowded) cand.push_back(i);
+  }
+  // Points used in the verification: the brightest up to 100.
+  const std::size_t n_verify = std::min<std::size_t>(n, 100);
+  std::vector<Eigen::Vector2d> verify_px(pts.px.begin(), pts.px.begin() + n_verify);
+  std::vector<char> skip(n_verify, 0);
+
+  const double max_edge = lv.fov_deg * kDegToRad * (1 + tol);
+  Projected proj;
+  std::vector<std::size_t> scratch;
+  std::vector<int> match;
+  std::vector<char> taken;
+  int k_tested = 0;
+  double best_p = 1;
+  const auto& perms = permutations();
+
+  const std::size_t nc = cand.size();
+  for (std::size_t d = 3; d < nc; ++d)
+    for (std::size_t c = 2; c < d; ++c)
+      for (std::size_t b = 1; b < c; ++b)
+        for (std::size_t a = 0; a < b; ++a) {
+          if (k_tested >= options_.max_candidates || ms_since(t0) > options_.max_time_ms)
+            return fail(fmt::format(
+                "no verified match within the search limits ({} candidates, {:.0f} ms; best "
+                "false-match bound {:.2g})",
+                k_tested, ms_since(t0), best_p));
+          const std::size_t idx[4] = {cand[a], cand[b], cand[c], cand[d]};
+          Eigen::Vector3d v[4] = {dir[idx[0]], dir[idx[1]], dir[idx[2]], dir[idx[3]]};
+          double img_edge[4][4];
+          double emax = 0;
+          for (int i = 0; i < 4; ++i)
+            for (int j = i + 1; j < 4; ++j) {
+              img_edge[i][j] = img_edge[j][i] = std::acos(std::clamp(v[i].dot(v[j]), -1.0, 1.0));
+              emax = std::max(emax, img_edge[i][j]);
+            }
+          if (emax > max_edge || emax <= 0) continue;
+          ++out.patterns_tried;
+          double r[5];
+          pattern_ratios(v, r);
+          int lo[5], hi[5];
+          for (int i = 0; i < 5; ++i) {
+            lo[i] = static_cast<int>(std::floor((r[i] - eps) / bin));
+            hi[i] = static_cast<int>(std::floor((r[i] + eps) / bin));
+            lo[i] = std::max(lo[i], 0);
+          }
+          int bins[5];
+          // Enumerate the ≤ 32 key cells around the ratios.
+          for (int mask = 0; mask < 32; ++mask) {
+            bool valid = true;
+            for (int i = 0; i < 5; ++i) {
+              bins[i] = (mask >> i & 1) ? hi[i] : lo[i];
+              if ((mask >> i & 1) && hi[i] == lo[i]) valid = false;
+            }
+            if (!valid) continue;
+            const std::uint32_t key = PatternDatabase::pack_key(bins);
+            std::optional<FrameSolution> accepted;
+            db_->for_each_with_key(key, [&](std::uint32_t pi) {
+              if (accepted) return;
+              const Pattern& pat = db_->patterns()[pi];
+              if (pat.level != level) return;
+              Eigen::Vector3d u[4];
+              for (int i = 0; i < 4; ++i) u[i] = db_->unit(pat.star[i]);
+              double cat_edge[4][4];
+              double cmax = 0;
+              for (int i = 0; i < 4; ++i)
+                for (int j = i + 1; j < 4; ++j) {
+                  cat_edge[i][j] = cat_edge[j][i] =
+                      std::acos(std::clamp(u[i].dot(u[j]), -1.0, 1.0));
+                  cmax = std::max(cmax, cat_edge[i][j]);
+                }
+              // Scale: image angles at the nominal focal length over catalog angles.
+              const double scale = emax / cmax;
+              if (scale > 1 + tol || scale < 1 / (1 + tol)) return;
+              int best_perm = -1;
+              double best_err = eps;
+              for (int pi2 = 0; pi2 < 24; ++pi2) {
+                const auto& pm = perms[pi2];
+                double err = 0;
+                for (int i = 0; i < 4 && err <= best_err; ++i)
+                  for (int j = i + 1; j < 4; ++j)
+                    err = std::max(err,
+                                   std::abs(img_edge[i][j] / emax - cat_edge[pm[i]][pm[j]] / cmax));
+                if (err <= best_err) best_err = err, best_perm = pi2;
+              }
+              if (best_perm < 0) return;
+              const auto& pm = perms[best_perm];
+              double se = 0, sc = 0;
+              for (int i = 0; i < 4; ++i)
+                for (int j = i + 1; j < 4; ++j) se += img_edge[i][j], sc += cat_edge[pm[i]][pm[j]];
+              const double focal = f0 * se / sc;
+              DirectionPair pr[4];
+              for (int i = 0; i < 4; ++i) {
+                pr[i].sensor =
+                    direction_at_focal(camera_, focal, pts.px[idx[i]].x(), pts.px[idx[i]].y());
+                pr[i].inertial = u[pm[i]];
+                pr[i].sigma_rad = pts.sigma_px[idx[i]] / focal;
+              }
+              AttitudeEstimate est = quest(pr, 4);
+              if (!est.valid) return;
+              bool close = true;
+              for (const auto& p4 : pr)
+                if (angle_between(p4.sensor, est.q * p4.inertial) * focal > radius_px)
+                  close = false;
+              if (!close) return;
+              // Verification against the other points.
+              ++k_tested;
+              ++out.candidates_verified;
+              CameraModel cam = camera_;
+              cam.focal_length_mm = focal * camera_.pixel_pitch_mm;
+              project_catalog(*db_, cam, est.q, 2 * n_verify + 10, proj, scratch);
+              std::fill(skip.begin(), skip.end(), 0);
+              for (std::size_t i : idx)
+                if (i < n_verify) skip[i] = 1;
+              const int m = match_points(verify_px, &skip, proj, radius_px, match, taken);
+              const int trials = static_cast<int>(n_verify) - 4;
+              const double p_hit = std::min(
+                  1.0, static_cast<double>(proj.px.size()) * kPi * radius_px * radius_px / area);
+              const double bound = k_tested * binomial_tail(trials, m, p_hit);
+              best_p = std::min(best_p, bound);
+              if (bound > options_.false_match_threshold || m + 4 < options_.min_matches) return;
+              FrameSolution sol = out;
+              sol.false_match_probability = bound;
+              if (!refine(pts, est.q, focal, radius_px, sol)) return;
+              sol.solved = true;
+              sol.mode = SolveMode::kLostInSpace;
+              sol.reason.clear();
+              accepted = std::move(sol);
+            });
+            if (accepted) {
+              accepted->time_ms = ms_since(t0);
+              return *accepted;
+            }
+          }
+        }
+  if (out.candidates_verified == 0)
+    return fail(fmt::format("no catalog pattern matched ({} image patterns of {} stars tried)",
+                            out.patterns_tried, nc));
+  return fail(
+      fmt::format("no candidate passed verification ({} tested; best false-match "
+                  "bound {:.2g} > {:.2g})",
+                  out.candidates_verified, best_p, options_.false_match_threshold));
+}
+
+FrameSolution StarIdentifier::track(const std::vector<StarPoint>& points,
+                                    const Eigen::Quaterniond& predicted, double focal_px) const {
+  const auto t0 = Clock::now();
+  FrameSolution out;
+  Prepared pts = prepare(points, out);
+  const double f = focal_px > 0 ? focal_px : camera_.focal_px();
+  const std::size_t n = std::min<std::size_t>(pts.px.size(), 100);
+  if (n < 4) {
+    out.reason = fmt::format("too few stars ({} in the image, need >= 4)", pts.px.size());
+    out.time_ms = ms_since(t0);
+    return out;
+  }
+  CameraModel cam = camera_;
+  cam.focal_length_mm = f * camera_.pixel_pitch_mm;
+  Projected proj;
+  std::vector<std::size_t> scratch;
+  std::vector<int> match;
+  std::vector<char> taken;
+  project_catalog(*db_, cam, predicted, 2 * n + 10, proj, scratch);
+  std::vector<Eigen::Vector2d> px(pts.px.begin(), pts.px.begin() + n);
+  const double radius = options_.track_radius_px;
+  const int m = match_points(px, nullptr, proj, radius, match, taken);
+  const double area = static_cast<double>(camera_.width) * camera_.height;
+  const double p_hit =
+      std::min(1.0, static_cast<double>(proj.px.size()) * kPi * radius * radius / area);
+  const double bound = binomial_tail(static_cast<int>(n), m, p_hit);
+  out.candidates_verified = 1;
+  if (m < options_.min_matches || bound > options_.false_match_threshold) {
+    out.reason =
+        fmt::format("tracking: {} stars near the predictions (false-match bound {:.2g})", m, bound);
+    out.time_ms = ms_since(t0);
+    return out;
+  }
+  // Attitude from the tracked matches, then the common refinement.
+  std::vector<DirectionPair> pairs;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (match[i] < 0) continue;
+    DirectionPair d;
+    d.sensor = cam.pixel_to_direction(px[i]);
+    d.inertial = db_->catalog()[proj.star[match[i]]].unit;
+    d.sigma_rad = pts.sigma_px[i] / f;
+    pairs.push_back(d);
+  }
+  AttitudeEstimate est = quest(pairs);
+  out.false_match_probability = bound;
+  if (!est.valid || !refine(pts, est.q, f, radius, out)) {
+    if (out.reason.empty()) out.reason = "tracking: degenerate geometry";
+    out.time_ms = ms_since(t0);
+    return out;
+  }
+  out.solved = true;
+  out.mode = SolveMode::kTracking;
+  out.reason.clear();
+  out.time_ms = ms_since(t0);
+  return out;
+}
+
+std::vector<FrameSolution> solve_sequence(const std::vector<StarPoint>& points,
+                                          const CameraModel& camera,
+                                          const PatternDatabase& database,
+                                          const SolveOptions& options) {
+  StarIdentifier id(database, camera, options);
+  std::map<int, std::vector<StarPoint>> frames;
+  for (const auto& p : points) frames[p.frame].push_back(p);
+  std::vector<FrameSolution> out;
+  out.reserve(frames.size());
+  bool have_prev = false, have_rate = false;
+  Eigen::Quaterniond q_prev = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d rate_vec = Eigen::Vector3d::Zero();  // rotation vector per second
+  double t_prev = 0, f_prev = 0;
+  for (auto& [frame, pts] : frames) {
+    const double t = pts.front().time_s;
+    FrameSolution s;
+    if (have_prev) {
+      Eigen::Quaterniond pred = q_prev;
+      if (have_rate) pred = quaternion_from_rotation_vector(rate_vec * (t - t_prev)) * q_prev;
+      s = id.track(pts, pred.normalized(), f_prev);
+    }
+    if (!s.solved) {
+      const std::string track_reason = s.reason;
+      s = id.lost_in_space(pts);
+      if (!s.solved && !track_reason.empty()) s.reason = track_reason + "; " + s.reason;
+    }
+    s.frame = frame;
+    s.time_s = t;
+    if (s.solved) {
+      if (have_prev && t > t_prev) {
+        rate_vec = rotation_vector_from_quaternion(s.q * q_prev.conjugate()) / (t - t_prev);
+        have_rate = true;
+      } else {
+        have_rate = false;
+      }
+      q_prev = s.q;
+      t_prev = t;
+      f_prev = s.focal_px;
+      have_prev = true;
+    } else {
+      have_prev = have_rate = false;
+    }
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+void pointing_from_attitude(const Eigen::Quaterniond& q, double& ra_deg, double& dec_deg,
+                            double& roll_deg) {
+  unit_to_radec(boresight_inertial(q), ra_deg, dec_deg);
+  const Eigen::Quaterniond q0 = attitude_from_pointing(ra_deg, dec_deg, 0);
+  // attitude_from_pointing: q = (q_s2i0 ⊗ roll)*, so roll = q0 ⊗ q* … about +z.
+  const Eigen::Quaterniond roll = (q0 * q.conjugate()).normalized();
+  roll_deg = 2 * std::atan2(roll.z(), roll.w()) * kRadToDeg;
+  // Wrap to (−180, 180].
+  while (roll_deg <= -180) roll_deg += 360;
+  while (roll_deg > 180) roll_deg -= 360;
+}
+
+}  // namespace startrail

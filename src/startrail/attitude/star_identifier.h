@@ -1,0 +1,142 @@
+#pragma once
+// Star identification and attitude for one frame of star points: lost-in-space (4-star
+// pattern hash, pattern_database.h) or tracking (a predicted attitude), then a verification
+// that bounds the chance of a false match, identification of every other star, and a
+// weighted QUEST attitude with its covariance (estimation.h).
+//
+// Lost in space:
+//  1. points sorted by flux (brightest first), thinned like the database's pattern stars
+//     (no two within the level's separation), the first `pattern_checking_stars` used;
+//  2. their 4-subsets in breadth-first order (all of stars 0..3, then those with star 4, …)
+//     are looked up by their edge ratios (±ratio_tolerance of the database);
+//  3. each catalog candidate: the best of the 24 star correspondences must agree edge by
+//     edge within the tolerance, and its scale give a focal length within ±fov_tolerance of
+//     the camera's; its 4 stars give an attitude (QUEST) and a focal length;
+//  4. verification: the catalog stars inside the image at that attitude (brightest first,
+//     at most 2n + 10 of them) are projected; every other image point (n − 4 trials) counts
+//     as a success when a projected star lies within match_radius_px. Under the null
+//     hypothesis (a wrong attitude) a point hits a projected star by chance with
+//     p = K·π r² / (W·H), K the projected stars inside the image (their measured density),
+//     so P(≥ m successes) is the binomial tail. The k-th candidate tested in a frame is
+//     accepted when k · P ≤ false_match_threshold (Bonferroni over the candidates actually
+//     tested): the probability that a frame is given a false attitude is then
+//     ≤ false_match_threshold, whatever the number of candidates.
+//  5. refinement: all points matched to all projected stars (nearest, one-to-one), attitude
+//     re-estimated with the weights, focal length refined by least squares, twice, with the
+//     match radius narrowed to max(final_radius_px, 5 × the RMS residual).
+// Tracking: the catalog projected at the predicted attitude, points matched within
+// track_radius_px, verified the same way (one hypothesis, all matches are evidence), refined.
+//
+// Pixel convention: DESIGN.md (centre of the top-left pixel = (0, 0)). Quaternions: Hamilton,
+// scalar first, inertial → sensor.
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "startrail/attitude/estimation.h"
+#include "startrail/attitude/pattern_database.h"
+#include "startrail/core/star_point.h"
+#include "startrail/geometry/camera.h"
+
+namespace startrail {
+
+struct SolveOptions {
+  // Relative uncertainty of the camera's focal length (field of view), ±. Default 7 %.
+  double fov_tolerance = 0.07;
+  // Brightest (thinned) points whose 4-subsets are tried. tetra3's users report failures
+  // with its default 8; 15 costs little here.
+  int pattern_checking_stars = 15;
+  // Verification match radius, pixels; 0 = 1 % of the image width, at least 4 px.
+  double match_radius_px = 0;
+  // Final matching radius floor, pixels (the radius narrows to max(this, 5·RMS residual)).
+  double final_radius_px = 3.0;
+  // Bound on the probability of accepting a false attitude per frame (see above).
+  double false_match_threshold = 1e-6;
+  // Fewest matched stars (pattern included) for an answer.
+  int min_matches = 5;
+  // Refine the focal length from the matched stars (needed when the field is only known
+  // roughly; off: the camera's focal length is trusted).
+  bool refine_focal_length = true;
+  // Centroid σ used when a point's sigma_xy is 0 (unknown), pixels.
+  double default_sigma_px = 1.0;
+  // Give up lost-in-space after this many candidate verifications or this much time.
+  int max_candidates = 2000;
+  double max_time_ms = 500;
+  // Tracking: match radius around the predicted positions, pixels.
+  double track_radius_px = 15;
+  // Observer velocity (km/s, ICRS axes) at a frame time (s) for stellar aberration of the
+  // catalog directions; empty = none (the attitude is then relative to mean places).
+  std::function<Eigen::Vector3d(double time_s)> observer_velocity_km_s;
+};
+
+enum class SolveMode { kNone, kLostInSpace, kTracking };
+const char* to_string(SolveMode mode);  // "none", "lost_in_space", "tracking"
+
+struct StarMatch {
+  std::size_t point = 0;   // index into the frame's points (as given)
+  std::uint32_t star = 0;  // index into the database catalog
+  long long hip = 0;
+  double residual_arcsec = 0;
+};
+
+struct FrameSolution {
+  int frame = 0;
+  double time_s = 0;
+  bool solved = false;
+  SolveMode mode = SolveMode::kNone;
+  std::string reason;                                     // why not solved (empty when solved)
+  Eigen::Quaterniond q = Eigen::Quaterniond::Identity();  // inertial → sensor
+  Eigen::Matrix3d covariance_rad2 = Eigen::Matrix3d::Zero();
+  double sigma_cross_arcsec = 0, sigma_roll_arcsec = 0;
+  int matched = 0;
+  double residual_arcsec = 0;          // RMS angle between measured and catalog directions
+  double focal_px = 0;                 // focal length used in the final fit
+  double false_match_probability = 1;  // the bound k·P of the accepted hypothesis
+  std::vector<StarMatch> matches;
+  int points = 0;               // points of the frame used
+  int patterns_tried = 0;       // image 4-subsets looked up
+  int candidates_verified = 0;  // catalog hypotheses verified
+  double time_ms = 0;           // wall time of this frame
+};
+
+class StarIdentifier {
+ public:
+  // The database must outlive the identifier. Validates the camera.
+  StarIdentifier(const PatternDatabase& database, CameraModel camera, SolveOptions options = {});
+
+  FrameSolution lost_in_space(const std::vector<StarPoint>& points) const;
+  // Tracking from a predicted attitude (and the focal length to use, 0 = the camera's).
+  FrameSolution track(const std::vector<StarPoint>& points, const Eigen::Quaterniond& predicted,
+                      double focal_px = 0) const;
+
+  const CameraModel& camera() const { return camera_; }
+  const SolveOptions& options() const { return options_; }
+
+ private:
+  struct Prepared;
+  Prepared prepare(const std::vector<StarPoint>& points, FrameSolution& out) const;
+  bool refine(const Prepared& pts, Eigen::Quaterniond q, double focal_px, double radius_px,
+              FrameSolution& out) const;
+
+  const PatternDatabase* db_;
+  CameraModel camera_;
+  SolveOptions options_;
+};
+
+// Per-frame solutions of a whole sequence: tracking from the previous solved frame (attitude
+// propagated with the rate from the last two solved frames) when possible, lost-in-space
+// otherwise. Points may come in any order; frames are solved in increasing frame number.
+std::vector<FrameSolution> solve_sequence(const std::vector<StarPoint>& points,
+                                          const CameraModel& camera,
+                                          const PatternDatabase& database,
+                                          const SolveOptions& options = {});
+
+// RA, Dec of the boresight (+z) and roll, degrees, such that
+// attitude_from_pointing(ra, dec, roll) == q (geometry/rotation.h: roll 0 = image up (−y)
+// towards the north celestial pole; positive roll turns the sensor right-handedly about +z).
+void pointing_from_attitude(const Eigen::Quaterniond& q, double& ra_deg, double& dec_deg,
+                            double& roll_deg);
+
+}  // namespace startrail
