@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 
 #include "startrail/core/error.h"
 
@@ -25,21 +27,90 @@ float median_of(float* v, std::size_t n) {
 
 }  // namespace
 
+namespace {
+
+// Order-preserving unsigned key of a finite float (negative values below positive ones).
+inline std::uint32_t float_key(float f) {
+  std::uint32_t u;
+  std::memcpy(&u, &f, sizeof u);
+  return (u & 0x80000000u) ? ~u : (u | 0x80000000u);
+}
+
+// Sorts v[0..n) ascending (finite values): an LSD radix sort of the float keys, 8 bits a
+// pass, a pass skipped when all keys share its digit (integer-valued data leave the low
+// mantissa bits constant). Branch-free, unlike a comparison sort of a tile's 169 samples,
+// which is dominated by mispredicted branches; tiny arrays use insertion sort.
+void sort_floats(float* v, std::size_t n) {
+  if (n < 32) {
+    std::sort(v, v + n);
+    return;
+  }
+  thread_local std::vector<std::uint32_t> keys, tmp;
+  keys.resize(n);
+  tmp.resize(n);
+  for (std::size_t i = 0; i < n; ++i) keys[i] = float_key(v[i]);
+  std::uint32_t* src = keys.data();
+  std::uint32_t* dst = tmp.data();
+  for (int shift = 0; shift < 32; shift += 8) {
+    std::size_t count[257] = {0};
+    for (std::size_t i = 0; i < n; ++i) ++count[((src[i] >> shift) & 255u) + 1];
+    if (count[((src[0] >> shift) & 255u) + 1] == n) continue;  // one digit: already ordered
+    for (int d = 0; d < 256; ++d) count[d + 1] += count[d];
+    for (std::size_t i = 0; i < n; ++i) dst[count[(src[i] >> shift) & 255u]++] = src[i];
+    std::swap(src, dst);
+  }
+  for (std::size_t i = 0; i < n; ++i) {  // back from keys to floats
+    const std::uint32_t k = src[i];
+    const std::uint32_t u = (k & 0x80000000u) ? (k & 0x7fffffffu) : ~k;
+    std::memcpy(v + i, &u, sizeof u);
+  }
+}
+
+// Median of the sorted s[0..n), n >= 1, as median_of computes it (float, the mean of the two
+// middle values for even n).
+inline float sorted_median(const float* s, std::size_t n) {
+  const std::size_t mid = n / 2;
+  return n % 2 == 0 ? 0.5f * (s[mid] + s[mid - 1]) : s[mid];
+}
+
+// Median of |s[i] - med| over the sorted s[0..n): the deviations left and right of med are
+// two sorted sequences; merged from the smallest up to the middle rank(s).
+float sorted_mad(const float* s, std::size_t n, float med) {
+  std::size_t right = static_cast<std::size_t>(std::lower_bound(s, s + n, med) - s);
+  std::size_t left = right;  // next left candidate is s[left - 1]
+  const std::size_t mid = n / 2;
+  float prev = 0, cur = 0;
+  for (std::size_t k = 0; k <= mid; ++k) {
+    const bool take_right =
+        left == 0 || (right < n && std::fabs(s[right] - med) <= std::fabs(s[left - 1] - med));
+    prev = cur;
+    cur = take_right ? std::fabs(s[right++] - med) : std::fabs(s[--left] - med);
+  }
+  return n % 2 == 0 ? 0.5f * (cur + prev) : cur;
+}
+
+}  // namespace
+
+// Sorted once; each clipping pass then narrows a range of the sorted samples (the values
+// inside [lo, hi] are contiguous), so the median is read off and the MAD merged from the two
+// sides of the median: the same statistics as median_of on the clipped set, without the
+// repeated selections.
 RobustStats robust_stats(std::vector<float>& values, double clip_sigma, int iterations) {
   RobustStats s;
   std::size_t n = values.size();
   if (n == 0) return s;
-  thread_local std::vector<float> dev;  // scratch, reused across calls
-  dev.resize(n);
+  float* v = values.data();
+  sort_floats(v, n);
+  std::size_t a = 0, b = n;  // the clipped set: v[a..b)
   double med = 0, sigma = 0, prev_med = 0;
   for (int it = 0; it <= iterations; ++it) {
-    med = median_of(values.data(), n);
-    for (std::size_t i = 0; i < n; ++i) dev[i] = std::fabs(values[i] - static_cast<float>(med));
-    sigma = 1.4826 * median_of(dev.data(), n);
+    const std::size_t m = b - a;
+    med = sorted_median(v + a, m);
+    sigma = 1.4826 * sorted_mad(v + a, m, static_cast<float>(med));
     if (sigma <= 0) {  // quantised or constant data: fall back to the standard deviation
       double sum2 = 0;
-      for (std::size_t i = 0; i < n; ++i) sum2 += (values[i] - med) * (values[i] - med);
-      sigma = std::sqrt(sum2 / static_cast<double>(n));
+      for (std::size_t i = a; i < b; ++i) sum2 += (v[i] - med) * (v[i] - med);
+      sigma = std::sqrt(sum2 / static_cast<double>(m));
     }
     if (it == iterations || sigma <= 0) break;
     // Converged: the last clipping pass moved the median by less than 1 % of σ.
@@ -47,15 +118,17 @@ RobustStats robust_stats(std::vector<float>& values, double clip_sigma, int iter
     prev_med = med;
     const float lo = static_cast<float>(med - clip_sigma * sigma);
     const float hi = static_cast<float>(med + clip_sigma * sigma);
-    std::size_t kept = 0;
-    for (std::size_t i = 0; i < n; ++i)
-      if (values[i] >= lo && values[i] <= hi) values[kept++] = values[i];
-    if (kept == n || kept < 3) break;
-    n = kept;
+    const std::size_t a1 = static_cast<std::size_t>(std::lower_bound(v + a, v + b, lo) - v);
+    const std::size_t b1 = static_cast<std::size_t>(std::upper_bound(v + a1, v + b, hi) - v);
+    const std::size_t kept = b1 - a1;
+    if (kept == m || kept < 3) break;
+    a = a1;
+    b = b1;
   }
+  if (a > 0) std::copy(v + a, v + b, v);  // the clipped samples first, sorted
   s.median = med;
   s.sigma = sigma;
-  s.used = n;
+  s.used = b - a;
   return s;
 }
 
@@ -175,6 +248,23 @@ inline double grid_coord(double p, int tiles, int tile, int extent) {
   return (tiles - 2) + (p - before_last) / (last_centre - before_last);
 }
 
+// out[x] = c[i] + frac[x]·(c[i + 1] − c[i]) with i = index[x], one segment of equal i at a
+// time (contiguous, vectorised loops; an AVX2 copy where GCC can dispatch at load time, the
+// same operations without FMA, so bit-identical results).
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+void interpolate_segments(const float* __restrict c, const int* index,
+                          const float* __restrict frac, const int* begin, std::size_t nbegin,
+                          float* __restrict out) {
+  for (std::size_t s = 0; s + 1 < nbegin; ++s) {
+    const int x0 = begin[s], x1 = begin[s + 1];
+    const int ix = index[x0];
+    const float c0 = c[ix], dc = c[ix + 1] - c[ix];
+    for (int x = x0; x < x1; ++x) out[x] = c0 + frac[x] * dc;
+  }
+}
+
 }  // namespace
 
 double BackgroundMap::interpolate(const std::vector<float>& grid, double x, double y) const {
@@ -193,6 +283,7 @@ double BackgroundMap::interpolate(const std::vector<float>& grid, double x, doub
 void BackgroundMap::build_lookup() {
   x_index.assign(static_cast<std::size_t>(std::max(0, width)), 0);
   x_frac.assign(static_cast<std::size_t>(std::max(0, width)), 0.0f);
+  x_segment_begin.clear();
   if (tiles_x <= 1) return;
   for (int x = 0; x < width; ++x) {
     const double gx = grid_coord(x, tiles_x, tile_size, width);
@@ -200,6 +291,10 @@ void BackgroundMap::build_lookup() {
     x_index[x] = ix;
     x_frac[x] = static_cast<float>(gx - ix);
   }
+  x_segment_begin.clear();
+  for (int x = 0; x < width; ++x)
+    if (x == 0 || x_index[x] != x_index[x - 1]) x_segment_begin.push_back(x);
+  x_segment_begin.push_back(width);
 }
 
 void BackgroundMap::row(const std::vector<float>& grid, int y, float* out) const {
@@ -226,10 +321,10 @@ void BackgroundMap::row(const std::vector<float>& grid, int y, float* out) const
     std::fill(out, out + width, c[0]);
     return;
   }
-  if (static_cast<int>(x_index.size()) == width) {
-    const int* xi = x_index.data();
-    const float* xf = x_frac.data();
-    for (int x = 0; x < width; ++x) out[x] = c[xi[x]] + xf[x] * (c[xi[x] + 1] - c[xi[x]]);
+  if (static_cast<int>(x_index.size()) == width && !x_segment_begin.empty()) {
+    // Segment by segment (one pair of tile centres each): a contiguous, vectorisable loop.
+    interpolate_segments(c, x_index.data(), x_frac.data(), x_segment_begin.data(),
+                         x_segment_begin.size(), out);
     return;
   }
   for (int x = 0; x < width; ++x) {

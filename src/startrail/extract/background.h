@@ -38,6 +38,7 @@ struct BackgroundMap {
   // estimate_background; row() computes them on the fly when empty).
   std::vector<int> x_index;
   std::vector<float> x_frac;
+  std::vector<int> x_segment_begin;  // first column of each run of equal x_index, then width
   void build_lookup();
 
   // Interpolated level / noise at pixel (x, y).

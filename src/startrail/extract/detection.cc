@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cfloat>
 #include <cmath>
+#include <cstring>
 #include <numeric>
 
 #include "startrail/core/error.h"
@@ -91,6 +92,38 @@ struct FilterName {
 constexpr FilterName kFilters[] = {{DetectionFilter::kNone, "none"},
                                    {DetectionFilter::kPsf, "psf"}};
 
+// The per-pixel kernels below are compiled twice where GCC can dispatch at load time
+// (x86-64: AVX2 and the baseline); the arithmetic is the same IEEE operations in the same
+// order in both (no FMA contraction), so the results are bit-identical on every CPU.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#define STARTRAIL_PIXEL_KERNEL __attribute__((target_clones("avx2", "default")))
+#else
+#define STARTRAIL_PIXEL_KERNEL
+#endif
+
+// First x in [x, w) with row[x] > t[x] (NaN never is), or w. Blocks of 16 pixels are tested
+// at once: the common case (background) is one vector compare per block.
+// (GCC vector extensions: GCC 12 does not vectorise a loop with an early exit.)
+STARTRAIL_PIXEL_KERNEL
+int next_above(const float* __restrict row, const float* __restrict t, int x, int w) {
+  typedef float Floats8 __attribute__((vector_size(32)));
+  typedef int Ints8 __attribute__((vector_size(32)));
+  while (x + 16 <= w) {
+    Floats8 a, b, ta, tb;
+    std::memcpy(&a, row + x, sizeof a);
+    std::memcpy(&b, row + x + 8, sizeof b);
+    std::memcpy(&ta, t + x, sizeof ta);
+    std::memcpy(&tb, t + x + 8, sizeof tb);
+    const Ints8 above = (a > ta) | (b > tb);
+    std::uint64_t lanes[4];
+    std::memcpy(lanes, &above, sizeof lanes);
+    if (lanes[0] | lanes[1] | lanes[2] | lanes[3]) break;
+    x += 16;
+  }
+  while (x < w && !(row[x] > t[x])) ++x;
+  return x;
+}
+
 // Runs of one row above its threshold, appended to `runs` and joined (8-connectivity) with
 // the previous row's runs [prev_begin, prev_end).
 class RunCollector {
@@ -104,15 +137,7 @@ class RunCollector {
     const std::size_t cur_begin = runs.size();
     int x = 0;
     while (x < w) {
-      // Fast skip of pixels at or below the threshold: blocks of 16 first (vectorised),
-      // then single pixels.
-      while (x + 16 <= w) {
-        int any = 0;
-        for (int j = 0; j < 16; ++j) any |= row[x + j] > t[x + j];
-        if (any) break;
-        x += 16;
-      }
-      while (x < w && !(row[x] > t[x])) ++x;
+      x = next_above(row, t, x, w);
       if (x >= w) break;
       const int x0 = x;
       while (x < w && row[x] > t[x]) ++x;
@@ -148,17 +173,23 @@ class RunCollector {
 
 // out[x] = g0·t0[x] + Σ_{k=1..r} g_k·(t_{2k}[x] + t_{2k+1}[x]) (taps[2k] and taps[2k+1]
 // the two sides at distance k; taps[1] unused). One pass with the taps unrolled for the
-// common radii (σ ≤ 1.33 px), tap by tap otherwise.
+// common radii (σ ≤ 1.33 px), tap by tap otherwise. `out` never aliases a tap row.
 template <int R>
-void symmetric_taps_fixed(const float* g, const float* const* t, float* out, int w) {
+[[gnu::always_inline]] inline void symmetric_taps_fixed(const float* g, const float* const* t,
+                                                        float* __restrict out, int w) {
+  const float* __restrict c = t[0];
+  const float* __restrict lo[R];
+  const float* __restrict hi[R];
+  for (int k = 1; k <= R; ++k) lo[k - 1] = t[2 * k], hi[k - 1] = t[2 * k + 1];
   for (int x = 0; x < w; ++x) {
-    float v = g[0] * t[0][x];
-    for (int k = 1; k <= R; ++k) v += g[k] * (t[2 * k][x] + t[2 * k + 1][x]);
+    float v = g[0] * c[x];
+    for (int k = 1; k <= R; ++k) v += g[k] * (lo[k - 1][x] + hi[k - 1][x]);
     out[x] = v;
   }
 }
 
-void symmetric_taps(const float* g, int r, const float* const* t, float* out, int w) {
+STARTRAIL_PIXEL_KERNEL
+void symmetric_taps(const float* g, int r, const float* const* t, float* __restrict out, int w) {
   switch (r) {
     case 1:
       return symmetric_taps_fixed<1>(g, t, out, w);
@@ -172,8 +203,22 @@ void symmetric_taps(const float* g, int r, const float* const* t, float* out, in
       break;
   }
   for (int x = 0; x < w; ++x) out[x] = g[0] * t[0][x];
-  for (int k = 1; k <= r; ++k)
-    for (int x = 0; x < w; ++x) out[x] += g[k] * (t[2 * k][x] + t[2 * k + 1][x]);
+  for (int k = 1; k <= r; ++k) {
+    const float* __restrict a = t[2 * k];
+    const float* __restrict b = t[2 * k + 1];
+    const float gk = g[k];
+    for (int x = 0; x < w; ++x) out[x] += gk * (a[x] + b[x]);
+  }
+}
+
+// dst[x] = src[x] - level[x], non-finite differences (non-finite pixels) as 0 (background).
+STARTRAIL_PIXEL_KERNEL
+void subtract_background(const float* __restrict src, const float* __restrict level,
+                         float* __restrict dst, int w) {
+  for (int x = 0; x < w; ++x) {
+    const float d = src[x] - level[x];
+    dst[x] = std::fabs(d) <= FLT_MAX ? d : 0.0f;
+  }
 }
 
 // Matched filter, streamed row by row: the background-subtracted rows are convolved along x
@@ -201,10 +246,7 @@ void filtered_rows(const Image& image, const BackgroundMap& bg, const std::vecto
     bg.level_row(y, level);
     const float* src = image.data.data() + static_cast<std::size_t>(y) * ws;
     float* s = padded + r;
-    for (int x = 0; x < w; ++x) {
-      const float d = src[x] - level[x];
-      s[x] = std::fabs(d) <= FLT_MAX ? d : 0.0f;  // non-finite: background
-    }
+    subtract_background(src, level, s, w);
     float* dst = ring + static_cast<std::size_t>(y % n) * ws;
     for (int k = 0; k <= r; ++k) htaps[2 * k] = s - k, htaps[2 * k + 1] = s + k;
     symmetric_taps(gc, r, htaps.data(), dst, w);
