@@ -7,6 +7,7 @@
 #include <filesystem>
 
 #include "startrail/image/image_io.h"
+#include "startrail/image/render_png.h"
 
 namespace {
 namespace fs = std::filesystem;
@@ -94,3 +95,36 @@ void BM_WriteFits1024(benchmark::State& state) {
 BENCHMARK(BM_WriteFits1024)->Unit(benchmark::kMillisecond);
 
 }  // namespace
+
+// The overlay path of `startrail extract --overlay`: display stretch of a star frame (sky at
+// 100 ADU with noise, a few stars), then the RGB PNG written.
+const startrail::Image& star_frame() {
+  static const startrail::Image img = [] {
+    startrail::Image im(1024, 1024);
+    std::uint32_t s = 12345;
+    for (float& v : im.data) {
+      s = s * 1664525u + 1013904223u;
+      v = 100.0f + static_cast<float>((s >> 24) % 21) - 10.0f;
+    }
+    for (int k = 0; k < 40; ++k)
+      for (int dy = -3; dy <= 3; ++dy)
+        for (int dx = -3; dx <= 3; ++dx)
+          im.at(50 + 23 * k + dx, 40 + 24 * k + dy) +=
+              5000.0f / static_cast<float>(1 + dx * dx + dy * dy);
+    return im;
+  }();
+  return img;
+}
+
+void BM_RenderGrey1024(benchmark::State& state) {
+  for (auto _ : state) benchmark::DoNotOptimize(startrail::render_grey(star_frame()).rgb.data());
+}
+BENCHMARK(BM_RenderGrey1024)->Unit(benchmark::kMillisecond);
+
+void BM_WritePngRgb1024(benchmark::State& state) {
+  const startrail::RgbImage rgb = startrail::render_grey(star_frame());
+  const fs::path f = bench_dir() / "overlay.png";
+  for (auto _ : state) startrail::write_png_rgb(f, rgb);
+  state.counters["bytes"] = static_cast<double>(fs::file_size(f));
+}
+BENCHMARK(BM_WritePngRgb1024)->Unit(benchmark::kMillisecond);

@@ -109,6 +109,8 @@ struct PngWriteState {
   std::uint32_t width = 0, height = 0;
   int bit_depth = 8;
   int color_type = PNG_COLOR_TYPE_GRAY;
+  int compression_level = 6;    // zlib level
+  int filter = 0;               // PNG_FILTER_* mask; 0 = libpng's default (adaptive)
   std::vector<png_bytep> rows;  // rows of the encoded samples (16-bit in native order)
 };
 
@@ -132,7 +134,8 @@ bool encode_png(PngWriteState* st) {
   png_init_io(png, st->file);
   png_set_IHDR(png, info, st->width, st->height, st->bit_depth, st->color_type, PNG_INTERLACE_NONE,
                PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-  png_set_compression_level(png, 6);
+  png_set_compression_level(png, st->compression_level);
+  if (st->filter != 0) png_set_filter(png, PNG_FILTER_TYPE_BASE, st->filter);
   png_write_info(png, info);
   if (st->bit_depth == 16) png_set_swap(png);
   png_write_image(png, st->rows.data());
@@ -266,6 +269,12 @@ void write_png_rgb(const fs::path& path, const RgbImage& image) {
   st.height = static_cast<std::uint32_t>(image.height);
   st.bit_depth = 8;
   st.color_type = PNG_COLOR_TYPE_RGB;
+  // Pictures for looking at: zlib level 1 and the Sub filter only. Measured on a 1024² star
+  // frame overlay (bench_image BM_WritePngRgb1024): 38 ms and 1.39 MB instead of 400 ms and
+  // 1.30 MB with level 6 and libpng's adaptive filter choice (the dark sky's long matches
+  // make level 6's lazy matching slow).
+  st.compression_level = 1;
+  st.filter = PNG_FILTER_SUB;
   st.rows.resize(st.height);
   auto* base = const_cast<std::uint8_t*>(image.rgb.data());
   for (std::size_t y = 0; y < st.height; ++y) st.rows[y] = base + y * 3 * st.width;

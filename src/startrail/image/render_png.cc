@@ -2,24 +2,71 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <numbers>
 
 #include "startrail/core/error.h"
 
 namespace startrail {
 
-float image_percentile(const Image& image, double percentile) {
+namespace {
+
+// Nearest-rank percentiles of the finite pixels, exactly as a sort would give them, in a few
+// linear passes instead of a copy and a selection of all pixels per percentile: a histogram
+// of kBins bins over [min, max] (the bin index is a monotone function of the value, so a
+// rank's value lies in the bin where the cumulative count passes it), then a selection among
+// the values of that bin only.
+std::vector<float> image_percentiles(const Image& image, const std::vector<double>& percentiles) {
   if (image.data.empty()) throw Error("image_percentile: the image is empty");
-  std::vector<float> v;
-  v.reserve(image.data.size());
-  for (float f : image.data) {
-    if (std::isfinite(f)) v.push_back(f);
+  std::vector<float> out(percentiles.size(), 0.0f);
+  float mn = INFINITY, mx = -INFINITY;
+  std::size_t n = 0;
+  for (float f : image.data)
+    if (std::isfinite(f)) {
+      mn = std::min(mn, f);
+      mx = std::max(mx, f);
+      ++n;
+    }
+  if (n == 0) return out;
+  std::vector<std::size_t> ranks(percentiles.size());
+  for (std::size_t i = 0; i < percentiles.size(); ++i) {
+    const double p = std::clamp(percentiles[i], 0.0, 100.0) / 100.0;
+    ranks[i] = static_cast<std::size_t>(std::lround(p * static_cast<double>(n - 1)));
   }
-  if (v.empty()) return 0.0f;
-  const double p = std::clamp(percentile, 0.0, 100.0) / 100.0;
-  const auto k = static_cast<std::size_t>(std::lround(p * static_cast<double>(v.size() - 1)));
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-  return v[k];
+  if (!(mx > mn)) {
+    std::fill(out.begin(), out.end(), mn);
+    return out;
+  }
+  constexpr int kBins = 65536;
+  const double scale_d = kBins / (static_cast<double>(mx) - mn);
+  const float scale = std::isfinite(scale_d) ? static_cast<float>(scale_d) : 0.0f;
+  auto bin_of = [&](float f) {
+    const float b = (f - mn) * scale;  // monotone in f
+    return b >= static_cast<float>(kBins - 1) ? kBins - 1 : static_cast<int>(b);
+  };
+  std::vector<std::uint32_t> hist(kBins, 0);
+  for (float f : image.data)
+    if (std::isfinite(f)) ++hist[static_cast<std::size_t>(bin_of(f))];
+  std::vector<float> in_bin;
+  for (std::size_t i = 0; i < ranks.size(); ++i) {
+    std::size_t below = 0;
+    int b = 0;
+    while (below + hist[static_cast<std::size_t>(b)] <= ranks[i]) below += hist[b++];
+    in_bin.clear();
+    for (float f : image.data)
+      if (std::isfinite(f) && bin_of(f) == b) in_bin.push_back(f);
+    const auto k = static_cast<std::ptrdiff_t>(ranks[i] - below);
+    std::nth_element(in_bin.begin(), in_bin.begin() + k, in_bin.end());
+    out[i] = in_bin[static_cast<std::size_t>(k)];
+  }
+  return out;
+}
+
+}  // namespace
+
+float image_percentile(const Image& image, double percentile) {
+  return image_percentiles(image, {percentile})[0];
 }
 
 RgbImage render_grey(const Image& image, const StretchOptions& options) {
@@ -27,8 +74,10 @@ RgbImage render_grey(const Image& image, const StretchOptions& options) {
   if (!(options.low_percentile < options.high_percentile)) {
     throw Error("render_grey: low_percentile must be below high_percentile");
   }
-  const double lo = image_percentile(image, options.low_percentile);
-  double hi = image_percentile(image, options.high_percentile);
+  const std::vector<float> p =
+      image_percentiles(image, {options.low_percentile, options.high_percentile});
+  const double lo = p[0];
+  double hi = p[1];
   if (!(hi > lo)) {
     // Mostly-flat image: use the full range so isolated bright pixels still show.
     hi = *std::max_element(image.data.begin(), image.data.end());
@@ -37,12 +86,70 @@ RgbImage render_grey(const Image& image, const StretchOptions& options) {
   const double range = hi - lo;
   const double a = options.asinh_softness > 0 ? options.asinh_softness : 0.02;
   const double norm = std::asinh(1.0 / a);
-  for (std::size_t i = 0; i < image.data.size(); ++i) {
-    double t = range > 0 ? (static_cast<double>(image.data[i]) - lo) / range : 0.0;
+  auto grey_of_t = [&](double t) {
     if (!std::isfinite(t)) t = 0.0;
     t = std::clamp(t, 0.0, 1.0);
     if (options.stretch == Stretch::kAsinh) t = std::asinh(t / a) / norm;
-    const auto g = static_cast<std::uint8_t>(std::lround(std::clamp(t, 0.0, 1.0) * 255.0));
+    return static_cast<std::uint8_t>(std::lround(std::clamp(t, 0.0, 1.0) * 255.0));
+  };
+  auto grey_exact = [&](float v) {
+    return grey_of_t(range > 0 ? (static_cast<double>(v) - lo) / range : 0.0);
+  };
+  // The stretch is monotone in t, so grey level g starts at a threshold t_g (the inverse of
+  // the stretch at g − ½). A table of kSteps intervals of t holds the level of every interval
+  // with no threshold inside it (or within a margin); pixels in the intervals holding a
+  // threshold are computed exactly, through a small cache of recent values (integer-valued
+  // frames repeat a few sky values). Same output as the per-pixel stretch, much cheaper.
+  constexpr int kSteps = 65536;
+  std::vector<double> thresholds;  // t_g, g = 1..255
+  for (int g = 1; g <= 255; ++g) {
+    const double u = (g - 0.5) / 255.0;
+    thresholds.push_back(options.stretch == Stretch::kAsinh ? a * std::sinh(u * norm) : u);
+  }
+  std::vector<std::int16_t> table(kSteps);
+  {
+    constexpr double kMargin = 1e-6;
+    std::size_t below = 0;  // thresholds <= the interval's start
+    for (int j = 0; j < kSteps; ++j) {
+      const double t0 = static_cast<double>(j) / kSteps, t1 = static_cast<double>(j + 1) / kSteps;
+      while (below < thresholds.size() && thresholds[below] <= t0 - kMargin) ++below;
+      const bool pure = below == thresholds.size() || thresholds[below] > t1 + kMargin;
+      const bool near_start = below < thresholds.size() && thresholds[below] <= t0 + kMargin;
+      table[static_cast<std::size_t>(j)] =
+          pure && !near_start ? static_cast<std::int16_t>(below) : std::int16_t{-1};
+    }
+  }
+  struct CacheEntry {
+    float value = NAN;
+    std::uint8_t grey = 0;
+  };
+  std::vector<CacheEntry> cache(4096);
+  auto grey_cached = [&](float v) {
+    std::uint32_t bits;
+    std::memcpy(&bits, &v, sizeof bits);
+    CacheEntry& e = cache[(bits ^ (bits >> 12) ^ (bits >> 24)) & 4095u];
+    if (!(e.value == v)) {
+      e.value = v;
+      e.grey = grey_exact(v);
+    }
+    return e.grey;
+  };
+  const std::uint8_t g_low = grey_of_t(0.0), g_high = grey_of_t(1.0);
+  const double to_step = range > 0 ? kSteps / range : 0.0;
+  for (std::size_t i = 0; i < image.data.size(); ++i) {
+    const float v = image.data[i];
+    std::uint8_t g;
+    if (!(range > 0) || !std::isfinite(v)) {
+      g = grey_exact(v);
+    } else if (v <= lo) {
+      g = g_low;
+    } else if (v >= hi) {
+      g = g_high;
+    } else {
+      const int j = std::min(kSteps - 1, static_cast<int>((v - lo) * to_step));
+      const int t = table[static_cast<std::size_t>(j)];
+      g = t >= 0 ? static_cast<std::uint8_t>(t) : grey_cached(v);
+    }
     out.rgb[3 * i] = out.rgb[3 * i + 1] = out.rgb[3 * i + 2] = g;
   }
   return out;

@@ -2,7 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <vector>
 
 #include "startrail/core/error.h"
 #include "startrail/image/image_io.h"
@@ -96,6 +99,46 @@ TEST(RenderPng, OverlayRoundTripsThroughPng) {
   EXPECT_NEAR(back.at(3, 1), 255.0f, 1e-3);        // white star
   EXPECT_NEAR(back.at(7, 1), 0.299f * 255, 1e-3);  // red ring, as luma
   EXPECT_NEAR(back.at(20, 20), 0.0f, 1e-3);        // dark sky
+}
+
+// The fast paths (histogram percentiles, table stretch) against the definitions computed
+// directly: sorted nearest rank, and the stretch evaluated per pixel in double.
+TEST(RenderPng, FastStretchEqualsThePerPixelDefinition) {
+  std::uint32_t seed = 7;
+  auto next = [&] {
+    seed = seed * 1664525u + 1013904223u;
+    return static_cast<double>(seed >> 8) / 16777216.0;
+  };
+  for (int trial = 0; trial < 4; ++trial) {
+    Image img(257, 131);
+    for (float& v : img.data) {
+      // Integer sky with stars (trial 0, 1) or float values spanning decades (2, 3).
+      v = trial < 2 ? std::round(static_cast<float>(100 + 20 * next() +
+                                                    (next() < 0.01 ? 3e4 * next() : 0)))
+                    : static_cast<float>(std::exp(12 * next()) - 50);
+    }
+    img.data[5] = -1e6f;  // far below the rest
+    std::vector<float> sorted = img.data;
+    std::sort(sorted.begin(), sorted.end());
+    StretchOptions o;
+    o.stretch = trial % 2 == 0 ? Stretch::kAsinh : Stretch::kLinear;
+    const auto rank = [&](double p) {
+      return sorted[static_cast<std::size_t>(
+          std::lround(p / 100 * static_cast<double>(sorted.size() - 1)))];
+    };
+    for (double p : {0.0, 1.0, 37.5, 99.9, 100.0}) EXPECT_EQ(image_percentile(img, p), rank(p));
+    const double lo = rank(o.low_percentile), hi = rank(o.high_percentile);
+    const double norm = std::asinh(1.0 / o.asinh_softness);
+    const RgbImage r = render_grey(img, o);
+    int mismatches = 0;
+    for (std::size_t i = 0; i < img.data.size(); ++i) {
+      double t = std::clamp((static_cast<double>(img.data[i]) - lo) / (hi - lo), 0.0, 1.0);
+      if (o.stretch == Stretch::kAsinh) t = std::asinh(t / o.asinh_softness) / norm;
+      const auto g = static_cast<std::uint8_t>(std::lround(std::clamp(t, 0.0, 1.0) * 255.0));
+      if (r.rgb[3 * i] != g) ++mismatches;
+    }
+    EXPECT_EQ(mismatches, 0) << "trial " << trial;
+  }
 }
 
 }  // namespace
