@@ -4,6 +4,6 @@ foreach(f ${bench_sources})
   get_filename_component(stem ${f} NAME_WE)
   string(REGEX REPLACE "_bench$" "" name ${stem})
   add_executable(bench_${name} ${f})
-  target_link_libraries(bench_${name} PRIVATE startrail_simulate startrail_extract startrail_track
+  target_link_libraries(bench_${name} PRIVATE startrail_simulate startrail_extract startrail_track startrail_correct
     benchmark::benchmark benchmark::benchmark_main)
 endforeach()

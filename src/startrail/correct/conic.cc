@@ -61,10 +61,6 @@ Conic sum(const Conic& p, const Conic& q, double lambda) {
           p.d + lambda * q.d, p.e + lambda * q.e, p.f + lambda * q.f};
 }
 
-double norm2(const Conic& q) {
-  return q.a * q.a + q.b * q.b + q.c * q.c + q.d * q.d + q.e * q.e + q.f * q.f;
-}
-
 // Real roots of c3 t³ + c2 t² + c1 t + c0 (c3 != 0), polished by Newton steps.
 int solve_cubic(double c3, double c2, double c1, double c0, double roots[3]) {
   const double a = c2 / c3, b = c1 / c3, c = c0 / c3;
@@ -116,8 +112,9 @@ void intersect_line(const double l[3], const Sym3& s, Collector& out) {
   const double n2 = l[0] * l[0] + l[1] * l[1];
   // A line at (or practically at) infinity holds no finite intersection of interest.
   if (!(n2 > 1e-24 * l[2] * l[2]) || n2 == 0) return;
-  const double inv = 1.0 / std::sqrt(n2);
-  const double p0[3] = {-l[2] * l[0] / n2, -l[2] * l[1] / n2, 1.0};
+  const double inv_n2 = 1.0 / n2;
+  const double inv = std::sqrt(inv_n2);
+  const double p0[3] = {-l[2] * l[0] * inv_n2, -l[2] * l[1] * inv_n2, 1.0};
   const double dir[3] = {-l[1] * inv, l[0] * inv, 0.0};
   double mp[3], md[3];
   for (int i = 0; i < 3; ++i) {
@@ -132,9 +129,10 @@ void intersect_line(const double l[3], const Sym3& s, Collector& out) {
     out.infinite = true;
     return;
   }
-  alpha /= big;
-  beta /= big;
-  gamma /= big;
+  const double inv_big = 1 / big;
+  alpha *= inv_big;
+  beta *= inv_big;
+  gamma *= inv_big;
   constexpr double kZero = 1e-12;
   auto emit = [&](double t) { out.add(p0[0] + t * dir[0], p0[1] + t * dir[1]); };
   if (std::abs(alpha) <= kZero) {
@@ -215,32 +213,33 @@ void intersect_degenerate(const Sym3& d, const Sym3& q, const Conic& qc, Collect
   intersect_line(h, q, out);
 }
 
-// Newton steps on (p, q) from (u, v); keeps a step only when it lowers the residual.
-Vec2 polish(const Conic& p, const Conic& q, Vec2 x) {
-  auto residual = [&](double u, double v) {
-    const double a = p(u, v), b = q(u, v);
-    return a * a + b * b;
-  };
-  double r = residual(x.x, x.y);
-  for (int it = 0; it < 4 && r > 0; ++it) {
-    const double fp = p(x.x, x.y), fq = q(x.x, x.y);
-    const double pu = 2 * p.a * x.x + p.b * x.y + p.d, pv = p.b * x.x + 2 * p.c * x.y + p.e;
-    const double qu = 2 * q.a * x.x + q.b * x.y + q.d, qv = q.b * x.x + 2 * q.c * x.y + q.e;
+// Newton steps on (p, q) from x, keeping a step only when it lowers the residual; stops when
+// both residuals are at rounding level. Returns whether the point lies on both curves: first
+// order distance |f| / |∇f| <= 1e-6 frame units for each (|f| <= 1e-12 at a singular point).
+bool polish(const Conic& p, const Conic& q, Vec2& x) {
+  double fp = p(x.x, x.y), fq = q(x.x, x.y);
+  double r = fp * fp + fq * fq;
+  double pu = 0, pv = 0, qu = 0, qv = 0;
+  for (int it = 0;; ++it) {
+    pu = 2 * p.a * x.x + p.b * x.y + p.d;
+    pv = p.b * x.x + 2 * p.c * x.y + p.e;
+    qu = 2 * q.a * x.x + q.b * x.y + q.d;
+    qv = q.b * x.x + 2 * q.c * x.y + q.e;
+    if (it == 4 || r <= 1e-30) break;
     const double det = pu * qv - pv * qu;
     if (det == 0 || !std::isfinite(det)) break;
     const Vec2 next{x.x - (fp * qv - pv * fq) / det, x.y - (pu * fq - fp * qu) / det};
-    const double rn = residual(next.x, next.y);
+    const double fpn = p(next.x, next.y), fqn = q(next.x, next.y);
+    const double rn = fpn * fpn + fqn * fqn;
     if (!(rn < r)) break;
     x = next;
+    fp = fpn;
+    fq = fqn;
     r = rn;
   }
-  return x;
-}
-
-// Distance estimate of (u, v) from the curve q = 0 (first order), frame units.
-double distance_estimate(const Conic& q, double u, double v) {
-  const double gu = 2 * q.a * u + q.b * v + q.d, gv = q.b * u + 2 * q.c * v + q.e;
-  return std::abs(q(u, v)) / std::max(std::hypot(gu, gv), 1e-6);
+  constexpr double kOn = 1e-6;
+  const double gp2 = std::max(pu * pu + pv * pv, 1e-12), gq2 = std::max(qu * qu + qv * qv, 1e-12);
+  return fp * fp <= kOn * kOn * gp2 && fq * fq <= kOn * kOn * gq2;
 }
 
 }  // namespace
@@ -257,34 +256,69 @@ Conic Conic::in_frame(double cx, double cy, double s) const {
   return r;
 }
 
+bool Conic::may_cross(const ConicBox& box) const {
+  const double x = 0.5 * (box.x_min + box.x_max), y = 0.5 * (box.y_min + box.y_max);
+  const double hx = 0.5 * (box.x_max - box.x_min), hy = 0.5 * (box.y_max - box.y_min);
+  const double r2 = hx * hx + hy * hy;
+  const double gx = 2 * a * x + b * y + d, gy = b * x + 2 * c * y + e;
+  // Frobenius norm of the Hessian [[2A, B], [B, 2C]] bounds its spectral norm.
+  const double h = std::sqrt(4 * a * a + 2 * b * b + 4 * c * c);
+  const double bound = std::sqrt((gx * gx + gy * gy) * r2) + 0.5 * h * r2;
+  return !(std::abs((*this)(x, y)) > bound * (1 + 1e-12));
+}
+
 double Conic::max_abs() const {
   return std::max({std::abs(a), std::abs(b), std::abs(c), std::abs(d), std::abs(e), std::abs(f)});
 }
 
-ConicIntersection intersect_conics(const Conic& p_in, const Conic& q_in, const ConicFrame& frame) {
+PreparedConic prepare_conic(const Conic& c, const ConicFrame& frame) {
+  PreparedConic r;
+  const Conic u = c.in_frame(frame.cx, frame.cy, frame.scale);
+  const double m = u.max_abs();
+  if (!std::isfinite(m)) {
+    r.state = PreparedConic::kNonFinite;
+    return r;
+  }
+  if (m == 0) {
+    r.state = PreparedConic::kZero;
+    return r;
+  }
+  r.unit = scaled(u, 1.0 / m);
+  r.det = det3(matrix_of(r.unit));
+  return r;
+}
+
+ConicIntersection intersect_conics(const Conic& p, const Conic& q, const ConicFrame& frame,
+                                   const ConicBox* box) {
+  return intersect_prepared(prepare_conic(p, frame), prepare_conic(q, frame), frame, box);
+}
+
+ConicIntersection intersect_prepared(const PreparedConic& pp, const PreparedConic& pq,
+                                     const ConicFrame& frame, const ConicBox* box) {
   ConicIntersection result;
-  Conic p = p_in.in_frame(frame.cx, frame.cy, frame.scale);
-  Conic q = q_in.in_frame(frame.cx, frame.cy, frame.scale);
-  const double pm = p.max_abs(), qm = q.max_abs();
-  if (!std::isfinite(pm) || !std::isfinite(qm)) return result;
-  if (pm == 0 || qm == 0) {
+  if (pp.state == PreparedConic::kNonFinite || pq.state == PreparedConic::kNonFinite) return result;
+  if (pp.state == PreparedConic::kZero || pq.state == PreparedConic::kZero) {
     result.infinite = true;
     return result;
   }
-  p = scaled(p, 1.0 / pm);
-  q = scaled(q, 1.0 / qm);
-  // Coincident (proportional) conics.
+  Conic p = pp.unit, q = pq.unit;
+  // Coincident (proportional) conics: q = r p with r from p's largest coefficient (±1 after
+  // the scaling to unit largest coefficient).
   {
-    const double np = std::sqrt(norm2(p)), nq = std::sqrt(norm2(q));
-    const Conic diff = sum(scaled(p, 1 / np), scaled(q, 1 / nq), -1);
-    const Conic add = sum(scaled(p, 1 / np), scaled(q, 1 / nq), 1);
-    if (std::min(norm2(diff), norm2(add)) < 1e-24) {
+    const double pc[6] = {p.a, p.b, p.c, p.d, p.e, p.f}, qc[6] = {q.a, q.b, q.c, q.d, q.e, q.f};
+    int k = 0;
+    for (int i = 1; i < 6; ++i)
+      if (std::abs(pc[i]) > std::abs(pc[k])) k = i;
+    const double r = qc[k] / pc[k];
+    double worst = 0;
+    for (int i = 0; i < 6; ++i) worst = std::max(worst, std::abs(qc[i] - r * pc[i]));
+    if (worst <= 1e-12) {
       result.infinite = true;
       return result;
     }
   }
   Sym3 sp = matrix_of(p), sq = matrix_of(q);
-  double detp = det3(sp), detq = det3(sq);
+  double detp = pp.det, detq = pq.det;
   if (std::abs(detp) > std::abs(detq)) {  // q: the less degenerate one
     std::swap(p, q);
     std::swap(sp, sq);
@@ -308,21 +342,23 @@ ConicIntersection intersect_conics(const Conic& p_in, const Conic& q_in, const C
     double best_score = -HUGE_VAL;
     Sym3 best_member{};
     for (int k = 0; k < n; ++k) {
-      Sym3 dk = matrix_of(sum(p, q, roots[k]));
+      const Sym3 dk = matrix_of(sum(p, q, roots[k]));
       const double m = max_abs(dk);
       if (m == 0) continue;
-      for (auto& row : dk.m)
-        for (double& v : row) v /= m;
       const Sym3 b = adjugate(dk);
       int i = 0;
       for (int j = 1; j < 3; ++j)
         if (std::abs(b.m[j][j]) > std::abs(b.m[i][i])) i = j;
-      double score = -b.m[i][i];
-      if (std::abs(b.m[i][i]) <= 1e-10) score = 0;  // double line: real, but no separation
+      const double inv_m2 = 1 / (m * m);
+      double score = -b.m[i][i] * inv_m2;
+      if (std::abs(b.m[i][i]) * inv_m2 <= 1e-10) score = 0;  // double line: real, no separation
       if (score > best_score) {
         best_score = score;
         best = k;
         best_member = dk;
+        const double inv_m = 1 / m;
+        for (auto& row : best_member.m)
+          for (double& v : row) v *= inv_m;
       }
     }
     (void)best;
@@ -330,22 +366,36 @@ ConicIntersection intersect_conics(const Conic& p_in, const Conic& q_in, const C
     intersect_degenerate(best_member, sq, q, found);
   }
   result.infinite = found.infinite;
-  // Polish, check, merge duplicates.
+  // Filter by the box (with a margin for the unpolished error), polish, check, merge
+  // duplicates.
+  ConicBox frame_box{};
+  if (box) {
+    const double margin = 1e-6;
+    frame_box = {(box->x_min - frame.cx) / frame.scale - margin,
+                 (box->x_max - frame.cx) / frame.scale + margin,
+                 (box->y_min - frame.cy) / frame.scale - margin,
+                 (box->y_max - frame.cy) / frame.scale + margin};
+  }
   for (int k = 0; k < found.n; ++k) {
-    const Vec2 x = polish(p, q, found.pts[k]);
-    if (distance_estimate(p, x.x, x.y) > 1e-6 || distance_estimate(q, x.x, x.y) > 1e-6) continue;
+    if (box && !frame_box.contains(found.pts[k].x, found.pts[k].y)) {
+      ++result.outside_box;
+      continue;
+    }
+    Vec2 x = found.pts[k];
+    if (!polish(p, q, x)) continue;
+    const Vec2 out{frame.cx + frame.scale * x.x, frame.cy + frame.scale * x.y};
+    if (box && !box->contains(out.x, out.y)) continue;
     bool duplicate = false;
     for (int j = 0; j < result.count; ++j) {
       const Vec2& y = result.points[static_cast<std::size_t>(j)];
-      if (std::abs(x.x - y.x) + std::abs(x.y - y.y) <=
-          1e-7 * std::max(1.0, std::abs(x.x) + std::abs(x.y))) {
+      const double tol = 1e-7 * frame.scale * std::max(1.0, (std::abs(x.x) + std::abs(x.y)));
+      if (std::abs(out.x - y.x) + std::abs(out.y - y.y) <= tol) {
         duplicate = true;
         break;
       }
     }
     if (duplicate || result.count == ConicIntersection::kMaxPoints) continue;
-    result.points[static_cast<std::size_t>(result.count++)] = {frame.cx + frame.scale * x.x,
-                                                               frame.cy + frame.scale * x.y};
+    result.points[static_cast<std::size_t>(result.count++)] = out;
   }
   return result;
 }

@@ -26,6 +26,16 @@ struct Vec2 {
   double x = 0, y = 0;
 };
 
+// Optional region of interest, in the coordinates of the conics: only intersections inside
+// it are polished and reported (a speed-up when only nearby points matter, e.g. the
+// candidates within ε of a star point).
+struct ConicBox {
+  double x_min = 0, x_max = 0, y_min = 0, y_max = 0;
+  bool contains(double x, double y) const {
+    return x >= x_min && x <= x_max && y >= y_min && y <= y_max;
+  }
+};
+
 struct Conic {
   double a = 0, b = 0, c = 0, d = 0, e = 0, f = 0;  // A, B, C, D, E, F
 
@@ -36,6 +46,10 @@ struct Conic {
   Conic in_frame(double cx, double cy, double s) const;
   // Largest absolute coefficient (0 for the zero "conic").
   double max_abs() const;
+  // False when the curve certainly has no point in the box: |f| at the box centre exceeds
+  // the largest change of f over the box (exact bound for a quadratic: gradient · half
+  // diagonal + ½ ‖Hessian‖ · half diagonal²). True does not promise a point.
+  bool may_cross(const ConicBox& box) const;
 };
 
 // Where the computation happens: u = (x − centre) / scale. The defaults (0, 0, 1) suit
@@ -51,11 +65,28 @@ struct ConicIntersection {
   int count = 0;
   // The conics share a curve (coincident, or a common line): infinitely many points.
   bool infinite = false;
+  // With a box: real points found outside it (neither polished nor reported).
+  int outside_box = 0;
 };
 
-// All real intersection points of p and q (at most 4), in the coordinates of p and q.
-// Points at infinity are not reported. A zero conic (all coefficients 0) is "everything":
-// infinite. Never throws; NaN coefficients give count 0.
-ConicIntersection intersect_conics(const Conic& p, const Conic& q, const ConicFrame& frame = {});
+// All real intersection points of p and q (at most 4), in the coordinates of p and q; with
+// `box`, only those inside it. Points at infinity are not reported. A zero conic (all
+// coefficients 0) is "everything": infinite. Never throws; NaN coefficients give count 0.
+ConicIntersection intersect_conics(const Conic& p, const Conic& q, const ConicFrame& frame = {},
+                                   const ConicBox* box = nullptr);
+
+// The part of intersect_conics that depends on one conic only: the conic in the frame, scaled
+// to unit largest coefficient, and its determinant. Prepare once, when one conic meets several
+// others (the 15 pairs of six level sets).
+struct PreparedConic {
+  enum State { kFinite, kZero, kNonFinite };
+  Conic unit;      // in the frame, largest |coefficient| = 1
+  double det = 0;  // determinant of its symmetric 3 × 3 matrix
+  State state = kFinite;
+};
+PreparedConic prepare_conic(const Conic& c, const ConicFrame& frame = {});
+// intersect_conics on prepared conics (prepared with the same frame).
+ConicIntersection intersect_prepared(const PreparedConic& p, const PreparedConic& q,
+                                     const ConicFrame& frame = {}, const ConicBox* box = nullptr);
 
 }  // namespace startrail

@@ -426,15 +426,28 @@ PointCorrection EllipsoidModel::correct_point(double x, double y,
     level[k] = Conic{s[0], s[2], s[1], s[3], s[4], s[5] - kappa_a[k]};
   }
   PointCorrection r;
+  // The candidate window |x − x_A| <= ε, |y − y_A| <= ε in the frame.
+  const ConicBox box{
+      (x - epsilon_px - frame_.cx) / frame_.scale, (x + epsilon_px - frame_.cx) / frame_.scale,
+      (y - epsilon_px - frame_.cy) / frame_.scale, (y + epsilon_px - frame_.cy) / frame_.scale};
+  // A level set that cannot enter the window contributes no candidate to any of its five
+  // pairs (an exact test, see Conic::may_cross): those pairs are skipped.
+  std::array<bool, 6> crosses{};
+  for (std::size_t k = 0; k < 6; ++k) crosses[k] = level[k].may_cross(box);
+  std::array<PreparedConic, 6> prepared;
+  for (std::size_t k = 0; k < 6; ++k)
+    if (crosses[k]) prepared[k] = prepare_conic(level[k]);
   double sx = 0, sy = 0, sxx = 0, syy = 0;
   for (std::size_t i = 0; i < 6; ++i)
     for (std::size_t j = i + 1; j < 6; ++j) {
-      const ConicIntersection hit = intersect_conics(level[i], level[j]);
+      if (!crosses[i] || !crosses[j]) continue;
+      const ConicIntersection hit =
+          intersect_prepared(prepared[i], prepared[j], ConicFrame{}, &box);
       if (hit.infinite) {
         ++r.infinite_pairs;
         continue;
       }
-      r.intersections += hit.count;
+      r.intersections += hit.count + hit.outside_box;
       for (int h = 0; h < hit.count; ++h) {
         const Vec2& p = hit.points[static_cast<std::size_t>(h)];
         const double px = frame_.cx + frame_.scale * p.x, py = frame_.cy + frame_.scale * p.y;
