@@ -169,6 +169,21 @@ TEST(CsvCatalog, MalformedLinesNameFileAndLine) {
     EXPECT_THAT(e.what(), HasSubstr("m.csv:2"));
   }
   EXPECT_THROW(parse_catalog_csv("hip,ra_deg,vmag\n1,2,3\n", "m.csv", 2000), Error);
+  // A repeated row would be merged with its twin (flux added: Capella from V 0.08 to -0.68).
+  try {
+    parse_catalog_csv(
+        "hip,ra_deg,dec_deg,vmag\n24608,79.17,45.99,0.08\n1,2,3,4\n"
+        "24608,79.17,45.99,0.08\n",
+        "d.csv", 2000);
+    FAIL() << "expected Error";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("d.csv:4"));
+    EXPECT_THAT(e.what(), HasSubstr("repeats line 2"));
+  }
+  EXPECT_THROW(parse_catalog_csv("hip,ra_deg,dec_deg,vmag,epoch\n1,2,3,4,1e9\n", "e.csv", 2000),
+               Error);
+  EXPECT_THROW(parse_catalog_csv("# epoch J1e9\nhip,ra_deg,dec_deg,vmag\n1,2,3,4\n", "e.csv", 2000),
+               Error);
 }
 
 TEST(Propagation, MovesByProperMotionTimesInterval) {

@@ -6,7 +6,9 @@
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <sstream>
+#include <tuple>
 
 #include "startrail/core/csv.h"
 #include "startrail/core/error.h"
@@ -153,7 +155,14 @@ TextCatalog parse_catalog_csv(const std::string& text, const std::string& source
         if (!v.empty() && (v[0] == 'J' || v[0] == 'j')) v = v.substr(1);
         double e = 0;
         auto [ptr, ec] = std::from_chars(v.data(), v.data() + v.size(), e);
-        if (!v.empty() && ec == std::errc() && ptr == v.data() + v.size()) default_epoch_jyear = e;
+        if (!v.empty() && ec == std::errc() && ptr == v.data() + v.size()) {
+          if (!(e >= 1000 && e <= 3000))
+            throw Error(
+                fmt::format("{}: '# epoch {}': expected a Julian year between 1000 and "
+                            "3000",
+                            source_name, v));
+          default_epoch_jyear = e;
+        }
       }
     }
   }
@@ -176,6 +185,7 @@ TextCatalog parse_catalog_csv(const std::string& text, const std::string& source
     if (t.text(row, c).empty()) return fallback;
     return t.number(row, c);
   };
+  std::map<std::tuple<long long, double, double>, std::size_t> seen;
   for (std::size_t r = 0; r < t.rows(); ++r) {
     ++cat.lines_read;
     CatalogStar s;
@@ -202,6 +212,22 @@ TextCatalog parse_catalog_csv(const std::string& text, const std::string& source
     s.bv = get(r, c_bv, std::numeric_limits<double>::quiet_NaN());
     s.parallax_mas = get(r, c_plx, 0.0);
     s.epoch_jyear = get(r, c_ep, default_epoch_jyear);
+    if (!(s.epoch_jyear >= 1000 && s.epoch_jyear <= 3000))
+      throw Error(
+          fmt::format("{}:{}: column 'epoch': {:g} is not a Julian year between 1000 and "
+                      "3000",
+                      source_name, t.line_of(r), s.epoch_jyear));
+    if (!(std::abs(s.vmag) < 100))
+      throw Error(fmt::format("{}:{}: column 'vmag': {:g} is not a magnitude (|V| < 100)",
+                              source_name, t.line_of(r), s.vmag));
+    // A repeated row would be merged with its twin and the star made brighter: refused.
+    const auto [it, fresh] =
+        seen.emplace(std::make_tuple(s.hip, s.ra_deg, s.dec_deg), t.line_of(r));
+    if (!fresh)
+      throw Error(
+          fmt::format("{}:{}: the star (hip {}, ra {}, dec {}) repeats line {}; list each "
+                      "star once",
+                      source_name, t.line_of(r), s.hip, s.ra_deg, s.dec_deg, it->second));
     s.unit = radec_to_unit(s.ra_deg, s.dec_deg);
     cat.stars.push_back(s);
   }

@@ -12,6 +12,7 @@
 
 #include "startrail/catalog/star_catalog.h"
 #include "startrail/cli/commands.h"
+#include "startrail/cli/option_checks.h"
 #include "startrail/core/atomic_output.h"
 #include "startrail/core/csv.h"
 #include "startrail/core/error.h"
@@ -31,35 +32,66 @@ struct CatalogArgs {
   double epoch = 2000.0;
 };
 
-void add_source_options(CLI::App* cmd, CatalogArgs& a) {
-  cmd->add_option("--catalog-dir", a.catalog_dir,
-                  "folder of Stellarium's star files (empty: $STARTRAIL_CATALOG_DIR, else " +
-                      std::string(kDefaultStellariumDir) + ")")
-      ->capture_default_str();
-  cmd->add_option("--source", a.source,
-                  "catalog format: stellarium (Debian stellarium-data), hip_main (Hipparcos "
-                  "hip_main.dat, needs --file) or csv (columns hip,ra_deg,dec_deg,vmag"
-                  "[,pmra_mas_yr,pmdec_mas_yr,bv,epoch], needs --file)")
-      ->check(CLI::IsMember({"stellarium", "hip_main", "csv"}))
-      ->capture_default_str();
-  cmd->add_option("--file", a.file, "input file for --source hip_main or csv")
-      ->capture_default_str();
-  cmd->add_option("--epoch-rule", a.epoch_rule,
-                  "Stellarium only: how each position's epoch is decided: grid (positions on a "
-                  "1e-6 deg grid are J2000, others J1991.25), magnitude (V < 2 J2000), j1991, "
-                  "j2000")
-      ->check(CLI::IsMember({"grid", "magnitude", "j1991", "j2000"}))
-      ->capture_default_str();
-  cmd->add_option("--merge-radius", a.merge_radius_arcsec,
-                  "merge entries of the same HIP number closer than this, arcsec (0: off)")
-      ->capture_default_str();
+// The options a command defines, so a subcommand can take what was given before its name
+// (`catalog --epoch 2100 query …` means the same as `catalog query --epoch 2100 …`).
+struct CatalogOptionRefs {
+  CLI::Option *dir = nullptr, *source = nullptr, *file = nullptr, *rule = nullptr, *merge = nullptr,
+              *epoch = nullptr, *mag = nullptr;
+};
+
+// Copies into `to` every option given to the parent `catalog` but not to the subcommand.
+void inherit(const CatalogArgs& from, const CatalogOptionRefs& f, CatalogArgs& to,
+             const CatalogOptionRefs& t) {
+  auto given_above = [](const CLI::Option* parent, const CLI::Option* sub) {
+    return parent->count() > 0 && sub->count() == 0;
+  };
+  if (given_above(f.dir, t.dir)) to.catalog_dir = from.catalog_dir;
+  if (given_above(f.source, t.source)) to.source = from.source;
+  if (given_above(f.file, t.file)) to.file = from.file;
+  if (given_above(f.rule, t.rule)) to.epoch_rule = from.epoch_rule;
+  if (given_above(f.merge, t.merge)) to.merge_radius_arcsec = from.merge_radius_arcsec;
+  if (given_above(f.epoch, t.epoch)) to.epoch = from.epoch;
+  if (given_above(f.mag, t.mag)) to.mag = from.mag;
 }
 
-void add_epoch_option(CLI::App* cmd, CatalogArgs& a) {
-  cmd->add_option("--epoch", a.epoch,
-                  "Julian epoch (years) to propagate positions to with proper motion, "
-                  "e.g. 2016.5")
-      ->capture_default_str();
+CatalogOptionRefs add_source_options(CLI::App* cmd, CatalogArgs& a) {
+  CatalogOptionRefs r;
+  r.dir =
+      cmd->add_option("--catalog-dir", a.catalog_dir,
+                      "folder of Stellarium's star files (empty: $STARTRAIL_CATALOG_DIR, else " +
+                          std::string(kDefaultStellariumDir) + ")")
+          ->capture_default_str();
+  r.source =
+      cmd->add_option("--source", a.source,
+                      "catalog format: stellarium (Debian stellarium-data), hip_main (Hipparcos "
+                      "hip_main.dat, needs --file) or csv (columns hip,ra_deg,dec_deg,vmag"
+                      "[,pmra_mas_yr,pmdec_mas_yr,bv,epoch], needs --file)")
+          ->check(CLI::IsMember({"stellarium", "hip_main", "csv"}))
+          ->capture_default_str();
+  r.file = cmd->add_option("--file", a.file, "input file for --source hip_main or csv")
+               ->capture_default_str();
+  r.rule =
+      cmd->add_option("--epoch-rule", a.epoch_rule,
+                      "Stellarium only: how each position's epoch is decided: grid (positions on a "
+                      "1e-6 deg grid are J2000, others J1991.25), magnitude (V < 2 J2000), j1991, "
+                      "j2000")
+          ->check(CLI::IsMember({"grid", "magnitude", "j1991", "j2000"}))
+          ->capture_default_str();
+  r.merge =
+      cmd->add_option("--merge-radius", a.merge_radius_arcsec,
+                      "merge entries of the same HIP number closer than this, arcsec (0: off)")
+          ->capture_default_str()
+          ->check(in_range(0, 3600, "arcsec"));
+  return r;
+}
+
+CLI::Option* add_epoch_option(CLI::App* cmd, CatalogArgs& a) {
+  return cmd
+      ->add_option("--epoch", a.epoch,
+                   "Julian epoch (years) to propagate positions to with proper motion, "
+                   "e.g. 2016.5")
+      ->capture_default_str()
+      ->check(in_range(1000, 3000, "yr"));
 }
 
 StarCatalog load(const CatalogArgs& a) {
@@ -122,27 +154,33 @@ void add_catalog_command(CLI::App& app) {
       "catalog (Debian stellarium-data), Hipparcos hip_main.dat or a CSV");
   auto sa = std::make_shared<CatalogArgs>();
   sa->mag = 7.5;
-  add_source_options(cmd, *sa);
-  add_epoch_option(cmd, *sa);
-  cmd->add_option("--mag", sa->mag, "magnitude limit of the summary: stars with V < mag")
-      ->capture_default_str();
+  CatalogOptionRefs top = add_source_options(cmd, *sa);
+  top.epoch = add_epoch_option(cmd, *sa);
+  top.mag = cmd->add_option("--mag", sa->mag, "magnitude limit of the summary: stars with V < mag")
+                ->capture_default_str()
+                ->check(in_range(-2, 30, "mag"));
 
   auto qa = std::make_shared<CatalogArgs>();
   auto* query =
       cmd->add_subcommand("query", "Stars within a radius of a direction, brightest first");
-  add_source_options(query, *qa);
-  add_epoch_option(query, *qa);
+  CatalogOptionRefs qr = add_source_options(query, *qa);
+  qr.epoch = add_epoch_option(query, *qa);
   auto ra = std::make_shared<double>(0.0), dec = std::make_shared<double>(0.0),
        radius = std::make_shared<double>(1.0);
-  query->add_option("--ra", *ra, "right ascension of the centre, degrees (ICRS)")->required();
+  query->add_option("--ra", *ra, "right ascension of the centre, degrees (ICRS)")
+      ->required()
+      ->check(in_range(-360, 360, "deg"));
   query->add_option("--dec", *dec, "declination of the centre, degrees (ICRS)")
       ->required()
-      ->check(CLI::Range(-90.0, 90.0));
+      ->check(in_range(-90, 90, "deg"));
   query->add_option("--radius", *radius, "cone radius, degrees")
       ->capture_default_str()
-      ->check(CLI::Range(0.0, 180.0));
-  query->add_option("--mag", qa->mag, "list stars with V < mag")->capture_default_str();
-  query->callback([qa, ra, dec, radius] {
+      ->check(in_range(0, 180, "deg"));
+  qr.mag = query->add_option("--mag", qa->mag, "list stars with V < mag")
+               ->capture_default_str()
+               ->check(in_range(-2, 30, "mag"));
+  query->callback([sa, top, qa, qr, ra, dec, radius] {
+    inherit(*sa, top, *qa, qr);
     StarCatalog c = load(*qa);
     const Eigen::Vector3d centre = radec_to_unit(*ra, *dec);
     auto idx = c.cone_search(centre, *radius * kDegToRad, qa->mag);
@@ -163,12 +201,15 @@ void add_catalog_command(CLI::App& app) {
   auto ea = std::make_shared<CatalogArgs>();
   auto* exp = cmd->add_subcommand(
       "export", "Write stars with V < mag as CSV, positions propagated to --epoch (atomic)");
-  add_source_options(exp, *ea);
-  add_epoch_option(exp, *ea);
+  CatalogOptionRefs er = add_source_options(exp, *ea);
+  er.epoch = add_epoch_option(exp, *ea);
   auto out = std::make_shared<std::string>();
-  exp->add_option("--mag", ea->mag, "export stars with V < mag")->capture_default_str();
+  er.mag = exp->add_option("--mag", ea->mag, "export stars with V < mag")
+               ->capture_default_str()
+               ->check(in_range(-2, 30, "mag"));
   exp->add_option("--out", *out, "output CSV file (- = standard output)")->required();
-  exp->callback([ea, out] {
+  exp->callback([sa, top, ea, er, out] {
+    inherit(*sa, top, *ea, er);
     // The output is checked and staged first; it appears only if the whole export worked.
     OutputPlan plan;
     plan.add_input(ea->file);

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "startrail/cli/commands.h"
+#include "startrail/cli/option_checks.h"
 #include "startrail/core/atomic_output.h"
 #include "startrail/core/error.h"
 #include "startrail/core/output_plan.h"
@@ -168,9 +169,13 @@ void add_demo_command(CLI::App& app) {
   cmd->add_flag("--force", a->force,
                 "let --out replace an existing non-empty folder that startrail did not write");
   cmd->add_option("--preset", a->preset, "scenario preset")->capture_default_str();
-  cmd->add_option("--frames", a->frames, "number of frames to simulate")->capture_default_str();
+  cmd->add_option("--frames", a->frames, "number of frames to simulate")
+      ->capture_default_str()
+      ->check(whole_in_range(2, 100000, "frames"));
   cmd->add_option("--seed", a->seed, "random seed")->capture_default_str();
-  cmd->add_option("--threads", a->threads, "threads (0 = all cores)")->capture_default_str();
+  cmd->add_option("--threads", a->threads, "threads (0 = all cores)")
+      ->capture_default_str()
+      ->check(whole_in_range(0, 1024));
   cmd->add_option("--method", a->method, "centroid method: cog, iwcog, gauss, streak")
       ->capture_default_str();
   cmd->callback([a] { run_demo(*a); });

@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "startrail/cli/commands.h"
+#include "startrail/cli/option_checks.h"
 #include "startrail/core/error.h"
 #include "startrail/core/star_point.h"
 #include "startrail/evaluate/point_matching.h"
@@ -27,13 +28,17 @@ struct EvaluateArgs {
 
 void add_common(CLI::App* cmd, EvaluateArgs& a) {
   cmd->add_option("--truth", a.truth, "truth_stars.csv written by `startrail simulate`")
-      ->required()
-      ->check(CLI::ExistingFile);
-  cmd->add_option("--radius", a.radius, "match radius, px")->capture_default_str();
+      ->required();
+  cmd->add_option("--radius", a.radius, "match radius, px")
+      ->capture_default_str()
+      ->check(above(0, 1000, "px"));
   cmd->add_option("--width", a.width,
                   "image width, px, to leave out stars cut by the border (0: off)")
-      ->capture_default_str();
-  cmd->add_option("--height", a.height, "image height, px")->capture_default_str();
+      ->capture_default_str()
+      ->check(whole_in_range(0, 1000000, "px"));
+  cmd->add_option("--height", a.height, "image height, px (0: off)")
+      ->capture_default_str()
+      ->check(whole_in_range(0, 1000000, "px"));
 }
 
 PointMatchOptions match_options(const EvaluateArgs& a) {
@@ -55,9 +60,7 @@ void add_evaluate_command(CLI::App& app) {
   auto pa = std::make_shared<EvaluateArgs>();
   auto* points = cmd->add_subcommand(
       "points", "Centroid error, completeness and false detections of a points CSV");
-  points->add_option("points", pa->input, "points.csv from `startrail extract`")
-      ->required()
-      ->check(CLI::ExistingFile);
+  points->add_option("points", pa->input, "points.csv from `startrail extract`")->required();
   add_common(points, *pa);
   points->callback([pa] {
     auto det = read_star_points(pa->input);
@@ -68,19 +71,16 @@ void add_evaluate_command(CLI::App& app) {
 
   auto ta = std::make_shared<EvaluateArgs>();
   auto* tracks = cmd->add_subcommand("tracks", "Purity and completeness of a trajectories CSV");
-  tracks->add_option("tracks", ta->input, "tracks.csv from `startrail track`")
-      ->required()
-      ->check(CLI::ExistingFile);
+  tracks->add_option("tracks", ta->input, "tracks.csv from `startrail track`")->required();
   add_common(tracks, *ta);
-  tracks
-      ->add_option("--points", ta->points,
-                   "points.csv the trajectories were made from: completeness against the "
-                   "extracted points (default: against every true star image)")
-      ->check(CLI::ExistingFile);
+  tracks->add_option("--points", ta->points,
+                     "points.csv the trajectories were made from: completeness against the "
+                     "extracted points (default: against every true star image)");
   tracks
       ->add_option("--min-length", ta->min_length,
                    "stars with fewer points are left out of completeness")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(whole_in_range(1, 1000000, "points"));
   tracks->callback([ta] {
     auto trajectories = read_trajectories(ta->input);
     auto truth = read_truth_stars(ta->truth);

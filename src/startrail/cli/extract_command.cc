@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "startrail/cli/commands.h"
+#include "startrail/cli/option_checks.h"
 #include "startrail/core/atomic_output.h"
 #include "startrail/core/error.h"
 #include "startrail/core/output_plan.h"
@@ -122,7 +123,25 @@ void run_extract(const ExtractArgs& a) {
     throw Error(fmt::format("--frame-rate must be > 0, got {}", a.frame_rate_hz));
   const std::vector<fs::path> files = expand_inputs(a.inputs);
   FrameTimeSources time_sources;
-  if (!a.times_csv.empty()) time_sources.csv_times = read_frame_times(a.times_csv);
+  if (!a.times_csv.empty()) {
+    time_sources.csv_times = read_frame_times(a.times_csv);
+    // Frames are numbered in input order: their --times must increase in that order (checked
+    // here, before the work, so the message names the CSV rather than a later track failure).
+    std::optional<double> prev;
+    std::size_t prev_i = 0;
+    for (std::size_t i = 0; i < files.size(); ++i) {
+      const std::optional<double> t = lookup_frame_time(*time_sources.csv_times, files[i]);
+      if (!t) continue;  // reported by resolve_frame_time
+      if (prev && !(*t > *prev))
+        throw Error(fmt::format(
+            "--times {}: frame {} ('{}') at {} s is not after frame {} ('{}') at {} s; frame "
+            "times must increase in input order (a folder's files are sorted by name)",
+            a.times_csv, i, files[i].filename().string(), *t, prev_i,
+            files[prev_i].filename().string(), *prev));
+      prev = t;
+      prev_i = i;
+    }
+  }
   if (a.frame_rate_hz > 0) time_sources.rate_hz = a.frame_rate_hz;
 
   ExtractOptions opt;
@@ -181,6 +200,19 @@ void run_extract(const ExtractArgs& a) {
   }
   if (!first) throw Error("no frame could be read");
 
+  // Times from the files' TIME_S cards must increase too.
+  const FrameOutcome* prev = nullptr;
+  std::size_t prev_i = 0;
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    if (!frames[i].ok) continue;
+    if (prev && !(frames[i].time_s > prev->time_s))
+      throw Error(fmt::format(
+          "frame {} ('{}') at {} s is not after frame {} ('{}') at {} s; frame times must "
+          "increase in input order (give --times or --frame-rate to override the files' times)",
+          i, files[i].string(), frames[i].time_s, prev_i, files[prev_i].string(), prev->time_s));
+    prev = &frames[i];
+    prev_i = i;
+  }
   std::vector<StarPoint> points;
   bool index_times = false;
   double total_ms = 0;
@@ -254,22 +286,24 @@ void add_extract_command(CLI::App& app) {
   cmd->add_option("--filter-sigma", args->filter_sigma,
                   "PSF sigma of the matched filter's kernel, pixels (--filter psf)")
       ->capture_default_str()
-      ->check(CLI::Range(0.1, 50.0));
+      ->check(in_range(0.1, 50, "px"));
   cmd->add_option("--sigma", args->sigma_k,
                   "Detection threshold k: k * noise sigma of the thresholded image (raw "
                   "background sigma for --filter none, the filtered image's sigma for psf)")
       ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+      ->check(above(0, 1000));
   cmd->add_option("--min-pixels", args->min_pixels,
                   "Smallest component kept, pixels (smaller: noise, single-pixel events)")
       ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+      ->check(whole_in_range(1, 1000000, "px"));
   cmd->add_option("--threads", args->threads, "Frames processed in parallel (0 = all cores)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(whole_in_range(0, 1024));
   cmd->add_option("--frame-rate", args->frame_rate_hz,
                   "Frame rate, Hz: frame i at i / rate s, overriding TIME_S header cards "
                   "(--times wins over it); 0 = none")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(in_range(0, 1e6, "Hz"));
   cmd->add_option("--times", args->times_csv,
                   "Frame time CSV with columns file,time_s (s); overrides --frame-rate and "
                   "TIME_S header cards; every input must be listed")
@@ -284,17 +318,20 @@ void add_extract_command(CLI::App& app) {
                 "Warn about and skip unreadable files instead of aborting");
   cmd->add_option("--tile", args->tile, "Background tile size, pixels")
       ->capture_default_str()
-      ->check(CLI::Range(4, 1 << 20));
+      ->check(whole_in_range(4, 65536, "px"));
   cmd->add_option("--psf-sigma", args->psf_sigma,
                   "Known PSF sigma, pixels, for iwcog/gauss/streak (0 = estimate per star)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(in_range(0, 50, "px"));
   cmd->add_option("--gain", args->gain,
                   "Gain, e-/ADU, for photon-noise weights and uncertainties (0 = background "
                   "noise only)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(in_range(0, 10000, "e-/ADU"));
   cmd->add_option("--saturation", args->saturation,
                   "Saturation level, ADU (default: from the file: its type's maximum or "
-                  "SATURATE card)");
+                  "SATURATE card)")
+      ->check(above(0, 1e30, "ADU"));
   cmd->add_flag("--quiet", args->quiet, "No summary line on stdout");
   cmd->add_flag("--force", args->force,
                 "Let --overlay replace an existing non-empty folder that startrail did not "

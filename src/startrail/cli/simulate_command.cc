@@ -8,9 +8,11 @@
 #include <memory>
 
 #include "startrail/cli/commands.h"
+#include "startrail/cli/option_checks.h"
 #include "startrail/core/error.h"
 #include "startrail/core/output_plan.h"
 #include "startrail/geometry/rotation.h"
+#include "startrail/geometry/time.h"
 #include "startrail/simulate/dataset_writer.h"
 #include "startrail/simulate/frame_renderer.h"
 #include "startrail/simulate/scenario.h"
@@ -67,40 +69,53 @@ void add_simulate_command(CLI::App& app) {
                 "(its files are deleted)");
   auto* o_frames = cmd->add_option("--frames", args->frames,
                                    "Number of frames (default: the "
-                                   "scenario's, paper: 240)");
+                                   "scenario's, paper: 240)")
+                       ->check(whole_in_range(1, 10000000, "frames"));
   auto* o_seed = cmd->add_option("--seed", args->seed, "Random seed for noise and jitter")
                      ->capture_default_str();
   cmd->add_flag("--png", args->png, "Also write 16-bit PNG copies of the frames");
   cmd->add_flag("--points-only", args->points_only,
                 "Write truth and star points (points_true.csv, points.csv) without rendering");
   cmd->add_option("--threads", args->threads, "Rendering threads, 0 = all cores")
-      ->capture_default_str();
-  auto* o_exp = cmd->add_option("--exposure", args->exposure_s, "Exposure time, s (paper: 0.1)");
-  auto* o_rate = cmd->add_option("--frame-rate", args->frame_rate_hz, "Frame rate, Hz (paper: 1)");
+      ->capture_default_str()
+      ->check(whole_in_range(0, 1024));
+  auto* o_exp = cmd->add_option("--exposure", args->exposure_s, "Exposure time, s (paper: 0.1)")
+                    ->check(above(0, 3600, "s"));
+  auto* o_rate = cmd->add_option("--frame-rate", args->frame_rate_hz, "Frame rate, Hz (paper: 1)")
+                     ->check(above(0, 10000, "Hz"));
   auto* o_snr = cmd->add_option("--snr-db", args->snr_db,
                                 "White-noise SNR, dB = 20 log10(mean star peak / sigma); "
-                                "sets the noise mode to snr (paper: 5)");
+                                "sets the noise mode to snr (paper: 5)")
+                    ->check(in_range(kMinSnrDb, kMaxSnrDb, "dB"));
   auto* o_noise = cmd->add_option("--noise", args->noise, "Noise mode: none, physical, snr")
                       ->check(CLI::IsMember({"none", "physical", "snr"}));
   auto* o_mag =
-      cmd->add_option("--mag-limit", args->mag_limit, "Faintest magnitude rendered, V (paper: 6)");
+      cmd->add_option("--mag-limit", args->mag_limit, "Faintest magnitude rendered, V (paper: 6)")
+          ->check(in_range(kMinMagLimit, kMaxMagLimit, "mag"));
   auto* o_slew = cmd->add_option("--slew-rate", args->slew_rate_deg_s,
                                  "Extra constant slew, deg/s, about --slew-axis (body axes), "
-                                 "on top of the Earth-pointing motion");
+                                 "on top of the Earth-pointing motion")
+                     ->check(in_range(-kMaxSlewRateDegS, kMaxSlewRateDegS, "deg/s"));
   cmd->add_option("--slew-axis", args->slew_axis,
                   "Slew axis in body axes (x along-track, y = -orbit normal, z nadir)")
       ->expected(3)
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(in_range(-1e6, 1e6));
   auto* o_psf =
-      cmd->add_option("--psf-sigma", args->psf_sigma_px, "Gaussian PSF sigma, px (paper: 1)");
+      cmd->add_option("--psf-sigma", args->psf_sigma_px, "Gaussian PSF sigma, px (paper: 1)")
+          ->check(in_range(kMinPsfSigmaPx, kMaxPsfSigmaPx, "px"));
   auto* o_line = cmd->add_option("--line-time", args->line_time_s,
-                                 "Rolling-shutter line time, s (0 = global shutter)");
+                                 "Rolling-shutter line time, s (0 = global shutter; all "
+                                 "lines must be read within one frame period)")
+                     ->check(in_range(0, 1e-3, "s"));
   auto* o_cs = cmd->add_option("--centroid-sigma", args->centroid_sigma_px,
                                "--points-only: fixed centroid noise per axis, px "
-                               "(default: Cramer-Rao-like formula)");
+                               "(default: Cramer-Rao-like formula)")
+                   ->check(in_range(0, 10, "px"));
   auto* o_minsnr = cmd->add_option("--min-peak-snr", args->min_peak_snr,
                                    "--points-only: keep a noisy point only if its peak / "
-                                   "background sigma >= this (default 5)");
+                                   "background sigma >= this (default 5)")
+                       ->check(in_range(0, 1000));
   auto* o_start = cmd->add_option("--start", args->start,
                                   "Start time of frame 0, ISO 8601 UTC (orbit elements keep "
                                   "their epoch)");
@@ -138,7 +153,14 @@ void add_simulate_command(CLI::App& app) {
     if (o_line->count()) c.imaging.line_time_s = a.line_time_s;
     if (o_cs->count()) c.points.centroid_sigma_px = a.centroid_sigma_px;
     if (o_minsnr->count()) c.points.min_peak_snr = a.min_peak_snr;
-    if (o_start->count()) c.start_utc = a.start;
+    if (o_start->count()) {
+      try {
+        parse_iso8601(a.start);
+      } catch (const Error& e) {
+        throw CLI::ValidationError("--start", e.what());
+      }
+      c.start_utc = a.start;
+    }
     if (o_cat->count()) c.catalog_dir = a.catalog_dir;
     if (a.no_aberration) c.imaging.aberration = false;
     c.validate();
@@ -162,6 +184,11 @@ void add_simulate_command(CLI::App& app) {
     opt.threads = a.threads;
     const DatasetSummary s = write_dataset(renderer, out_dir, opt);
     plan.commit();
+    if (s.stars_max == 0)
+      std::fprintf(stderr,
+                   "startrail simulate: warning: no star in any frame (V < %g, smear up to %.0f "
+                   "px per exposure): check --mag-limit, --slew-rate and the camera\n",
+                   c.imaging.mag_limit, s.smear_px_max);
     if (a.quiet) return;
     const CameraModel& cam = c.camera;
     std::printf(

@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "startrail/cli/commands.h"
+#include "startrail/cli/option_checks.h"
 #include "startrail/core/error.h"
 #include "startrail/core/output_plan.h"
 #include "startrail/core/star_point.h"
@@ -17,6 +18,11 @@
 namespace startrail::cli {
 
 namespace {
+
+// Star-trail picture limits: an RGB picture takes 3 bytes per pixel, so at most
+// kMaxTrailPixels * 3 = 192 MiB (plus one float max-stack of the frames for --images).
+constexpr int kMaxTrailSide = 16384;
+constexpr long long kMaxTrailPixels = 64LL << 20;
 
 struct TrackArgs {
   std::string points;
@@ -32,6 +38,13 @@ struct TrackArgs {
 void run_track(const TrackArgs& a) {
   namespace fs = std::filesystem;
   validate(a.options);
+  if (static_cast<long long>(a.width) * a.height > kMaxTrailPixels)
+    throw CLI::ValidationError(
+        "--width/--height",
+        fmt::format("{} x {} px is {:.0f} Mpx; the star-trail picture is limited to {} Mpx "
+                    "({} MiB of RGB)",
+                    a.width, a.height, a.width * double(a.height) / (1 << 20),
+                    kMaxTrailPixels >> 20, 3 * (kMaxTrailPixels >> 20)));
   std::vector<fs::path> frames;
   if (!a.images.empty()) frames = list_image_files(a.images);  // fail before any output
   // Both outputs checked and staged before the work, committed together at the end.
@@ -100,8 +113,7 @@ void add_track_command(CLI::App& app) {
   TrackOptions& o = args->options;
   cmd->add_option("points", args->points,
                   "Star points CSV (frame,time_s,x,y[,flux,...,hip]), e.g. from 'extract'")
-      ->required()
-      ->check(CLI::ExistingFile);
+      ->required();
   cmd->add_option("--out,-o", args->out, "Trajectories CSV to write (- = standard output)")
       ->required();
   cmd->add_option("--trail", args->trail,
@@ -114,49 +126,62 @@ void add_track_command(CLI::App& app) {
   cmd->add_option("--width", args->width,
                   "Star-trail picture width, px (0: the frames' width, else from the points)")
       ->capture_default_str()
-      ->check(CLI::Range(0, 65536));
+      ->check(whole_in_range(0, kMaxTrailSide, "px"));
   cmd->add_option("--height", args->height,
                   "Star-trail picture height, px (0: the frames' height, else from the points)")
       ->capture_default_str()
-      ->check(CLI::Range(0, 65536));
+      ->check(whole_in_range(0, kMaxTrailSide, "px"));
   cmd->add_option("--min-length", o.min_length, "Shortest trajectory written, points")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(whole_in_range(1, 1000000, "points"));
   cmd->add_option("--gate", o.gate_px,
                   "Gate radius one frame ahead for tracks with >= 2 points, px")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(above(0, 10000, "px"));
   cmd->add_option("--gate-sigmas", o.gate_sigmas,
                   "The gate also covers this many sigma of the prediction uncertainty")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(in_range(0, 100));
   cmd->add_option("--gate-growth", o.gate_growth_px, "Gate growth per missed frame, px")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(in_range(0, 10000, "px"));
   cmd->add_option("--new-gate", o.new_track_gate_px,
                   "Gate radius for a track with a single point, px")
-      ->capture_default_str();
-  cmd->add_option("--max-gate", o.max_gate_px, "Largest gate radius, px")->capture_default_str();
+      ->capture_default_str()
+      ->check(above(0, 10000, "px"));
+  cmd->add_option("--max-gate", o.max_gate_px, "Largest gate radius, px")
+      ->capture_default_str()
+      ->check(above(0, 10000, "px"));
   cmd->add_option("--noise", o.noise_floor_px, "Smallest centroid noise assumed, px per axis")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(above(0, 100, "px"));
   cmd->add_option("--window", o.motion_window, "Points of a track used for its motion fit")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(whole_in_range(2, 1000, "points"));
   cmd->add_flag(
          "--acceleration",
          [&o](std::int64_t) { o.motion_model = MotionModel::kConstantAcceleration; },
          "Constant-acceleration (quadratic) track model instead of constant velocity")
       ->default_str("off");
   cmd->add_option("--confirm", o.confirm_hits, "Points that confirm a tentative track (M)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(whole_in_range(1, 1000, "points"));
   cmd->add_option("--max-coast", o.max_coast,
                   "Frames a confirmed track may miss in a row before it ends (K)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(whole_in_range(0, 1000, "frames"));
   cmd->add_option("--tentative-coast", o.max_tentative_coast,
                   "Frames a tentative track may miss in a row before it is dropped")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(whole_in_range(0, 1000, "frames"));
   cmd->add_flag(
          "--no-global-motion", [&o](std::int64_t) { o.use_global_motion = false; },
          "Do not predict new tracks with the whole-field motion")
       ->default_str("off");
   cmd->add_option("--max-step", o.max_step_px,
                   "Largest frame-to-frame motion the bootstrap vote considers, px")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(above(0, 100000, "px"));
   cmd->add_flag("--quiet,-q", args->quiet, "Print nothing but warnings");
   cmd->callback([args] { run_track(*args); });
 }

@@ -361,6 +361,18 @@ TEST(StarPoints, CsvRoundTrip) {
   EXPECT_THROW(read_star_points(dir / "bad.csv"), Error);
   std::ofstream(dir / "neg.csv") << "frame,time_s,x,y\n-1,0,1,1\n";
   EXPECT_THROW(read_star_points(dir / "neg.csv"), Error);
+  // A repeated row (a file appended twice) is refused, naming both lines.
+  std::ofstream(dir / "dup.csv") << "frame,time_s,x,y\n0,0,1,2\n0,0,3,4\n0,0,1,2\n";
+  try {
+    read_star_points(dir / "dup.csv");
+    ADD_FAILURE() << "duplicate accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("dup.csv:4"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("repeats line 2"), std::string::npos) << e.what();
+  }
+  // The same position in another frame is another point.
+  std::ofstream(dir / "two.csv") << "frame,time_s,x,y\n0,0,1,2\n1,1,1,2\n";
+  EXPECT_EQ(read_star_points(dir / "two.csv").size(), 2u);
 }
 
 TEST(Parallel, EveryIndexOnceAndErrorsPropagate) {

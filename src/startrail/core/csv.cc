@@ -30,8 +30,14 @@ std::vector<std::string> split_fields(const std::string& line) {
 }  // namespace
 
 CsvTable CsvTable::read(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw Error(fmt::format("'{}' is a folder, not a CSV file", path.string()));
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(fmt::format("cannot open '{}'", path.string()));
+  if (!in)
+    throw Error(fmt::format(
+        "cannot open '{}': {}", path.string(),
+        std::filesystem::exists(path, ec) ? "permission denied or unreadable" : "no such file"));
   std::ostringstream ss;
   ss << in.rdbuf();
   return parse(ss.str(), path.string());

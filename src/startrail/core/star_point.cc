@@ -4,6 +4,8 @@
 
 #include <cmath>
 #include <iterator>
+#include <map>
+#include <tuple>
 
 #include "startrail/core/atomic_output.h"
 #include "startrail/core/csv.h"
@@ -63,7 +65,19 @@ std::vector<StarPoint> read_star_points(const std::filesystem::path& path) {
   StarPointColumns columns(t);
   std::vector<StarPoint> points;
   points.reserve(t.rows());
-  for (std::size_t r = 0; r < t.rows(); ++r) points.push_back(columns.read(t, r));
+  // A repeated row (same frame and position: e.g. a file appended twice) would become a second
+  // star everywhere downstream: refused, naming both lines.
+  std::map<std::tuple<int, double, double>, std::size_t> seen;
+  for (std::size_t r = 0; r < t.rows(); ++r) {
+    points.push_back(columns.read(t, r));
+    const StarPoint& p = points.back();
+    const auto [it, fresh] = seen.emplace(std::make_tuple(p.frame, p.x, p.y), t.line_of(r));
+    if (!fresh)
+      throw Error(
+          fmt::format("{}:{}: the star point of frame {} at x = {}, y = {} repeats line "
+                      "{}; remove the duplicate rows",
+                      t.source(), t.line_of(r), p.frame, p.x, p.y, it->second));
+  }
   return points;
 }
 

@@ -1,6 +1,12 @@
 #include "startrail/evaluate/truth.h"
 
+#include <fmt/format.h>
+
+#include <map>
+#include <tuple>
+
 #include "startrail/core/csv.h"
+#include "startrail/core/error.h"
 
 namespace startrail {
 
@@ -11,6 +17,7 @@ std::vector<TruthStar> read_truth_stars(const std::filesystem::path& path) {
                     c_ya = t.column("y_avg"), c_ph = t.column("photons");
   std::vector<TruthStar> out;
   out.reserve(t.rows());
+  std::map<std::tuple<int, long long, double, double>, std::size_t> seen;
   for (std::size_t r = 0; r < t.rows(); ++r) {
     TruthStar s;
     s.frame = static_cast<int>(t.integer(r, c_frame));
@@ -21,6 +28,16 @@ std::vector<TruthStar> read_truth_stars(const std::filesystem::path& path) {
     s.x_avg = t.number(r, c_xa);
     s.y_avg = t.number(r, c_ya);
     s.photons = t.number(r, c_ph);
+    // A repeated row (same frame, star and position) would count the star twice.
+    {
+      const auto [it, fresh] =
+          seen.emplace(std::make_tuple(s.frame, s.hip, s.x_avg, s.y_avg), t.line_of(r));
+      if (!fresh)
+        throw Error(
+            fmt::format("{}:{}: frame {}, hip {} at the same position repeats line {}; remove "
+                        "the duplicate rows",
+                        t.source(), t.line_of(r), s.frame, s.hip, it->second));
+    }
     out.push_back(s);
   }
   return out;

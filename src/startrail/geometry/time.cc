@@ -68,6 +68,12 @@ UtcTime parse_iso8601(const std::string& text) {
   if (t.month < 1 || t.month > 12 || t.day < 1 || t.day > 31 || t.hour < 0 || t.hour > 23 ||
       t.minute < 0 || t.minute > 59 || !(t.second >= 0 && t.second < 61))
     throw Error(fmt::format("time '{}': field out of range", text));
+  static const int kDays[12] = {31, 28, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31};
+  const bool leap = (t.year % 4 == 0 && t.year % 100 != 0) || t.year % 400 == 0;
+  const int days = kDays[t.month - 1] + (t.month == 2 && leap ? 1 : 0);
+  if (t.day > days)
+    throw Error(fmt::format("time '{}': {:04d}-{:02d} has {} days, not {}", text, t.year, t.month,
+                            days, t.day));
   return t;
 }
 

@@ -44,6 +44,14 @@ TEST(Time, Iso8601) {
   EXPECT_THROW(parse_iso8601("yesterday"), Error);
   EXPECT_THROW(parse_iso8601("2016-13-01T00:00:00"), Error);
   EXPECT_THROW(parse_iso8601("2016-07-01T00:00:00+08:00"), Error);
+  // Impossible dates are refused, never rolled over into the next month.
+  EXPECT_THROW(parse_iso8601("2016-02-30T00:00:00Z"), Error);
+  EXPECT_THROW(parse_iso8601("2015-02-29T00:00:00Z"), Error);
+  EXPECT_THROW(parse_iso8601("1900-02-29"), Error);
+  EXPECT_THROW(parse_iso8601("2016-04-31"), Error);
+  EXPECT_EQ(parse_iso8601("2016-02-29").day, 29);
+  EXPECT_EQ(parse_iso8601("2000-02-29").day, 29);
+  EXPECT_EQ(parse_iso8601("2016-12-31T23:59:60Z").day, 31);  // leap second
 }
 
 TEST(Time, Epochs) {

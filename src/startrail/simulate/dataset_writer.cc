@@ -54,8 +54,10 @@ DatasetSummary write_dataset(const FrameRenderer& renderer, const std::filesyste
   sum.stars_min = std::numeric_limits<int>::max();
   std::size_t smear_n = 0;
   const int n = c.imaging.frames;
-  // Render a batch of frames in parallel, then write them in order from this thread.
-  const int batch = 16;
+  // Render a batch of frames in parallel, then write them in order from this thread. Memory
+  // is bounded: at most 16 frames and at most 512 MiB of float pixels in flight.
+  const double frame_bytes = 4.0 * c.camera.width * c.camera.height;
+  const int batch = static_cast<int>(std::clamp(512.0 * (1 << 20) / frame_bytes, 1.0, 16.0));
   for (int b0 = 0; b0 < n; b0 += batch) {
     const int bn = std::min(batch, n - b0);
     std::vector<Image> images(static_cast<std::size_t>(bn));

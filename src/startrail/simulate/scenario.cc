@@ -154,8 +154,22 @@ void ScenarioConfig::validate() const {
     throw fail("imaging.exposure_s",
                fmt::format("≤ the frame period 1/frame_rate_hz = {} s", 1.0 / im.frame_rate_hz),
                im.exposure_s);
-  if (!(im.psf_sigma_px > 0) || !std::isfinite(im.psf_sigma_px))
-    throw fail("imaging.psf_sigma_px", "> 0 px", im.psf_sigma_px);
+  if (camera.width > kMaxImageSidePx || camera.height > kMaxImageSidePx)
+    throw Error(
+        fmt::format("{}: camera.width x camera.height = {} x {} px: expected at most {} "
+                    "px per side (a frame takes 4 bytes per pixel while rendered)",
+                    where, camera.width, camera.height, kMaxImageSidePx));
+  if (!(im.psf_sigma_px >= kMinPsfSigmaPx && im.psf_sigma_px <= kMaxPsfSigmaPx))
+    throw fail("imaging.psf_sigma_px", fmt::format("{} to {} px", kMinPsfSigmaPx, kMaxPsfSigmaPx),
+               im.psf_sigma_px);
+  if (noise.mode == NoiseMode::kSnr && !(noise.snr_db >= kMinSnrDb && noise.snr_db <= kMaxSnrDb))
+    throw fail("noise.snr_db", fmt::format("{} to {} dB", kMinSnrDb, kMaxSnrDb), noise.snr_db);
+  if (!(im.mag_limit >= kMinMagLimit && im.mag_limit <= kMaxMagLimit))
+    throw fail("imaging.mag_limit", fmt::format("{} to {} mag", kMinMagLimit, kMaxMagLimit),
+               im.mag_limit);
+  if (!(attitude.slew_rate_body.norm() * kRadToDeg <= kMaxSlewRateDegS))
+    throw fail("attitude.slew_rate", fmt::format("at most {} deg/s", kMaxSlewRateDegS),
+               attitude.slew_rate_body.norm() * kRadToDeg);
   if (!(im.psf_box_sigmas >= 3) || !std::isfinite(im.psf_box_sigmas))
     throw fail("imaging.psf_box_sigmas", "≥ 3", im.psf_box_sigmas);
   if (!(im.max_substep_px > 0) || !std::isfinite(im.max_substep_px))
@@ -163,6 +177,12 @@ void ScenarioConfig::validate() const {
   if (im.max_substeps < 1) throw fail("imaging.max_substeps", "≥ 1", im.max_substeps);
   if (!(im.line_time_s >= 0) || !std::isfinite(im.line_time_s))
     throw fail("imaging.line_time_s", "≥ 0 s", im.line_time_s);
+  if (im.line_time_s * camera.height > 1.0 / im.frame_rate_hz * (1 + 1e-12))
+    throw fail("imaging.line_time_s",
+               fmt::format("≤ frame period / camera.height = {:g} s (every line read within one "
+                           "frame period)",
+                           1.0 / im.frame_rate_hz / camera.height),
+               im.line_time_s);
   if (!std::isfinite(im.mag_limit))
     throw fail("imaging.mag_limit", "a finite magnitude", im.mag_limit);
   if (!(points.centroid_sigma_px >= 0) || !std::isfinite(points.centroid_sigma_px))
@@ -338,14 +358,24 @@ ScenarioConfig scenario_from_json(const nlohmann::json& j, const std::string& so
     r.number("mean_anomaly_deg", o.mean_anomaly_deg);
     std::string epoch_utc;
     r.string("epoch_utc", epoch_utc);
-    if (r.has("epoch_jd")) {
-      r.number("epoch_jd", o.epoch_jd);
-    } else if (!epoch_utc.empty()) {
+    // An epoch_utc given is always checked, and must agree with epoch_jd if both are given.
+    double utc_jd = NAN;
+    if (!epoch_utc.empty()) {
       try {
-        o.epoch_jd = julian_date_from_utc(parse_iso8601(epoch_utc));
+        utc_jd = julian_date_from_utc(parse_iso8601(epoch_utc));
       } catch (const Error& e) {
         throw Error(fmt::format("{}: orbit.epoch_utc: {}", source, e.what()));
       }
+    }
+    if (r.has("epoch_jd")) {
+      r.number("epoch_jd", o.epoch_jd);
+      if (!std::isnan(utc_jd) && !(std::abs(utc_jd - o.epoch_jd) * 86400.0 < 0.002))
+        throw Error(
+            fmt::format("{}: orbit.epoch_utc '{}' and orbit.epoch_jd {} differ by {:.3g} s; "
+                        "give one of them",
+                        source, epoch_utc, o.epoch_jd, (utc_jd - o.epoch_jd) * 86400.0));
+    } else if (!std::isnan(utc_jd)) {
+      o.epoch_jd = utc_jd;
     } else {
       o.epoch_jd = c.start_jd();
     }

@@ -26,6 +26,16 @@
 
 namespace startrail {
 
+// Physical ranges every scenario is checked against (ScenarioConfig::validate, and the
+// simulate command's options), before anything is allocated or rendered. Memory: a frame is
+// 4 bytes per pixel while rendered (at most 256 MiB at the largest size), and the writer
+// keeps at most 512 MiB of frames in flight (dataset_writer.h).
+inline constexpr int kMaxImageSidePx = 8192;
+inline constexpr double kMinPsfSigmaPx = 0.1, kMaxPsfSigmaPx = 20.0;
+inline constexpr double kMinSnrDb = -20.0, kMaxSnrDb = 80.0;  // noise mode snr
+inline constexpr double kMinMagLimit = -2.0, kMaxMagLimit = 16.0;
+inline constexpr double kMaxSlewRateDegS = 30.0;  // |extra slew|, star sensors: a few deg/s
+
 struct ImagingOptions {
   int frames = 240;             // number of frames (≥ 1)
   double frame_rate_hz = 1.0;   // frames per second (> 0)

@@ -109,6 +109,20 @@ TEST(Scenario, BadInputNamesTheFieldAndExpectation) {
   EXPECT_NE(bad([](ScenarioConfig& c) { c.start_utc = "yesterday"; }), "");
   EXPECT_NE(bad([](ScenarioConfig& c) { c.photometry.quantum_efficiency = 1.5; }), "");
   EXPECT_EQ(bad([](ScenarioConfig&) {}), "");
+  // Physical ranges, checked before anything is allocated.
+  EXPECT_NE(bad([](ScenarioConfig& c) { c.camera.width = 100000000; }).find("at most 8192"),
+            std::string::npos);
+  EXPECT_NE(bad([](ScenarioConfig& c) { c.imaging.psf_sigma_px = 1e6; }).find("psf_sigma_px"),
+            std::string::npos);
+  EXPECT_NE(bad([](ScenarioConfig& c) { c.noise.snr_db = -100; }).find("snr_db"),
+            std::string::npos);
+  EXPECT_NE(bad([](ScenarioConfig& c) { c.imaging.line_time_s = 0.01; }).find("line_time_s"),
+            std::string::npos);
+  EXPECT_NE(bad([](ScenarioConfig& c) {
+              c.attitude.slew_rate_body = {0, 0, 1e3};
+            }).find("slew_rate"),
+            std::string::npos);
+  EXPECT_NE(bad([](ScenarioConfig& c) { c.start_utc = "2016-02-30T00:00:00Z"; }), "");
 
   auto json_err = [](const std::string& text) {
     return error_of([&] { scenario_from_json(nlohmann::json::parse(text), "x.json"); });
@@ -120,6 +134,15 @@ TEST(Scenario, BadInputNamesTheFieldAndExpectation) {
       json_err(R"({"format":"startrail.scenario","version":1,"imaging":{"exposure":0.1}})");
   EXPECT_NE(typo.find("imaging.exposure"), std::string::npos) << typo;
   EXPECT_NE(typo.find("x.json"), std::string::npos);
+  // orbit.epoch_utc is always checked, also beside epoch_jd, and both must agree.
+  EXPECT_NE(json_err(R"({"format":"startrail.scenario","version":1,"orbit":{"epoch_utc":)"
+                     R"("2016-02-30T00:00:00Z"}})")
+                .find("orbit.epoch_utc"),
+            std::string::npos);
+  EXPECT_NE(json_err(R"({"format":"startrail.scenario","version":1,"orbit":{"epoch_utc":)"
+                     R"("2016-06-01T00:00:00Z","epoch_jd":2457500.5}})")
+                .find("differ by"),
+            std::string::npos);
   const std::string type =
       json_err(R"({"format":"startrail.scenario","version":1,"imaging":{"frames":"ten"}})");
   EXPECT_NE(type.find("imaging.frames"), std::string::npos) << type;

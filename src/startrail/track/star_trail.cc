@@ -98,6 +98,12 @@ RgbImage render_star_trail(const std::vector<Trajectory>& trajectories,
     if (w == 0) w = side(mx);
     if (h == 0) h = side(my);
   }
+  // Bounded memory: 3 bytes per pixel, at most 64 Mpx (192 MiB).
+  if (static_cast<long long>(w) * h > (64LL << 20))
+    throw Error(
+        fmt::format("star trail: {} x {} px is more than the 64 Mpx (192 MiB) a picture may "
+                    "take; give a smaller --width/--height",
+                    w, h));
   RgbImage img(w, h, 0);
   const bool have_bg = background && !background->empty();
   if (have_bg) {
