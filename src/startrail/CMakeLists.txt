@@ -47,4 +47,5 @@ file(GLOB cli_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc")
 add_executable(startrail ${cli_sources})
 target_link_libraries(startrail PRIVATE startrail_simulate startrail_extract startrail_track
   startrail_evaluate CLI11::CLI11)
+target_link_libraries(startrail PRIVATE startrail_correct)
 set_target_properties(startrail PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

@@ -12,5 +12,7 @@ void add_extract_command(CLI::App& app);
 void add_track_command(CLI::App& app);
 void add_demo_command(CLI::App& app);
 void add_evaluate_command(CLI::App& app);
+void add_fit_command(CLI::App& app);
+void add_correct_command(CLI::App& app);
 
 }  // namespace startrail::cli
