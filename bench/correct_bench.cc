@@ -4,6 +4,7 @@
 // trajectories, 0.3 px noise), see src/startrail/correct/synthetic_rotation_test_util.h.
 #include <benchmark/benchmark.h>
 
+#include <cmath>
 #include <random>
 
 #include "startrail/correct/conic.h"
@@ -22,6 +23,17 @@ std::vector<startrail::Trajectory> scene(int stars, int frames) {
   sc.seed = 3;
   return startrail::testing::measured(startrail::testing::make_rotation_scene(sc));
 }
+
+// Baseline for the load of the (shared) machine: 100 dependent square roots and divisions.
+// Quote the ratio of a benchmark to this one from the same run.
+void BM_Baseline100SqrtDiv(benchmark::State& state) {
+  double x = 2;
+  for (auto _ : state) {
+    for (int i = 0; i < 100; ++i) x = std::sqrt(x + 1.0) / 1.0000001;
+    benchmark::DoNotOptimize(x);
+  }
+}
+BENCHMARK(BM_Baseline100SqrtDiv)->Unit(benchmark::kNanosecond);
 
 // One conic pair with four real intersections (an ellipse and a hyperbola at pixel scale).
 void BM_IntersectConics(benchmark::State& state) {

@@ -71,10 +71,12 @@ int solve_cubic(double c3, double c2, double c1, double c0, double roots[3]) {
   if (r * r < q3) {
     const double theta = std::acos(std::clamp(r / std::sqrt(q3), -1.0, 1.0));
     const double sq = -2 * std::sqrt(q);
-    constexpr double kTwoPi = 6.283185307179586;
-    roots[0] = sq * std::cos(theta / 3) - a / 3;
-    roots[1] = sq * std::cos((theta + kTwoPi) / 3) - a / 3;
-    roots[2] = sq * std::cos((theta - kTwoPi) / 3) - a / 3;
+    // cos((θ ± 2π)/3) from cos(θ/3) and sin(θ/3) >= 0 (θ/3 in [0, π/3]): one cosine.
+    const double ct = std::cos(theta / 3), st = std::sqrt(std::max(0.0, 1 - ct * ct));
+    constexpr double kHalfSqrt3 = 0.8660254037844386;
+    roots[0] = sq * ct - a / 3;
+    roots[1] = sq * (-0.5 * ct - kHalfSqrt3 * st) - a / 3;
+    roots[2] = sq * (-0.5 * ct + kHalfSqrt3 * st) - a / 3;
     n = 3;
   } else {
     const double big = -std::copysign(std::cbrt(std::abs(r) + std::sqrt(r * r - q3)), r);
@@ -84,7 +86,7 @@ int solve_cubic(double c3, double c2, double c1, double c0, double roots[3]) {
   }
   for (int i = 0; i < n; ++i) {
     double t = roots[i];
-    for (int it = 0; it < 3; ++it) {
+    for (int it = 0; it < 2; ++it) {
       const double f = ((t + a) * t + b) * t + c;
       const double df = (3 * t + 2 * a) * t + b;
       if (df == 0) break;
@@ -108,8 +110,16 @@ struct Collector {
 };
 
 // Points of line l0 u + l1 v + l2 = 0 on conic q (matrix s).
-void intersect_line(const double l[3], const Sym3& s, Collector& out) {
+void intersect_line(const double l[3], const Sym3& s, const ConicBox* box, Collector& out) {
   const double n2 = l[0] * l[0] + l[1] * l[1];
+  if (box) {  // a line that misses the box holds no point of interest
+    const double v00 = l[0] * box->x_min + l[1] * box->y_min + l[2];
+    const double v01 = l[0] * box->x_min + l[1] * box->y_max + l[2];
+    const double v10 = l[0] * box->x_max + l[1] * box->y_min + l[2];
+    const double v11 = l[0] * box->x_max + l[1] * box->y_max + l[2];
+    if ((v00 > 0 && v01 > 0 && v10 > 0 && v11 > 0) || (v00 < 0 && v01 < 0 && v10 < 0 && v11 < 0))
+      return;
+  }
   // A line at (or practically at) infinity holds no finite intersection of interest.
   if (!(n2 > 1e-24 * l[2] * l[2]) || n2 == 0) return;
   const double inv_n2 = 1.0 / n2;
@@ -161,7 +171,8 @@ void intersect_line(const double l[3], const Sym3& s, Collector& out) {
 
 // Splits the degenerate conic d into its real lines and intersects them with q. When d is a
 // pair of complex-conjugate lines, its only real point is tested against q.
-void intersect_degenerate(const Sym3& d, const Sym3& q, const Conic& qc, Collector& out) {
+void intersect_degenerate(const Sym3& d, const Sym3& q, const Conic& qc, const ConicBox* box,
+                          Collector& out) {
   const Sym3 b = adjugate(d);
   const double dmax = max_abs(d);
   int i = 0;
@@ -175,7 +186,7 @@ void intersect_degenerate(const Sym3& d, const Sym3& q, const Conic& qc, Collect
       if (std::abs(d.m[k][k]) > std::abs(d.m[j][j])) j = k;
     if (d.m[j][j] == 0) return;
     const double l[3] = {d.m[j][0], d.m[j][1], d.m[j][2]};
-    intersect_line(l, q, out);
+    intersect_line(l, q, box, out);
     return;
   }
   if (bii > 0) {
@@ -209,8 +220,8 @@ void intersect_degenerate(const Sym3& d, const Sym3& q, const Conic& qc, Collect
       }
   const double g[3] = {c[br][0], c[br][1], c[br][2]};
   const double h[3] = {c[0][bc], c[1][bc], c[2][bc]};
-  intersect_line(g, q, out);
-  intersect_line(h, q, out);
+  intersect_line(g, q, box, out);
+  intersect_line(h, q, box, out);
 }
 
 // Newton steps on (p, q) from x, keeping a step only when it lowers the residual; stops when
@@ -317,6 +328,16 @@ ConicIntersection intersect_prepared(const PreparedConic& pp, const PreparedConi
       return result;
     }
   }
+  // The box in the frame, grown by a margin for the error of unpolished points.
+  ConicBox frame_box{};
+  if (box) {
+    const double margin = 1e-6;
+    frame_box = {(box->x_min - frame.cx) / frame.scale - margin,
+                 (box->x_max - frame.cx) / frame.scale + margin,
+                 (box->y_min - frame.cy) / frame.scale - margin,
+                 (box->y_max - frame.cy) / frame.scale + margin};
+  }
+  const ConicBox* fbox = box ? &frame_box : nullptr;
   Sym3 sp = matrix_of(p), sq = matrix_of(q);
   double detp = pp.det, detq = pq.det;
   if (std::abs(detp) > std::abs(detq)) {  // q: the less degenerate one
@@ -328,7 +349,7 @@ ConicIntersection intersect_prepared(const PreparedConic& pp, const PreparedConi
   constexpr double kDegenerate = 1e-13;
   if (std::abs(detq) <= kDegenerate) {
     // Both degenerate: split q itself and intersect its lines with p.
-    intersect_degenerate(sq, sp, p, found);
+    intersect_degenerate(sq, sp, p, fbox, found);
   } else {
     // det(P + λQ) = detq λ³ + c2 λ² + c1 λ + detp.
     const double d1 = det3(matrix_of(sum(p, q, 1))), dm1 = det3(matrix_of(sum(p, q, -1)));
@@ -343,15 +364,28 @@ ConicIntersection intersect_prepared(const PreparedConic& pp, const PreparedConi
     Sym3 best_member{};
     for (int k = 0; k < n; ++k) {
       const Sym3 dk = matrix_of(sum(p, q, roots[k]));
+      if (n == 1) {  // the only real member
+        const double m = max_abs(dk);
+        if (m == 0) break;
+        best_score = 0;
+        best_member = dk;
+        for (auto& row : best_member.m)
+          for (double& v : row) v *= 1 / m;
+        break;
+      }
       const double m = max_abs(dk);
       if (m == 0) continue;
-      const Sym3 b = adjugate(dk);
+      // Diagonal of the adjugate (all the score needs).
+      const auto& d = dk.m;
+      const double diag[3] = {d[1][1] * d[2][2] - d[1][2] * d[1][2],
+                              d[0][0] * d[2][2] - d[0][2] * d[0][2],
+                              d[0][0] * d[1][1] - d[0][1] * d[0][1]};
       int i = 0;
       for (int j = 1; j < 3; ++j)
-        if (std::abs(b.m[j][j]) > std::abs(b.m[i][i])) i = j;
+        if (std::abs(diag[j]) > std::abs(diag[i])) i = j;
       const double inv_m2 = 1 / (m * m);
-      double score = -b.m[i][i] * inv_m2;
-      if (std::abs(b.m[i][i]) * inv_m2 <= 1e-10) score = 0;  // double line: real, no separation
+      double score = -diag[i] * inv_m2;
+      if (std::abs(diag[i]) * inv_m2 <= 1e-10) score = 0;  // double line: real, no separation
       if (score > best_score) {
         best_score = score;
         best = k;
@@ -363,19 +397,10 @@ ConicIntersection intersect_prepared(const PreparedConic& pp, const PreparedConi
     }
     (void)best;
     if (best_score == -HUGE_VAL) return result;
-    intersect_degenerate(best_member, sq, q, found);
+    intersect_degenerate(best_member, sq, q, fbox, found);
   }
   result.infinite = found.infinite;
-  // Filter by the box (with a margin for the unpolished error), polish, check, merge
-  // duplicates.
-  ConicBox frame_box{};
-  if (box) {
-    const double margin = 1e-6;
-    frame_box = {(box->x_min - frame.cx) / frame.scale - margin,
-                 (box->x_max - frame.cx) / frame.scale + margin,
-                 (box->y_min - frame.cy) / frame.scale - margin,
-                 (box->y_max - frame.cy) / frame.scale + margin};
-  }
+  // Filter by the box, polish, check, merge duplicates.
   for (int k = 0; k < found.n; ++k) {
     if (box && !frame_box.contains(found.pts[k].x, found.pts[k].y)) {
       ++result.outside_box;

@@ -65,7 +65,8 @@ struct ConicIntersection {
   int count = 0;
   // The conics share a curve (coincident, or a common line): infinitely many points.
   bool infinite = false;
-  // With a box: real points found outside it (neither polished nor reported).
+  // With a box: real points found outside it (neither polished nor reported). A lower
+  // bound: lines of the degenerate pencil member that miss the box are not solved.
   int outside_box = 0;
 };
 

@@ -142,8 +142,10 @@ struct PointCorrection {
   // 1-σ per axis of the mean of the kept candidates (their spread / sqrt(n)), px; 0 with
   // fewer than 2 candidates.
   double sigma = 0;
-  int candidates = 0;      // kept intersections (within ε)
-  int intersections = 0;   // all real intersections of the 15 pairs
+  int candidates = 0;  // kept intersections (within ε)
+  // Real intersections of the 15 pairs seen: the candidates plus those found outside the
+  // ε-window (a lower bound: pairs and lines that cannot reach the window are not solved).
+  int intersections = 0;
   int infinite_pairs = 0;  // pairs whose level sets coincide (skipped)
   CorrectionStatus status = CorrectionStatus::kNoCandidate;
 };
