@@ -52,4 +52,5 @@ target_link_libraries(startrail PRIVATE startrail_simulate startrail_extract sta
   startrail_evaluate CLI11::CLI11)
 target_link_libraries(startrail PRIVATE startrail_report)
 target_link_libraries(startrail PRIVATE startrail_experiment)
+target_link_libraries(startrail PRIVATE startrail_correct)
 set_target_properties(startrail PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

@@ -13,5 +13,7 @@ void add_track_command(CLI::App& app);
 void add_demo_command(CLI::App& app);
 void add_evaluate_command(CLI::App& app);
 void add_report_command(CLI::App& app);
+void add_fit_command(CLI::App& app);
+void add_correct_command(CLI::App& app);
 
 }  // namespace startrail::cli
