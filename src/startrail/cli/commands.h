@@ -12,5 +12,6 @@ void add_extract_command(CLI::App& app);
 void add_track_command(CLI::App& app);
 void add_demo_command(CLI::App& app);
 void add_evaluate_command(CLI::App& app);
+void add_experiment_command(CLI::App& app);
 
 }  // namespace startrail::cli

@@ -1,8 +1,10 @@
 // `startrail demo`: the whole pipeline so far on the built-in default scenario (the paper's
 // star sensor): simulate frames with truth → extract star points → track trajectories →
-// evaluate both against the truth, with a star-trail picture and a Markdown report.
+// fit the ellipsoid model → correct → evaluate every stage against the truth, with a
+// star-trail picture and a Markdown report.
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <memory>
@@ -12,9 +14,13 @@
 #include "startrail/core/atomic_output.h"
 #include "startrail/core/error.h"
 #include "startrail/core/star_point.h"
+#include "startrail/correct/corrected_point.h"
+#include "startrail/evaluate/correction_evaluation.h"
 #include "startrail/evaluate/point_matching.h"
 #include "startrail/evaluate/track_labels.h"
 #include "startrail/evaluate/truth.h"
+#include "startrail/experiment/correction_method.h"
+#include "startrail/experiment/experiment.h"
 #include "startrail/extract/frame_sequence.h"
 #include "startrail/image/image_io.h"
 #include "startrail/image/render_png.h"
@@ -96,6 +102,52 @@ void run_demo(const DemoArgs& a) {
   TrackScore tm = score_tracks(label_trajectories(tracks.trajectories, truth, mopt),
                                label_points(points, truth, match), 5);
 
+  // 5. Fit the ellipsoid model on the trajectories of ≥ N points and correct every point
+  // (the paper's simulation settings: N = 100, ε = 2 px), each method in turn.
+  t0 = std::chrono::steady_clock::now();
+  const int samples = 100;
+  std::vector<Trajectory> fit_on;
+  for (const Trajectory& t : tracks.trajectories)
+    if (static_cast<int>(t.size()) >= std::min(samples, a.frames)) fit_on.push_back(t);
+  std::string correction_table;
+  nlohmann::json correction = nlohmann::json::object();
+  bool first_method = true;
+  for (const CorrectionMethod& cm : default_methods(samples, 2.0, a.seed)) {
+    const MethodOutcome o = cm.run(fit_on, tracks.trajectories);
+    const CorrectionEvaluation e = evaluate_correction(o.points, truth);
+    if (first_method) write_corrected_points(out.file("corrected.csv"), o.points);
+    first_method = false;
+    const CorrectionGroup* c = e.group("corrected");
+    const CorrectionGroup* all = e.group("all");
+    auto val = [](const CorrectionGroup* g, bool after) {
+      if (!g || g->before.n == 0) return nlohmann::json(nullptr);
+      return nlohmann::json(after ? g->after.rms_px : g->before.rms_px);
+    };
+    const double us = o.points.empty() ? 0 : 1e6 * o.seconds_correct / double(o.points.size());
+    correction[cm.name] = {
+        {"description", cm.description},
+        {"error", o.error},
+        {"fit_trajectories", o.fit_trajectories},
+        {"fraction_corrected", e.fraction_corrected()},
+        {"corrected_points", c ? c->points : 0},
+        {"rms_before_px", val(c, false)},
+        {"rms_after_px", val(c, true)},
+        {"rms_all_before_px", val(all, false)},
+        {"rms_all_after_px", val(all, true)},
+        {"paper_metric_before_px2", c && c->before.n > 1
+                                        ? nlohmann::json(c->before.paper_metric_px2)
+                                        : nlohmann::json(nullptr)},
+        {"paper_metric_after_px2",
+         c && c->after.n > 1 ? nlohmann::json(c->after.paper_metric_px2) : nlohmann::json(nullptr)},
+        {"seconds_fit", o.seconds_fit},
+        {"us_per_point", us}};
+    correction_table += fmt::format("### {} ({})\n\n", cm.name, cm.description);
+    if (!o.error.empty()) correction_table += fmt::format("not fitted: {}\n\n", o.error);
+    correction_table +=
+        fmt::format("fitted on {} trajectories in {:.2f} ms, {:.2f} µs per point\n\n```\n{}```\n\n",
+                    o.fit_trajectories, 1e3 * o.seconds_fit, us, e.to_text());
+  }
+
   std::string report = fmt::format(
       "# startrail demo: preset '{}', {} frames, seed {}\n\n"
       "| stage | result |\n|---|---|\n"
@@ -105,34 +157,40 @@ void run_demo(const DemoArgs& a) {
       "{:.4f} px vs exposure-averaged truth ({:.4f} px vs mid-exposure), {:.2f} s |\n"
       "| track | {} trajectories, mean length {:.1f}, purity {:.4f}, completeness {:.4f}, "
       "{} of {} stars fragmented, {:.3f} s |\n\n"
-      "## Centroids against truth\n\n```\n{}```\n",
+      "## Centroids against truth\n\n```\n{}```\n\n"
+      "## Correction: before / after against the truth (position at the frame time)\n\n{}",
       a.preset, a.frames, a.seed, sim.frames, sim.stars_mean, sim.stars_min, sim.stars_max,
       sim.rate_deg_s_mean, sim.smear_px_mean, t_sim, a.method, points.size(), match.completeness(),
       match.false_per_frame(), match.rms_avg_px, match.rms_mid_px, t_extract,
       tracks.trajectories.size(), tracks.stats.mean_length, tm.purity, tm.completeness,
-      tm.fragmented_stars, tm.eligible_stars, t_track, match.to_text());
-  nlohmann::json metrics = {
-      {"format", "startrail.demo-metrics"},
-      {"version", 1},
-      {"preset", a.preset},
-      {"frames", a.frames},
-      {"seed", a.seed},
-      {"method", a.method},
-      {"stars_per_frame_mean", sim.stars_mean},
-      {"rate_deg_s_mean", sim.rate_deg_s_mean},
-      {"smear_px_mean", sim.smear_px_mean},
-      {"points", points.size()},
-      {"truth_stars", match.truth_stars},
-      {"detection_completeness", match.completeness()},
-      {"false_detections_per_frame", match.false_per_frame()},
-      {"centroid_rms_px", match.rms_avg_px},
-      {"centroid_rms_mid_px", match.rms_mid_px},
-      {"trajectories", tracks.trajectories.size()},
-      {"tracking_purity", tm.purity},
-      {"tracking_completeness", tm.completeness},
-      {"tracked_stars", tm.eligible_stars},
-      {"fragmented_stars", tm.fragmented_stars},
-      {"seconds", {{"simulate", t_sim}, {"extract", t_extract}, {"track", t_track}}}};
+      tm.fragmented_stars, tm.eligible_stars, t_track, match.to_text(), correction_table);
+  const double t_correct = seconds_since(t0);
+  nlohmann::json metrics = {{"format", "startrail.demo-metrics"},
+                            {"version", 1},
+                            {"preset", a.preset},
+                            {"frames", a.frames},
+                            {"seed", a.seed},
+                            {"method", a.method},
+                            {"stars_per_frame_mean", sim.stars_mean},
+                            {"rate_deg_s_mean", sim.rate_deg_s_mean},
+                            {"smear_px_mean", sim.smear_px_mean},
+                            {"points", points.size()},
+                            {"truth_stars", match.truth_stars},
+                            {"detection_completeness", match.completeness()},
+                            {"false_detections_per_frame", match.false_per_frame()},
+                            {"centroid_rms_px", match.rms_avg_px},
+                            {"centroid_rms_mid_px", match.rms_mid_px},
+                            {"trajectories", tracks.trajectories.size()},
+                            {"tracking_purity", tm.purity},
+                            {"tracking_completeness", tm.completeness},
+                            {"tracked_stars", tm.eligible_stars},
+                            {"fragmented_stars", tm.fragmented_stars},
+                            {"correction", correction},
+                            {"seconds",
+                             {{"simulate", t_sim},
+                              {"extract", t_extract},
+                              {"track", t_track},
+                              {"fit_correct_evaluate", t_correct}}}};
   {
     AtomicFile f(out.file("report.md"));
     f.stream() << report;
@@ -144,7 +202,7 @@ void run_demo(const DemoArgs& a) {
   out.commit();
   std::fputs(report.c_str(), stdout);
   std::fputs(fmt::format("\nwrote {}/: simulated/ (frames + truth), points.csv, tracks.csv, "
-                         "trail.png, report.md, metrics.json\n",
+                         "trail.png, corrected.csv, report.md, metrics.json\n",
                          a.out)
                  .c_str(),
              stdout);
@@ -157,7 +215,7 @@ void add_demo_command(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "demo",
       "Run the pipeline on the default scenario (the paper's sensor): simulate → extract → "
-      "track → evaluate against truth");
+      "track → fit → correct → evaluate against truth");
   cmd->add_option("--out", a->out, "output folder (replaced as a whole at the end)")
       ->capture_default_str();
   cmd->add_option("--preset", a->preset, "scenario preset")->capture_default_str();

@@ -6,8 +6,11 @@
 #include <memory>
 
 #include "startrail/cli/commands.h"
+#include "startrail/core/atomic_output.h"
 #include "startrail/core/error.h"
 #include "startrail/core/star_point.h"
+#include "startrail/correct/corrected_point.h"
+#include "startrail/evaluate/correction_evaluation.h"
 #include "startrail/evaluate/point_matching.h"
 #include "startrail/evaluate/track_labels.h"
 #include "startrail/track/track_metrics.h"
@@ -103,6 +106,43 @@ void add_evaluate_command(CLI::App& app) {
                            ta->min_length, s.fragmented_stars, s.missed_stars)
                    .c_str(),
                stdout);
+  });
+
+  auto ca = std::make_shared<EvaluateArgs>();
+  auto ca_mid = std::make_shared<bool>(false);
+  auto ca_json = std::make_shared<std::string>();
+  auto* corrected = cmd->add_subcommand(
+      "corrected",
+      "Before/after errors of a corrected file (x,y vs x_corr,y_corr) against the truth, per "
+      "status: RMS, along/across track, mean, MSE, the paper's metric");
+  corrected->add_option("corrected", ca->input, "corrected.csv from `startrail correct`")
+      ->required()
+      ->check(CLI::ExistingFile);
+  corrected->add_option("--truth", ca->truth, "truth_stars.csv written by `startrail simulate`")
+      ->required()
+      ->check(CLI::ExistingFile);
+  corrected->add_option("--radius", ca->radius, "match radius, px")->capture_default_str();
+  corrected->add_flag("--exposure-average", *ca_mid,
+                      "compare with the exposure-averaged truth (x_avg, y_avg) instead of the "
+                      "position at the frame time (x_mid, y_mid)");
+  corrected->add_option("--json", *ca_json, "also write the statistics as JSON here");
+  corrected->callback([ca, ca_mid, ca_json] {
+    if (!(ca->radius > 0)) throw Error("--radius must be positive");
+    const auto pts = read_corrected_points(ca->input);
+    const auto truth = read_truth_stars(ca->truth);
+    CorrectionEvaluationOptions o;
+    o.match_radius_px = ca->radius;
+    o.truth_at_exposure_average = *ca_mid;
+    const CorrectionEvaluation e = evaluate_correction(pts, truth, o);
+    if (!ca_json->empty()) {
+      nlohmann::json j = e.to_json();
+      j["format"] = "startrail.correction-evaluation";
+      j["version"] = 1;
+      AtomicFile f(*ca_json);
+      f.stream() << j.dump(2) << "\n";
+      f.commit();
+    }
+    std::fputs(e.to_text().c_str(), stdout);
   });
 }
 
