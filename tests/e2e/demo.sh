@@ -6,7 +6,7 @@ bin=$1 scratch=$2
 [ -d /usr/share/stellarium/stars/default ] || { echo "SKIP: stellarium-data not installed"; exit 77; }
 rm -rf "$scratch" && mkdir -p "$scratch"
 "$bin" demo --out "$scratch/demo" --frames 12 --seed 3 > "$scratch/stdout.txt"
-for f in points.csv tracks.csv trail.png report.md metrics.json simulated/truth_stars.csv \
+for f in points.csv tracks.csv corrected.csv trail.png report.md metrics.json simulated/truth_stars.csv \
   simulated/truth_frames.csv simulated/scenario.json simulated/frame_000011.fits; do
   [ -s "$scratch/demo/$f" ] || { echo "missing $f"; exit 1; }
 done
@@ -21,6 +21,10 @@ assert 0 < m["centroid_rms_px"] < 0.5, m     # sub-pixel centroids against truth
 assert m["false_detections_per_frame"] < 1, m
 assert m["trajectories"] >= 1, m
 assert m["tracking_purity"] > 0.99, m
+c = m["correction"]["ellipsoid"]               # the paper's model, fitted and applied
+assert c["fit_trajectories"] >= 6 and not c["error"], c
+assert 0 <= c["fraction_corrected"] <= 1, c
+assert c["rms_all_before_px"] is not None and c["rms_all_after_px"] is not None, c
 print("demo metrics ok:", {k: m[k] for k in ("points", "centroid_rms_px", "trajectories", "tracking_purity")})
 PY
 # Same seed, same bytes.

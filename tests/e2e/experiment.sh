@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# End to end: `startrail experiment paper` on tiny settings (2 seeds, 25 frames) writes the
+# paper's Tables 1-2 equivalents and summary.json with mean/std over seeds; `evaluate
+# corrected` grades a corrected file per status; bad input exits 1 and writes nothing.
+set -euo pipefail
+bin=$1 scratch=$2
+[ -d /usr/share/stellarium/stars/default ] || { echo "SKIP: stellarium-data not installed"; exit 77; }
+rm -rf "$scratch" && mkdir -p "$scratch"
+"$bin" experiment paper --seeds 2 --frames 25 --min-fit-points 20 --quiet \
+  --out "$scratch/exp" > "$scratch/stdout.txt"
+for f in table1.csv table2.csv summary.json report.md; do
+  [ -s "$scratch/exp/$f" ] || { echo "missing $f"; exit 1; }
+done
+grep -q "RMS before" "$scratch/stdout.txt"
+python3 - "$scratch/exp" <<'PY'
+import csv, json, sys
+d = sys.argv[1]
+s = json.load(open(f"{d}/summary.json"))
+assert s["format"] == "startrail.experiment-summary" and s["version"] == 1, s
+assert s["seeds"] == 2 and s["frames"] == 25, s
+for k in ("rms_before_px", "rms_after_px", "fraction_corrected"):
+    assert set(s[k]) >= {"mean", "std", "seeds"}, (k, s[k])
+assert 0 <= s["fraction_corrected"]["mean"] <= 1
+rows = list(csv.DictReader(open(f"{d}/table2.csv")))
+assert {r["seed"] for r in rows} == {"1", "2"}, rows[:2]
+assert {r["method"] for r in rows} == {"ellipsoid", "ellipsoid-w31"}
+head = open(f"{d}/table1.csv").readline().strip().split(",")
+for c in ("x_true", "y_true", "x_before", "y_before", "x_after_ellipsoid", "us_per_point_ellipsoid"):
+    assert c in head, (c, head)
+print("experiment ok:", s["rms_before_px"], s["rms_after_px"])
+PY
+# evaluate corrected on the demo's corrected file.
+"$bin" demo --out "$scratch/demo" --frames 12 --seed 3 > /dev/null
+"$bin" evaluate corrected "$scratch/demo/corrected.csv" --truth "$scratch/demo/simulated/truth_stars.csv" \
+  --json "$scratch/eval.json" > "$scratch/eval.txt"
+grep -q "^all " "$scratch/eval.txt"
+grep -q "paper" "$scratch/eval.txt"
+python3 -c "import json,sys; j=json.load(open(sys.argv[1])); assert j['format']=='startrail.correction-evaluation'; assert j['groups']['all']['before']['n']>0" "$scratch/eval.json"
+# Bad input: a corrected file without x_corr → exit 1, no JSON written.
+cut -d, -f1-13 "$scratch/demo/corrected.csv" > "$scratch/broken.csv"
+if "$bin" evaluate corrected "$scratch/broken.csv" --truth "$scratch/demo/simulated/truth_stars.csv" \
+  --json "$scratch/bad.json" 2> "$scratch/err.txt"; then exit 1; fi
+grep -q "x_corr" "$scratch/err.txt"
+[ ! -e "$scratch/bad.json" ]
+# Bad option: zero seeds → exit 1, nothing written.
+if "$bin" experiment paper --seeds 0 --out "$scratch/bad" 2> "$scratch/err.txt"; then exit 1; fi
+[ ! -e "$scratch/bad" ]
+echo "e2e experiment ok"
