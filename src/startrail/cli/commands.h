@@ -15,5 +15,6 @@ void add_evaluate_command(CLI::App& app);
 void add_report_command(CLI::App& app);
 void add_fit_command(CLI::App& app);
 void add_correct_command(CLI::App& app);
+void add_experiment_command(CLI::App& app);
 
 }  // namespace startrail::cli

@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
   startrail::cli::add_report_command(app);
   startrail::cli::add_fit_command(app);
   startrail::cli::add_correct_command(app);
+  startrail::cli::add_experiment_command(app);
   // Exit status scheme: cli/exit_status.h.
   startrail::cli::add_exit_status_footer(app);
   if (auto status = startrail::cli::check_command_names(app, argc, argv)) return *status;
