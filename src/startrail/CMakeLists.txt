@@ -42,10 +42,11 @@ startrail_area(extract DEPS startrail_image)
 startrail_area(track DEPS startrail_core startrail_image)
 startrail_area(evaluate DEPS startrail_track)
 startrail_area(correct DEPS startrail_track)
-startrail_area(attitude DEPS startrail_catalog)
+startrail_area(attitude DEPS startrail_catalog)  # identification + estimation
 
 file(GLOB cli_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc")
 add_executable(startrail ${cli_sources})
 target_link_libraries(startrail PRIVATE startrail_simulate startrail_extract startrail_track
   startrail_evaluate CLI11::CLI11)
+target_link_libraries(startrail PRIVATE startrail_attitude startrail_correct)
 set_target_properties(startrail PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

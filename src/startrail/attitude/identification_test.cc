@@ -212,6 +212,25 @@ TEST(StarIdentifier, SequenceTracksAndFallsBack) {
   EXPECT_GE(tracked, 35);
 }
 
+// The roll convention stated in `solve --help` and the README: roll 0 puts north up (−y) and
+// east left (−x); positive roll turns north counterclockwise on the displayed image.
+TEST(Pointing, RollConventionOnTheImage) {
+  CameraModel cam;
+  const double ra = 80, dec = 20, roll = 30;
+  Eigen::Quaterniond q = attitude_from_pointing(ra, dec, roll);
+  auto offset = [&](double dra, double ddec) {
+    Eigen::Vector2d p = *cam.project_to_pixel(q * radec_to_unit(ra + dra, dec + ddec));
+    return Eigen::Vector2d(p.x() - cam.principal_x(), p.y() - cam.principal_y()).normalized();
+  };
+  const double r = roll * kDegToRad;
+  EXPECT_LT((offset(0, 0.5) - Eigen::Vector2d(-std::sin(r), -std::cos(r))).norm(), 1e-3);
+  Eigen::Quaterniond q0 = attitude_from_pointing(ra, dec, 0);
+  Eigen::Vector2d east = (*cam.project_to_pixel(q0 * radec_to_unit(ra + 0.5, dec)) -
+                          Eigen::Vector2d(cam.principal_x(), cam.principal_y()))
+                             .normalized();
+  EXPECT_LT((east - Eigen::Vector2d(-1, 0)).norm(), 1e-2);
+}
+
 TEST(Pointing, RoundTripsAttitudeFromPointing) {
   for (double ra : {0.0, 45.0, 200.0})
     for (double dec : {-60.0, 0.0, 30.0})

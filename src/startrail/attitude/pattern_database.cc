@@ -59,8 +59,9 @@ std::size_t PatternDatabase::slot_of(std::uint32_t key) const {
 }
 
 void PatternDatabase::build_table() {
-  std::stable_sort(patterns_.begin(), patterns_.end(),
-                   [](const Pattern& a, const Pattern& b) { return a.key < b.key; });
+  auto by_key = [](const Pattern& a, const Pattern& b) { return a.key < b.key; };
+  if (!std::is_sorted(patterns_.begin(), patterns_.end(), by_key))  // saved files are sorted
+    std::stable_sort(patterns_.begin(), patterns_.end(), by_key);
   std::size_t unique = 0;
   for (std::size_t i = 0; i < patterns_.size(); ++i)
     if (i == 0 || patterns_[i].key != patterns_[i - 1].key) ++unique;
@@ -94,16 +95,11 @@ PatternDatabase PatternDatabase::build(const StarCatalog& catalog,
   PatternDatabase db;
   db.options_ = options;
   db.epoch_ = catalog.epoch();
-  // Keep V < max_vmag with directions fixed at the catalog's epoch (no proper motion left).
+  // Keep V < max_vmag with their catalog positions and proper motions (set_epoch()
+  // re-propagates them); directions at the catalog's epoch.
   std::vector<CatalogStar> stars;
-  for (const auto& s : catalog.stars()) {
-    if (!(s.vmag < options.max_vmag)) continue;
-    CatalogStar c = s;
-    unit_to_radec(s.unit, c.ra_deg, c.dec_deg);
-    c.pmra_masyr = c.pmdec_masyr = 0;
-    c.epoch_jyear = catalog.epoch();
-    stars.push_back(c);
-  }
+  for (const auto& s : catalog.stars())
+    if (s.vmag < options.max_vmag) stars.push_back(s);
   if (stars.size() < 4) throw Error("database: fewer than 4 catalog stars below the limit");
   db.catalog_ = StarCatalog::from_stars(std::move(stars), catalog.epoch());
   const StarCatalog& cat = db.catalog_;
@@ -179,6 +175,14 @@ PatternDatabase PatternDatabase::build(const StarCatalog& catalog,
   return db;
 }
 
+void PatternDatabase::set_epoch(double julian_epoch) {
+  if (!std::isfinite(julian_epoch) || julian_epoch < 1000 || julian_epoch > 3000)
+    throw Error(fmt::format("database: epoch {} is not a plausible Julian year", julian_epoch));
+  if (julian_epoch == epoch_) return;
+  catalog_ = catalog_.propagated_to(julian_epoch);
+  epoch_ = julian_epoch;
+}
+
 std::string PatternDatabase::summary() const {
   std::string s = fmt::format(
       "pattern database: {} stars V < {:g} at epoch J{:.3f}, {} patterns, ratio tolerance "
@@ -221,7 +225,7 @@ void PatternDatabase::save(const std::filesystem::path& path) const {
   os.write(reinterpret_cast<const char*>(&len), 4);
   os.write(header.data(), static_cast<std::streamsize>(header.size()));
   for (const auto& s : catalog_.stars()) {
-    double d[4] = {s.unit.x(), s.unit.y(), s.unit.z(), s.vmag};
+    double d[6] = {s.ra_deg, s.dec_deg, s.pmra_masyr, s.pmdec_masyr, s.epoch_jyear, s.vmag};
     std::int64_t hip = s.hip;
     os.write(reinterpret_cast<const char*>(d), sizeof d);
     os.write(reinterpret_cast<const char*>(&hip), sizeof hip);
@@ -282,15 +286,20 @@ PatternDatabase PatternDatabase::load(const std::filesystem::path& path) {
   }
   std::vector<CatalogStar> stars(nstars);
   for (auto& s : stars) {
-    double d[4];
+    double d[6];
     std::int64_t hip = 0;
     in.read(reinterpret_cast<char*>(d), sizeof d);
     in.read(reinterpret_cast<char*>(&hip), sizeof hip);
     if (!in) throw Error(fmt::format("database '{}': truncated (stars)", path.string()));
-    unit_to_radec(Eigen::Vector3d(d[0], d[1], d[2]), s.ra_deg, s.dec_deg);
-    s.vmag = d[3];
+    for (double x : d)
+      if (!std::isfinite(x)) throw Error(fmt::format("database '{}': corrupt star", path.string()));
+    s.ra_deg = d[0];
+    s.dec_deg = d[1];
+    s.pmra_masyr = d[2];
+    s.pmdec_masyr = d[3];
+    s.epoch_jyear = d[4];
+    s.vmag = d[5];
     s.hip = hip;
-    s.epoch_jyear = db.epoch_;
   }
   db.catalog_ = StarCatalog::from_stars(std::move(stars), db.epoch_);
   db.patterns_.resize(npatterns);

@@ -16,7 +16,8 @@
 //
 // File (binary, little-endian, versioned): "STRTLDB\0", uint32 version (1), uint32 length
 // of a JSON header (format "startrail.pattern_database", parameters, counts), the header,
-// then stars (x, y, z as double; vmag as double; hip as int64) and patterns (4 × uint32
+// then stars (ra_deg, dec_deg at their catalog epoch, pmra·cosδ and pmdec in mas/yr, that
+// epoch, vmag: double; hip: int64) and patterns (4 × uint32
 // star indices, uint32 key, uint32 level), sorted by key. The key table is rebuilt on
 // loading.
 #include <Eigen/Core>
@@ -63,6 +64,11 @@ class PatternDatabase {
   // Throws Error naming the file for a missing, truncated or foreign file.
   static PatternDatabase load(const std::filesystem::path& path);
   void save(const std::filesystem::path& path) const;  // atomic
+
+  // Re-propagates the star directions (proper motion) to another Julian epoch, e.g. the
+  // observation's: over 16 years proper motion alone biases a 20° field's attitude by ≈ 2″.
+  // The patterns stay (stars move far less than the ratio tolerance).
+  void set_epoch(double julian_epoch);
 
   const PatternDatabaseOptions& options() const { return options_; }
   double epoch_jyear() const { return epoch_; }

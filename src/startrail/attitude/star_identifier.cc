@@ -521,7 +521,7 @@ std::vector<FrameSolution> solve_sequence(const std::vector<StarPoint>& points,
   for (auto& [frame, pts] : frames) {
     const double t = pts.front().time_s;
     FrameSolution s;
-    if (have_prev) {
+    if (have_prev && options.tracking) {
       Eigen::Quaterniond pred = q_prev;
       if (have_rate) pred = quaternion_from_rotation_vector(rate_vec * (t - t_prev)) * q_prev;
       s = id.track(pts, pred.normalized(), f_prev);

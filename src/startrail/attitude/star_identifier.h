@@ -64,6 +64,8 @@ struct SolveOptions {
   // Give up lost-in-space after this many candidate verifications or this much time.
   int max_candidates = 2000;
   double max_time_ms = 500;
+  // solve_sequence: track from the previous frame (false: lost-in-space every frame).
+  bool tracking = true;
   // Tracking: match radius around the predicted positions, pixels.
   double track_radius_px = 15;
   // Observer velocity (km/s, ICRS axes) at a frame time (s) for stellar aberration of the

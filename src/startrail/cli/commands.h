@@ -12,5 +12,10 @@ void add_extract_command(CLI::App& app);
 void add_track_command(CLI::App& app);
 void add_demo_command(CLI::App& app);
 void add_evaluate_command(CLI::App& app);
+void add_database_command(CLI::App& app);
+void add_attitude_command(CLI::App& app);
+void add_solve_command(CLI::App& app);
+// Adds `evaluate attitude`; call after add_evaluate_command.
+void add_evaluate_attitude_command(CLI::App& app);
 
 }  // namespace startrail::cli

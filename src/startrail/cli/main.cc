@@ -19,6 +19,10 @@ int main(int argc, char** argv) {
   startrail::cli::add_extract_command(app);
   startrail::cli::add_track_command(app);
   startrail::cli::add_evaluate_command(app);
+  startrail::cli::add_database_command(app);
+  startrail::cli::add_attitude_command(app);
+  startrail::cli::add_solve_command(app);
+  startrail::cli::add_evaluate_attitude_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

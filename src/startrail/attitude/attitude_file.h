@@ -1,0 +1,50 @@
+#pragma once
+// Files of the attitude stage.
+//
+// Camera JSON (format "startrail.camera", version 1): the pinhole + distortion model of
+// geometry/camera.h, keys focal_length_mm, pixel_pitch_mm, width, height, cx, cy (null or
+// absent = image centre), k1, k2, k3, p1, p2. A scenario JSON ("startrail.scenario") holds
+// the same object under "camera" (read by the CLI through simulate/scenario.h).
+//
+// Attitude CSV (one header row, one frame a row):
+//   frame,time_s,q0,q1,q2,q3,matched,status,residual_arcsec,mode,sigma_cross_arcsec,
+//   sigma_roll_arcsec,focal_px,false_match_bound,points,time_ms,reason
+// q0..q3: Hamilton, scalar first, inertial (ICRS) → sensor (DESIGN.md); "nan" when the frame
+// is not solved. status: "solved" or "no_solution". mode: lost_in_space, tracking or none.
+// sigma_*: 1-σ from the covariance (cross-boresight: RMS boresight angle; roll: about +z).
+// false_match_bound: the bound on the probability that the answer is a false match
+// (star_identifier.h). reason: why not solved (commas replaced by ';').
+#include <filesystem>
+#include <vector>
+
+#include "startrail/attitude/star_identifier.h"
+#include "startrail/geometry/camera.h"
+
+namespace startrail {
+
+CameraModel load_camera_json(const std::filesystem::path& path);
+void save_camera_json(const std::filesystem::path& path, const CameraModel& camera);
+
+inline constexpr const char* kAttitudeCsvColumns =
+    "frame,time_s,q0,q1,q2,q3,matched,status,residual_arcsec,mode,sigma_cross_arcsec,"
+    "sigma_roll_arcsec,focal_px,false_match_bound,points,time_ms,reason";
+
+// Writes atomically.
+void write_attitude_csv(const std::filesystem::path& path,
+                        const std::vector<FrameSolution>& solutions);
+
+// One row of an attitude file as read back (for evaluation).
+struct AttitudeRecord {
+  int frame = 0;
+  double time_s = 0;
+  bool solved = false;
+  Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
+  int matched = 0;
+  double residual_arcsec = 0;
+  double sigma_cross_arcsec = 0, sigma_roll_arcsec = 0;  // 0 when the file lacks them
+  std::string mode;
+};
+// Needs frame,q0,q1,q2,q3,status; Error naming file:line otherwise.
+std::vector<AttitudeRecord> read_attitude_csv(const std::filesystem::path& path);
+
+}  // namespace startrail

@@ -1,0 +1,34 @@
+#pragma once
+// Shared by the `database`, `attitude` and `solve` commands: the pattern database a command
+// uses — loaded from --database (star directions re-propagated to the observation epoch), or
+// built in memory from the catalog for the camera.
+#include <fmt/format.h>
+
+#include <cstdio>
+#include <string>
+
+#include "startrail/attitude/pattern_database.h"
+#include "startrail/catalog/star_catalog.h"
+#include "startrail/geometry/camera.h"
+
+namespace startrail::cli {
+
+inline PatternDatabase database_for(const std::string& path, const CameraModel& camera,
+                                    double max_vmag, double epoch_jyear, bool quiet) {
+  if (!path.empty()) {
+    PatternDatabase db = PatternDatabase::load(path);
+    db.set_epoch(epoch_jyear);
+    return db;
+  }
+  if (!quiet)
+    std::fprintf(stderr,
+                 "note: no --database given; building one in memory for a %.2f deg field "
+                 "(V < %.1f, J%.2f; `startrail database` saves it for reuse)\n",
+                 camera.fov_x_deg(), max_vmag, epoch_jyear);
+  PatternDatabaseOptions o;
+  o.fov_min_deg = o.fov_max_deg = camera.fov_x_deg();
+  o.max_vmag = max_vmag;
+  return PatternDatabase::build(StarCatalog::load_default(max_vmag, epoch_jyear), o);
+}
+
+}  // namespace startrail::cli

@@ -1,0 +1,186 @@
+// `startrail attitude`: star identification and attitude for every frame of a star point file.
+//   startrail attitude points.csv --camera scenario.json|camera.json --out attitude.csv
+// and `startrail evaluate attitude attitude.csv --truth truth_frames.csv`.
+#include <fmt/format.h>
+
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+
+#include "startrail/attitude/attitude_file.h"
+#include "startrail/attitude/attitude_metrics.h"
+#include "startrail/attitude/star_identifier.h"
+#include "startrail/cli/attitude_cli_common.h"
+#include "startrail/cli/commands.h"
+#include "startrail/core/atomic_output.h"
+#include "startrail/core/error.h"
+#include "startrail/correct/corrected_point.h"
+#include "startrail/geometry/time.h"
+#include "startrail/simulate/aberration.h"
+#include "startrail/simulate/attitude_profile.h"
+#include "startrail/simulate/scenario.h"
+
+namespace startrail::cli {
+namespace {
+
+std::string json_format_of(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(fmt::format("cannot open '{}'", path));
+  try {
+    nlohmann::json j = nlohmann::json::parse(in);
+    if (j.is_object() && j.contains("format") && j["format"].is_string())
+      return j["format"].get<std::string>();
+  } catch (const std::exception& e) {
+    throw Error(fmt::format("{}: not valid JSON: {}", path, e.what()));
+  }
+  throw Error(
+      fmt::format("{}: no \"format\" field (expected startrail.scenario or "
+                  "startrail.camera)",
+                  path));
+}
+
+}  // namespace
+
+void add_attitude_command(CLI::App& app) {
+  struct Args {
+    std::string points, camera, out, database;
+    bool use_corrected = false, no_aberration = false, no_tracking = false, quiet = false;
+    double epoch = 0;
+    double mag = 6.5, fov_tolerance = SolveOptions{}.fov_tolerance;
+    double threshold = SolveOptions{}.false_match_threshold;
+  };
+  auto a = std::make_shared<Args>();
+  auto* cmd = app.add_subcommand(
+      "attitude",
+      "Identify the stars and compute the attitude of every frame of a points CSV (tracking "
+      "from frame to frame, lost-in-space when tracking fails)");
+  cmd->add_option("points", a->points,
+                  "points.csv (extract / simulate --points-only) or, with --use-corrected, a "
+                  "corrected-points CSV")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--camera", a->camera,
+                  "scenario.json (from simulate; also gives the time and orbit for aberration) "
+                  "or camera.json (format startrail.camera)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--out", a->out,
+                  "attitude CSV (frame,time_s,q0..q3 Hamilton scalar-first inertial→sensor,"
+                  "matched,status,residual_arcsec,mode,sigma_cross_arcsec,sigma_roll_arcsec,…)")
+      ->required();
+  cmd->add_option("--database", a->database,
+                  "pattern database from `startrail database` (default: built in memory)")
+      ->check(CLI::ExistingFile);
+  cmd->add_flag("--use-corrected", a->use_corrected,
+                "read x_corr, y_corr (and sigma_corr) of a corrected-points file");
+  cmd->add_flag("--no-aberration", a->no_aberration,
+                "solve against mean catalog places (default with a scenario: catalog directions "
+                "aberrated by the Earth's and the satellite's velocity, the true attitude)");
+  cmd->add_option("--epoch", a->epoch,
+                  "Julian epoch of the observation for star proper motions (default: the "
+                  "scenario's start, else 2000.0)");
+  cmd->add_flag("--no-tracking", a->no_tracking, "lost-in-space for every frame");
+  cmd->add_option("--mag", a->mag, "catalog limit of an in-memory database")->capture_default_str();
+  cmd->add_option("--fov-tolerance", a->fov_tolerance, "relative uncertainty of the focal length")
+      ->capture_default_str();
+  cmd->add_option("--false-match-threshold", a->threshold,
+                  "bound on the probability of a false identification per frame")
+      ->capture_default_str();
+  cmd->add_flag("--quiet", a->quiet, "no summary on stdout");
+  cmd->callback([a] {
+    if (a->out == a->points) throw Error("--out must not be the input file");
+    const std::string fmt_name = json_format_of(a->camera);
+    CameraModel camera;
+    std::optional<ScenarioConfig> scenario;
+    double epoch = 2000.0;
+    if (fmt_name == "startrail.scenario") {
+      scenario = load_scenario(a->camera);
+      camera = scenario->camera;
+      epoch = scenario->catalog_epoch_jyear();
+    } else if (fmt_name == "startrail.camera") {
+      camera = load_camera_json(a->camera);
+    } else {
+      throw Error(
+          fmt::format("{}: format '{}' is neither startrail.scenario nor "
+                      "startrail.camera",
+                      a->camera, fmt_name));
+    }
+    std::vector<StarPoint> points;
+    if (a->use_corrected) {
+      for (const auto& c : read_corrected_points(a->points)) {
+        StarPoint p = c.point;
+        p.x = c.x_corr;
+        p.y = c.y_corr;
+        if (c.sigma_corr > 0) p.sigma_xy = c.sigma_corr;
+        points.push_back(p);
+      }
+    } else {
+      points = read_star_points(a->points);
+    }
+    if (points.empty()) throw Error(fmt::format("{}: no star points", a->points));
+    if (a->epoch != 0) epoch = a->epoch;
+    PatternDatabase db = database_for(a->database, camera, a->mag, epoch, a->quiet);
+    SolveOptions o;
+    o.fov_tolerance = a->fov_tolerance;
+    o.false_match_threshold = a->threshold;
+    o.tracking = !a->no_tracking;
+    std::string aberration = "none (mean catalog places)";
+    if (scenario && scenario->imaging.aberration && !a->no_aberration) {
+      auto profile = std::make_shared<AttitudeProfile>(
+          scenario->attitude, KeplerOrbit(scenario->orbit, scenario->orbit_options),
+          scenario->start_jd());
+      const double jd0 = scenario->start_jd();
+      o.observer_velocity_km_s = [profile, jd0](double t) {
+        return observer_velocity_km_s(jd0 + t / kSecondsPerDay,
+                                      profile->orbit_state(t).velocity_km_s);
+      };
+      aberration = "annual + orbital (true attitude)";
+    }
+    auto sol = solve_sequence(points, camera, db, o);
+    write_attitude_csv(a->out, sol);
+    if (a->quiet) return;
+    int solved = 0, tracked = 0;
+    double ms = 0;
+    for (const auto& s : sol) {
+      solved += s.solved;
+      tracked += s.mode == SolveMode::kTracking;
+      ms += s.time_ms;
+    }
+    std::printf(
+        "frames %zu, solved %d (%d tracking, %d lost-in-space), %.3f ms per frame; aberration: "
+        "%s\nwrote %s\n",
+        sol.size(), solved, tracked, solved - tracked,
+        sol.empty() ? 0.0 : ms / static_cast<double>(sol.size()), aberration.c_str(),
+        a->out.c_str());
+  });
+}
+
+void add_evaluate_attitude_command(CLI::App& app) {
+  CLI::App* evaluate = app.get_subcommand("evaluate");
+  struct Args {
+    std::string input, truth;
+    bool json = false;
+  };
+  auto a = std::make_shared<Args>();
+  auto* cmd = evaluate->add_subcommand(
+      "attitude",
+      "Attitude error against truth_frames.csv: mean |Δq| per component (paper Table 7), error "
+      "angle cross-boresight / roll (mean, RMS, p95), fraction solved");
+  cmd->add_option("attitude", a->input, "attitude.csv from `startrail attitude`")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--truth", a->truth, "truth_frames.csv from `startrail simulate`")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_flag("--json", a->json, "also print one JSON object on the last line");
+  cmd->callback([a] {
+    AttitudeEvaluation ev =
+        evaluate_attitude(read_attitude_csv(a->input), read_truth_attitudes(a->truth));
+    std::fputs(ev.to_text().c_str(), stdout);
+    if (a->json) std::printf("%s\n", ev.to_json().c_str());
+  });
+}
+
+}  // namespace startrail::cli

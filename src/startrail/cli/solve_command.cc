@@ -1,0 +1,118 @@
+// `startrail solve IMAGE --fov-deg F [--json]`: plate solving of one image — read, extract
+// star points, identify (lost-in-space), estimate the attitude.
+#include <fmt/format.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "startrail/attitude/star_identifier.h"
+#include "startrail/cli/attitude_cli_common.h"
+#include "startrail/cli/commands.h"
+#include "startrail/core/error.h"
+#include "startrail/extract/extractor.h"
+#include "startrail/geometry/rotation.h"
+#include "startrail/image/image_io.h"
+
+namespace startrail::cli {
+
+void add_solve_command(CLI::App& app) {
+  struct Args {
+    std::string image, database;
+    double fov = 0, mag = 6.5, epoch = 2000.0, fov_tolerance = SolveOptions{}.fov_tolerance;
+    bool json = false;
+  };
+  auto a = std::make_shared<Args>();
+  auto* cmd = app.add_subcommand(
+      "solve",
+      "Solve one image (FITS/PNG/TIFF/JPEG/PGM): RA, Dec and roll of the image centre and the "
+      "attitude quaternion, given an approximate horizontal field of view.\n"
+      "Roll convention: roll 0 = north (towards the celestial pole) is image up (-y, towards "
+      "row 0) and east is image left (-x); positive roll = north turned counterclockwise on the "
+      "displayed image (x right, y down) by roll degrees, i.e. the camera rolled "
+      "right-handedly about its boresight +z (into the scene). Range (-180, 180].\n"
+      "Quaternion: Hamilton, scalar first, ICRS → camera (v_cam = q v_icrs q*); camera x = "
+      "image right, y = image down, z = boresight. Exit 0 also when unsolved (solved: false).");
+  cmd->add_option("image", a->image, "image file")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--fov-deg", a->fov, "approximate horizontal field of view, degrees")->required();
+  cmd->add_option("--fov-tolerance", a->fov_tolerance,
+                  "relative uncertainty of --fov-deg (0.07 = ±7 %)")
+      ->capture_default_str();
+  cmd->add_option("--database", a->database,
+                  "pattern database from `startrail database` covering the field (default: "
+                  "built in memory, ≈ 1–5 s)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--mag", a->mag, "catalog limit of an in-memory database")->capture_default_str();
+  cmd->add_option("--epoch", a->epoch,
+                  "Julian epoch of the observation (star proper motions), e.g. 2019.57")
+      ->capture_default_str();
+  cmd->add_flag("--json", a->json, "print one JSON object on the last line of stdout");
+  cmd->callback([a] {
+    if (!(a->fov > 0 && a->fov < 120)) throw Error("--fov-deg must be in (0, 120)");
+    const auto t0 = std::chrono::steady_clock::now();
+    Image image = read_image(a->image);
+    if (image.width < 16 || image.height < 16)
+      throw Error(fmt::format("{}: image too small ({}×{})", a->image, image.width, image.height));
+    CameraModel cam;
+    cam.width = image.width;
+    cam.height = image.height;
+    cam.pixel_pitch_mm = 0.01;
+    cam.focal_length_mm =
+        (image.width / 2.0) / std::tan(a->fov * kDegToRad / 2) * cam.pixel_pitch_mm;
+    PatternDatabase db = database_for(a->database, cam, a->mag, a->epoch, a->json);
+    const auto t_db = std::chrono::steady_clock::now();
+    ExtractResult ex = extract_star_points(image);
+    SolveOptions o;
+    o.fov_tolerance = a->fov_tolerance;
+    StarIdentifier id(db, cam, o);
+    FrameSolution s = id.lost_in_space(ex.points);
+    const auto t1 = std::chrono::steady_clock::now();
+    const double ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
+    const double ms_solve = std::chrono::duration<double, std::milli>(t1 - t_db).count();
+    nlohmann::json j;
+    j["solved"] = s.solved;
+    j["stars_extracted"] = ex.points.size();
+    j["time_ms"] = ms;
+    j["solve_ms"] = ms_solve;
+    if (s.solved) {
+      double ra, dec, roll;
+      pointing_from_attitude(s.q, ra, dec, roll);
+      const double fov = 2 * std::atan(image.width / 2.0 / s.focal_px) * kRadToDeg;
+      j["ra_deg"] = ra;
+      j["dec_deg"] = dec;
+      j["roll_deg"] = roll;
+      j["fov_deg"] = fov;
+      j["q0"] = s.q.w();
+      j["q1"] = s.q.x();
+      j["q2"] = s.q.y();
+      j["q3"] = s.q.z();
+      j["matched"] = s.matched;
+      j["residual_arcsec"] = s.residual_arcsec;
+      j["sigma_cross_arcsec"] = s.sigma_cross_arcsec;
+      j["sigma_roll_arcsec"] = s.sigma_roll_arcsec;
+      j["false_match_bound"] = s.false_match_probability;
+      std::printf(
+          "solved: %d of %zu stars matched, residual %.2f arcsec RMS, false-match bound %.1e\n"
+          "image centre RA %.6f deg, Dec %.6f deg, roll %.4f deg (see --help for the "
+          "convention)\n"
+          "field %.4f deg horizontal (focal length %.2f px)\n"
+          "q (Hamilton, scalar first, ICRS -> camera) %.9f %.9f %.9f %.9f\n"
+          "sigma cross-boresight %.2f arcsec, roll %.2f arcsec; %.1f ms (%.1f ms extract + "
+          "solve)\n",
+          s.matched, ex.points.size(), s.residual_arcsec, s.false_match_probability, ra, dec, roll,
+          fov, s.focal_px, s.q.w(), s.q.x(), s.q.y(), s.q.z(), s.sigma_cross_arcsec,
+          s.sigma_roll_arcsec, ms, ms_solve);
+    } else {
+      j["reason"] = s.reason;
+      j["fov_deg"] = a->fov;
+      j["matched"] = 0;
+      std::printf("not solved: %s (%zu stars extracted; %.1f ms)\n", s.reason.c_str(),
+                  ex.points.size(), ms);
+    }
+    if (a->json) std::printf("%s\n", j.dump().c_str());
+  });
+}
+
+}  // namespace startrail::cli
