@@ -1,0 +1,110 @@
+#!/usr/bin/env bash
+# End-to-end: startrail database → simulate --points-only → attitude → evaluate attitude, then
+# solve on LOST's PNG frames and the two real TIFFs (skipped, saying so, when absent), and
+# bad input.
+# Usage: attitude.sh <startrail-binary> <scratch-dir> <shared-dir>
+set -u
+bin="$1"
+dir="$2"
+shared="${3:-}"
+rm -rf "$dir"
+mkdir -p "$dir"
+fail() { echo "FAIL: $*" >&2; exit 1; }
+if [ ! -f /usr/share/stellarium/stars/default/stars_0_0v0_8.cat ] && [ -z "${STARTRAIL_CATALOG_DIR:-}" ]; then
+  echo "SKIP: Stellarium catalog not installed"; exit 77
+fi
+
+# A 20.1° database (the paper's camera) at V < 6.5.
+"$bin" database --fov-deg 20.116 --mag 6.5 --out "$dir/db20.bin" > "$dir/db.txt" \
+  || fail "database exited non-zero"
+grep -q "patterns" "$dir/db.txt" || fail "database summary missing"
+
+# 40 frames of simulated star points (4 Hz, physical noise), solved as a sequence.
+"$bin" simulate --preset zy3-physical --points-only --frames 40 --seed 5 --out "$dir/sim" > /dev/null \
+  || fail "simulate exited non-zero"
+"$bin" attitude "$dir/sim/points.csv" --camera "$dir/sim/scenario.json" --database "$dir/db20.bin" \
+  --out "$dir/att.csv" > "$dir/att.txt" 2> "$dir/att.err" || { cat "$dir/att.err"; fail "attitude exited non-zero"; }
+head -1 "$dir/att.csv" | grep -q '^frame,time_s,q0,q1,q2,q3,matched,status,residual_arcsec,mode,sigma_cross_arcsec,sigma_roll_arcsec' \
+  || fail "attitude.csv header: $(head -1 "$dir/att.csv")"
+[ "$(grep -c ',solved,' "$dir/att.csv")" -eq 40 ] || fail "not all 40 frames solved"
+grep -q ',tracking,' "$dir/att.csv" || fail "no frame solved by tracking"
+"$bin" evaluate attitude "$dir/att.csv" --truth "$dir/sim/truth_frames.csv" --json > "$dir/eval.txt" \
+  || fail "evaluate attitude exited non-zero"
+cat "$dir/eval.txt"
+tail -1 "$dir/eval.txt" | python3 -c '
+import json, sys
+j = json.loads(sys.stdin.read())
+assert j["fraction_solved"] == 1.0, j
+assert j["cross_boresight_arcsec"]["rms"] < 2.0, j   # σ ≈ 0.3″ predicted
+assert j["roll_arcsec"]["rms"] < 8.0, j              # σ ≈ 1.7″ predicted
+assert j["wrong_over_1deg"] == 0, j
+' || fail "attitude accuracy out of bounds"
+
+# Noise-free mid-exposure points: the attitude is exact up to float rounding (aberration and
+# proper motion both modelled).
+"$bin" attitude "$dir/sim/points_true.csv" --camera "$dir/sim/scenario.json" --database "$dir/db20.bin" \
+  --out "$dir/att_true.csv" --quiet || fail "attitude (true points) exited non-zero"
+"$bin" evaluate attitude "$dir/att_true.csv" --truth "$dir/sim/truth_frames.csv" --json | tail -1 | python3 -c '
+import json, sys
+j = json.loads(sys.stdin.read())
+assert j["total_arcsec"]["max"] < 0.05, j
+' || fail "true points do not give the true attitude"
+
+# Bad input: missing column, exit 1 and no output.
+printf 'frame,x,y\n0,1,2\n' > "$dir/bad.csv"
+"$bin" attitude "$dir/bad.csv" --camera "$dir/sim/scenario.json" --database "$dir/db20.bin" \
+  --out "$dir/bad_out.csv" 2> "$dir/bad.err"
+[ $? -eq 1 ] || fail "bad points: exit status not 1"
+[ ! -e "$dir/bad_out.csv" ] || fail "bad points: output written"
+"$bin" solve "$dir/bad.csv" --fov-deg 20 --database "$dir/db20.bin" 2> /dev/null
+[ $? -eq 1 ] || fail "solve of a non-image: exit status not 1"
+
+# LOST's frames (8-bit PNG, one with straight smears): RA/Dec within 0.01°, roll (LOST's
+# convention is the opposite sign of ours) within 0.1°.
+if [ -n "$shared" ] && [ -f "$shared/data/lost/lost_0.png" ]; then
+  for spec in "0 150 30 -10" "1 151 30 -10" "2 220 -45 -70"; do
+    set -- $spec
+    "$bin" solve "$shared/data/lost/lost_$1.png" --fov-deg 20 --database "$dir/db20.bin" --json \
+      > "$dir/lost_$1.txt" || fail "solve lost_$1 exited non-zero"
+    tail -1 "$dir/lost_$1.txt" | python3 -c "
+import json, sys
+j = json.loads(sys.stdin.read())
+assert j['solved'], j
+assert abs(j['ra_deg'] - $2) < 0.01 and abs(j['dec_deg'] - $3) < 0.01, j
+assert abs(j['roll_deg'] - ($4)) < 0.1, j
+" || fail "lost_$1 solved wrongly: $(tail -1 "$dir/lost_$1.txt")"
+  done
+else
+  echo "note: ../shared/data/lost not found; LOST frames skipped"
+fi
+
+# Real night-sky frames (11.4° field): solved, confidently, with a field within 2 % of the
+# given one.
+if [ -n "$shared" ] && [ -f "$shared/data/real/2019-07-29T204726_Alt40_Azi45_Try1.tiff" ]; then
+  "$bin" database --fov-deg 11.4 --mag 7 --epoch 2019.57 --out "$dir/db11.bin" > /dev/null \
+    || fail "database 11.4 exited non-zero"
+  for f in "$shared"/data/real/*.tiff; do
+    "$bin" solve "$f" --fov-deg 11.0 --database "$dir/db11.bin" --epoch 2019.57 --json \
+      > "$dir/real.txt" || fail "solve $f exited non-zero"
+    tail -1 "$dir/real.txt" | python3 -c "
+import json, sys
+j = json.loads(sys.stdin.read())
+assert j['solved'] and j['matched'] >= 10 and j['false_match_bound'] < 1e-6, j
+assert abs(j['fov_deg'] - 11.42) < 0.25, j
+" || fail "real frame $f: $(tail -1 "$dir/real.txt")"
+  done
+else
+  echo "note: ../shared/data/real not found; real frames skipped"
+fi
+
+# Unsolvable: only false stars → solved false, reason, exit 0.
+python3 -c '
+import random
+random.seed(1)
+print("frame,time_s,x,y,flux")
+for i in range(30): print("0,0,%.2f,%.2f,%.1f" % (random.uniform(0,1023), random.uniform(0,1023), random.uniform(1,100)))
+' > "$dir/noise.csv"
+"$bin" attitude "$dir/noise.csv" --camera "$dir/sim/scenario.json" --database "$dir/db20.bin" \
+  --out "$dir/noise_att.csv" --quiet || fail "attitude on noise exited non-zero"
+grep -q ',no_solution,' "$dir/noise_att.csv" || fail "noise frame was solved"
+echo "attitude e2e: OK"
