@@ -1,0 +1,158 @@
+// Star identification and attitude speed.
+//   build/bench/bench_attitude --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+// - BM_Quest10 / BM_Davenport10: attitude from 10 weighted pairs (QUEST vs the q-method's
+//   4×4 eigen solve, the baseline). Target QUEST ≤ 1 µs.
+// - BM_LostInSpace20deg: identification + verification + refinement of random 20.1° frames
+//   (paper camera, V < 6 stars, 1 px noise, 2 false stars), cycling over 64 attitudes.
+//   Target ≤ 1 ms median.
+// - BM_LostInSpaceSmearedPng: the same on the star points extracted from LOST's smeared
+//   frame lost_1.png (skipped when ../shared/data/lost is absent).
+// - BM_Tracking20deg: identification from a predicted attitude 30″ off. Target ≤ 50 µs.
+// - BM_SolveImage1024 / BM_Extract1024: read + extract + identify of lost_0.png (1024²,
+//   8-bit) in-process, next to extraction alone (the baseline).
+#include <benchmark/benchmark.h>
+
+#include <filesystem>
+#include <random>
+
+#include "startrail/attitude/estimation.h"
+#include "startrail/attitude/identification_test_util.h"
+#include "startrail/attitude/pattern_database.h"
+#include "startrail/attitude/star_identifier.h"
+#include "startrail/extract/extractor.h"
+#include "startrail/image/image_io.h"
+
+namespace {
+
+using namespace startrail;
+
+const PatternDatabase& db() {
+  static const PatternDatabase d = [] {
+    PatternDatabaseOptions o;
+    o.fov_min_deg = o.fov_max_deg = CameraModel{}.fov_x_deg();
+    o.max_vmag = 6.5;
+    return PatternDatabase::build(StarCatalog::load_default(6.5), o);
+  }();
+  return d;
+}
+
+const std::vector<testing::SyntheticFrame>& frames() {
+  static const auto f = [] {
+    std::mt19937_64 rng(11);
+    std::vector<testing::SyntheticFrame> out;
+    for (int i = 0; i < 64; ++i)
+      out.push_back(testing::synthetic_frame(db().catalog(), CameraModel{},
+                                             testing::random_attitude(rng), i, {}, rng));
+    return out;
+  }();
+  return f;
+}
+
+std::vector<DirectionPair> pairs10() {
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> g(0, 1);
+  Eigen::Quaterniond q = testing::random_attitude(rng);
+  std::vector<DirectionPair> p;
+  for (int i = 0; i < 10; ++i) {
+    DirectionPair d;
+    d.sensor = Eigen::Vector3d(0.15 * g(rng), 0.15 * g(rng), 1).normalized();
+    d.inertial = q.conjugate() * d.sensor;
+    d.sensor = (d.sensor + Eigen::Vector3d(g(rng), g(rng), g(rng)) * 1e-5).normalized();
+    d.sigma_rad = 1e-5 * (1 + 0.1 * i);
+    p.push_back(d);
+  }
+  return p;
+}
+
+void BM_Quest10(benchmark::State& state) {
+  auto p = pairs10();
+  for (auto _ : state) benchmark::DoNotOptimize(quest(p.data(), p.size()));
+}
+BENCHMARK(BM_Quest10);
+
+void BM_Davenport10(benchmark::State& state) {
+  auto p = pairs10();
+  for (auto _ : state) benchmark::DoNotOptimize(davenport_q(p));
+}
+BENCHMARK(BM_Davenport10);
+
+void BM_LostInSpace20deg(benchmark::State& state) {
+  StarIdentifier id(db(), CameraModel{});
+  std::size_t i = 0, solved = 0, n = 0;
+  for (auto _ : state) {
+    FrameSolution s = id.lost_in_space(frames()[i++ % frames().size()].points);
+    solved += s.solved;
+    ++n;
+  }
+  state.counters["solved_fraction"] = static_cast<double>(solved) / static_cast<double>(n);
+}
+BENCHMARK(BM_LostInSpace20deg)->Unit(benchmark::kMicrosecond);
+
+void BM_Tracking20deg(benchmark::State& state) {
+  StarIdentifier id(db(), CameraModel{});
+  std::mt19937_64 rng(5);
+  std::vector<Eigen::Quaterniond> pred;
+  for (const auto& f : frames())
+    pred.push_back(quaternion_from_rotation_vector(Eigen::Vector3d(1, -1, 2).normalized() * 30 *
+                                                   kArcsecToRad) *
+                   f.q);
+  std::size_t i = 0, solved = 0, n = 0;
+  for (auto _ : state) {
+    const std::size_t k = i++ % frames().size();
+    FrameSolution s = id.track(frames()[k].points, pred[k]);
+    solved += s.solved;
+    ++n;
+  }
+  state.counters["solved_fraction"] = static_cast<double>(solved) / static_cast<double>(n);
+}
+BENCHMARK(BM_Tracking20deg)->Unit(benchmark::kMicrosecond);
+
+std::filesystem::path lost_png(int k) {
+  return std::filesystem::path(STARTRAIL_SHARED_DIR) / "data" / "lost" /
+         ("lost_" + std::to_string(k) + ".png");
+}
+
+CameraModel lost_camera() {
+  CameraModel c;  // 20° horizontal field over 1024 px
+  c.pixel_pitch_mm = 0.01;
+  c.focal_length_mm = 512.0 / std::tan(10 * kDegToRad) * c.pixel_pitch_mm;
+  return c;
+}
+
+void BM_LostInSpaceSmearedPng(benchmark::State& state) {
+  if (!std::filesystem::exists(lost_png(1))) {
+    state.SkipWithError("../shared/data/lost/lost_1.png not found");
+    return;
+  }
+  auto pts = extract_star_points(read_image(lost_png(1))).points;
+  StarIdentifier id(db(), lost_camera());
+  bool solved = false;
+  for (auto _ : state) solved = id.lost_in_space(pts).solved;
+  state.counters["solved"] = solved;
+  state.counters["points"] = static_cast<double>(pts.size());
+}
+BENCHMARK(BM_LostInSpaceSmearedPng)->Unit(benchmark::kMicrosecond);
+
+void BM_Extract1024(benchmark::State& state) {
+  if (!std::filesystem::exists(lost_png(0))) {
+    state.SkipWithError("../shared/data/lost/lost_0.png not found");
+    return;
+  }
+  for (auto _ : state) benchmark::DoNotOptimize(extract_star_points(read_image(lost_png(0))));
+}
+BENCHMARK(BM_Extract1024)->Unit(benchmark::kMillisecond);
+
+void BM_SolveImage1024(benchmark::State& state) {
+  if (!std::filesystem::exists(lost_png(0))) {
+    state.SkipWithError("../shared/data/lost/lost_0.png not found");
+    return;
+  }
+  StarIdentifier id(db(), lost_camera());
+  bool solved = false;
+  for (auto _ : state)
+    solved = id.lost_in_space(extract_star_points(read_image(lost_png(0))).points).solved;
+  state.counters["solved"] = solved;
+}
+BENCHMARK(BM_SolveImage1024)->Unit(benchmark::kMillisecond);
+
+}  // namespace
