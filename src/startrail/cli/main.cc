@@ -26,6 +26,10 @@ int main(int argc, char** argv) {
   startrail::cli::add_fit_command(app);
   startrail::cli::add_correct_command(app);
   startrail::cli::add_experiment_command(app);
+  startrail::cli::add_database_command(app);
+  startrail::cli::add_attitude_command(app);
+  startrail::cli::add_solve_command(app);
+  startrail::cli::add_evaluate_attitude_command(app);
   // Exit status scheme: cli/exit_status.h.
   startrail::cli::add_exit_status_footer(app);
   if (auto status = startrail::cli::check_command_names(app, argc, argv)) return *status;
