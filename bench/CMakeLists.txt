@@ -7,3 +7,6 @@ foreach(f ${bench_sources})
   target_link_libraries(bench_${name} PRIVATE startrail_simulate startrail_extract startrail_track
     benchmark::benchmark benchmark::benchmark_main)
 endforeach()
+if(TARGET bench_kinematic)  # the kinematic correction model (Ceres)
+  target_link_libraries(bench_kinematic PRIVATE startrail_correct)
+endif()

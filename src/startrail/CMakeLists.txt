@@ -48,3 +48,7 @@ add_executable(startrail ${cli_sources})
 target_link_libraries(startrail PRIVATE startrail_simulate startrail_extract startrail_track
   startrail_evaluate CLI11::CLI11)
 set_target_properties(startrail PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+# The kinematic correction model (correct/kinematic_model) solves with Ceres; its tests use
+# the simulator for truth.
+target_link_libraries(startrail_correct PUBLIC startrail_geometry Ceres::ceres)
+target_link_libraries(test_correct PRIVATE startrail_simulate)

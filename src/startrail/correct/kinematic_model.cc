@@ -1,0 +1,1061 @@
+#include "startrail/correct/kinematic_model.h"
+
+#include <ceres/ceres.h>
+#include <fmt/format.h>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <deque>
+#include <limits>
+#include <unordered_map>
+
+#include "startrail/core/error.h"
+
+namespace startrail {
+namespace {
+
+using Mat3 = Eigen::Matrix3d;
+using Vec3 = Eigen::Vector3d;
+using Vec2 = Eigen::Vector2d;
+using Mat23 = Eigen::Matrix<double, 2, 3>;
+using Mat24 = Eigen::Matrix<double, 2, 4>;
+
+constexpr int kMaxOrder = 6;
+constexpr int kIntrinsics = 4;  // f (px), cx, cy, k1
+
+Mat3 skew(const Vec3& v) {
+  Mat3 m;
+  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return m;
+}
+
+// Exp of a rotation vector (active rotation by |x| about x) and its left Jacobian:
+// Exp(x + δ) ≈ Exp(J_l(x) δ) Exp(x).
+void exp_and_left_jacobian(const Vec3& x, Mat3& r, Mat3* jl) {
+  const double t2 = x.squaredNorm();
+  const Mat3 k = skew(x);
+  const Mat3 k2 = k * k;
+  double a, b, c;  // sin t / t, (1 − cos t)/t², (t − sin t)/t³
+  if (t2 < 1e-8) {
+    a = 1 - t2 / 6;
+    b = 0.5 - t2 / 24;
+    c = 1.0 / 6 - t2 / 120;
+  } else {
+    const double t = std::sqrt(t2);
+    a = std::sin(t) / t;
+    b = (1 - std::cos(t)) / t2;
+    c = (t - std::sin(t)) / (t2 * t);
+  }
+  r = Mat3::Identity() + a * k + b * k2;
+  if (jl) *jl = Mat3::Identity() + b * k + c * k2;
+}
+
+Vec3 log_so3(const Mat3& r) {
+  const Eigen::AngleAxisd aa(r);
+  return aa.angle() * aa.axis();
+}
+
+// Camera parameters the fit may refine; the rest are fixed.
+struct Lens {
+  double f = 0, cx = 0, cy = 0, k1 = 0, k2 = 0, k3 = 0, p1 = 0, p2 = 0;
+  static Lens from(const CameraModel& c) {
+    return {c.focal_px(), c.principal_x(), c.principal_y(), c.k1, c.k2, c.k3, c.p1, c.p2};
+  }
+};
+
+// Pinhole + Brown–Conrady (as CameraModel::project_to_pixel) with Jacobians with respect to
+// the sensor-frame direction v and to (f, cx, cy, k1).
+bool project(const Lens& l, const Vec3& v, Vec2& p, Mat23* jv, Mat24* ji) {
+  if (!(v.z() > 0)) return false;
+  const double iz = 1.0 / v.z();
+  const double u = v.x() * iz, w = v.y() * iz;
+  const double r2 = u * u + w * w;
+  const double radial = 1 + r2 * (l.k1 + r2 * (l.k2 + r2 * l.k3));
+  const double ud = u * radial + 2 * l.p1 * u * w + l.p2 * (r2 + 2 * u * u);
+  const double wd = w * radial + l.p1 * (r2 + 2 * w * w) + 2 * l.p2 * u * w;
+  p = Vec2(l.cx + l.f * ud, l.cy + l.f * wd);
+  if (jv) {
+    const double dr = l.k1 + r2 * (2 * l.k2 + 3 * l.k3 * r2);  // d radial / d r²
+    Eigen::Matrix2d d;
+    d(0, 0) = radial + 2 * u * u * dr + 2 * l.p1 * w + 6 * l.p2 * u;
+    d(0, 1) = 2 * u * w * dr + 2 * l.p1 * u + 2 * l.p2 * w;
+    d(1, 0) = 2 * u * w * dr + 2 * l.p1 * u + 2 * l.p2 * w;
+    d(1, 1) = radial + 2 * w * w * dr + 6 * l.p1 * w + 2 * l.p2 * u;
+    Mat23 n;
+    n << iz, 0, -u * iz, 0, iz, -w * iz;
+    *jv = l.f * d * n;
+  }
+  if (ji) {
+    *ji << ud, 1, 0, l.f * u * r2, wd, 0, 1, l.f * w * r2;
+  }
+  return true;
+}
+
+// Gauss–Legendre nodes on [−½, ½] (fractions of the exposure) and weights summing to 1.
+void exposure_nodes(int subintervals, bool single, std::vector<double>& s, std::vector<double>& w) {
+  s.clear();
+  w.clear();
+  if (single) {
+    s.push_back(0);
+    w.push_back(1);
+    return;
+  }
+  const double g = std::sqrt(0.6);
+  const double gx[3] = {-g, 0, g};
+  const double gw[3] = {5.0 / 18, 8.0 / 18, 5.0 / 18};
+  for (int k = 0; k < subintervals; ++k) {
+    const double mid = -0.5 + (k + 0.5) / subintervals;
+    for (int i = 0; i < 3; ++i) {
+      s.push_back(mid + 0.5 * gx[i] / subintervals);
+      w.push_back(gw[i] / subintervals);
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+// One window's fit.
+
+struct Obs {
+  int star = 0;           // index into the window's stars
+  int frame = 0;          // index into the window's frames
+  Vec2 xy;                // measured centroid, px
+  double sigma = 1;       // px per axis
+  double delay = 0;       // rolling-shutter delay, s
+  std::size_t node0 = 0;  // first exposure node
+};
+
+struct Star {
+  int id = 0;
+  // direction = u0 + a e1 + b e2 (projection ignores the length)
+  Vec3 u0 = Vec3::UnitZ(), e1 = Vec3::UnitX(), e2 = Vec3::UnitY();
+  double ab[2] = {0, 0};
+};
+
+struct Node {
+  double tau = 0;                                    // scaled time of the node
+  Mat3 r = Mat3::Identity(), jl = Mat3::Identity();  // R(t) and J_l(−φ(t))
+};
+
+Node node_at(double tau) {
+  Node n;
+  n.tau = tau;
+  return n;
+}
+
+struct Model {
+  Lens lens;
+  double t_c = 0, h = 1;
+  int order = 1;                                  // active polynomial order
+  int max_order = 1;                              // size of the coefficient block: 3·max_order
+  std::array<double, 3 * kMaxOrder> c{};          // c_k = (c[3k], c[3k+1], c[3k+2]), rad
+  double intrinsics[kIntrinsics] = {0, 0, 0, 0};  // f, cx, cy, k1 when refined
+  bool refine = false;
+  std::vector<Node> nodes;
+  std::vector<double> node_weight;  // per node within an exposure (repeating pattern)
+  int nodes_per_exposure = 1;
+
+  Lens current_lens() const {
+    if (!refine) return lens;
+    Lens l = lens;
+    l.f = intrinsics[0];
+    l.cx = intrinsics[1];
+    l.cy = intrinsics[2];
+    l.k1 = intrinsics[3];
+    return l;
+  }
+  Vec3 phi(double tau) const {
+    Vec3 p = Vec3::Zero();
+    double tk = 1;
+    for (int k = 0; k < order; ++k) {
+      tk *= tau;
+      p += tk * Vec3(c[3 * k], c[3 * k + 1], c[3 * k + 2]);
+    }
+    return p;
+  }
+  Vec3 phi_dot(double tau) const {  // dφ/dt, rad/s
+    Vec3 p = Vec3::Zero();
+    double tk = 1;
+    for (int k = 0; k < order; ++k) {
+      p += (k + 1) * tk * Vec3(c[3 * k], c[3 * k + 1], c[3 * k + 2]);
+      tk *= tau;
+    }
+    return p / h;
+  }
+  double tau_of(double t) const { return (t - t_c) / h; }
+  Mat3 rotation(double t) const {
+    Mat3 r;
+    exp_and_left_jacobian(-phi(tau_of(t)), r, nullptr);
+    return r;
+  }
+  Vec3 omega(double t) const {
+    Mat3 r, jl;
+    exp_and_left_jacobian(-phi(tau_of(t)), r, &jl);
+    return jl * phi_dot(tau_of(t));
+  }
+  void update_nodes() {
+    for (Node& n : nodes) exp_and_left_jacobian(-phi(n.tau), n.r, &n.jl);
+  }
+};
+
+class NodeCallback : public ceres::EvaluationCallback {
+ public:
+  explicit NodeCallback(Model& m) : m_(m) {}
+  void PrepareForEvaluation(bool, bool new_evaluation_point) override {
+    if (new_evaluation_point) m_.update_nodes();
+  }
+
+ private:
+  Model& m_;
+};
+
+// Prediction of one observation's exposure-averaged centroid with Jacobians with respect to
+// the active coefficients (2 × 3·order, column-major blocks of 3), the direction (2 × 2)
+// and the intrinsics (2 × 4).
+bool predict(const Model& m, const Star& s, const Obs& o, const double* ab, Vec2& p,
+             Eigen::Matrix<double, 2, 3 * kMaxOrder>* jc, Eigen::Matrix2d* jd, Mat24* ji) {
+  const Lens l = m.current_lens();
+  const Vec3 u = s.u0 + ab[0] * s.e1 + ab[1] * s.e2;
+  Eigen::Matrix<double, 3, 2> e;
+  e.col(0) = s.e1;
+  e.col(1) = s.e2;
+  p.setZero();
+  if (jc) jc->setZero();
+  if (jd) jd->setZero();
+  if (ji) ji->setZero();
+  const bool want = jc || jd || ji;
+  for (int g = 0; g < m.nodes_per_exposure; ++g) {
+    const Node& n = m.nodes[o.node0 + g];
+    const double w = m.node_weight[g];
+    const Vec3 v = n.r * u;
+    Vec2 q;
+    Mat23 jv;
+    Mat24 jin;
+    if (!project(l, v, q, want ? &jv : nullptr, ji ? &jin : nullptr)) return false;
+    p += w * q;
+    if (jd) *jd += w * jv * n.r * e;
+    if (ji) *ji += w * jin;
+    if (jc) {
+      // δ(R u) = [R u]× J_l(−φ) Σ τ^k δc_k
+      const Mat23 base = w * jv * skew(v) * n.jl;
+      double tk = 1;
+      for (int k = 0; k < m.order; ++k) {
+        tk *= n.tau;
+        jc->block<2, 3>(0, 3 * k) += tk * base;
+      }
+    }
+  }
+  return true;
+}
+
+class PointCost : public ceres::CostFunction {
+ public:
+  PointCost(const Model& m, const Star& s, const Obs& o) : m_(m), s_(s), o_(o) {
+    set_num_residuals(2);
+    mutable_parameter_block_sizes()->push_back(3 * m.max_order);
+    mutable_parameter_block_sizes()->push_back(2);
+    if (m.refine) mutable_parameter_block_sizes()->push_back(kIntrinsics);
+  }
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    const double* ab = parameters[1];
+    Vec2 p;
+    Eigen::Matrix<double, 2, 3 * kMaxOrder> jc;
+    Eigen::Matrix2d jd;
+    Mat24 ji;
+    const bool want = jacobians != nullptr;
+    if (!predict(m_, s_, o_, ab, p, want ? &jc : nullptr, want ? &jd : nullptr,
+                 want && m_.refine ? &ji : nullptr))
+      return false;
+    const double is = 1.0 / o_.sigma;
+    residuals[0] = (p.x() - o_.xy.x()) * is;
+    residuals[1] = (p.y() - o_.xy.y()) * is;
+    if (!want) return true;
+    const int nc = 3 * m_.max_order, na = 3 * m_.order;
+    if (double* j = jacobians[0])
+      for (int r = 0; r < 2; ++r)
+        for (int c = 0; c < nc; ++c) j[r * nc + c] = c < na ? jc(r, c) * is : 0;
+    if (double* j = jacobians[1])
+      for (int r = 0; r < 2; ++r)
+        for (int c = 0; c < 2; ++c) j[r * 2 + c] = jd(r, c) * is;
+    if (m_.refine && jacobians[2])
+      for (int r = 0; r < 2; ++r)
+        for (int c = 0; c < kIntrinsics; ++c) jacobians[2][r * kIntrinsics + c] = ji(r, c) * is;
+    return true;
+  }
+
+ private:
+  const Model& m_;
+  const Star& s_;
+  const Obs& o_;
+};
+
+// Rotation b ← a that best maps directions a_k onto b_k (Wahba / Kabsch, SVD).
+Mat3 wahba(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
+  Mat3 bm = Mat3::Zero();
+  for (std::size_t k = 0; k < a.size(); ++k) bm += b[k] * a[k].transpose();
+  Eigen::JacobiSVD<Mat3> svd(bm, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Mat3 d = Mat3::Identity();
+  d(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
+  return svd.matrixU() * d * svd.matrixV().transpose();
+}
+
+double robust_weight(KinematicOptions::Loss loss, double scale, double s) {
+  switch (loss) {
+    case KinematicOptions::Loss::kNone:
+      return 1;
+    case KinematicOptions::Loss::kHuber:
+      return s <= scale * scale ? 1 : scale / std::sqrt(s);
+    case KinematicOptions::Loss::kCauchy:
+      return 1 / (1 + s / (scale * scale));
+  }
+  return 1;
+}
+
+struct WindowFrame {
+  int frame = 0;
+  double time_s = 0;
+  std::vector<TrackedPoint> points;
+};
+
+// What a window gives per observation and per frame.
+struct WindowFit {
+  struct Point {
+    int frame_index = 0;  // into the window's frames
+    TrackedPoint src;
+    Vec2 corrected = Vec2::Zero();
+    double sigma = 0;
+    CorrectionStatus status = CorrectionStatus::kNotFitted;
+  };
+  std::vector<Point> points;
+  std::vector<KinematicFrame> frames;  // relative_attitude: R(t_i) (sensor t_c → t_i)
+  std::vector<Mat3> rotations;         // R(t_i), same
+  KinematicSummary summary;
+  CameraModel camera;
+};
+
+class WindowFitter {
+ public:
+  WindowFitter(const CameraModel& camera, const KinematicTiming& timing,
+               const KinematicOptions& options)
+      : camera_(camera), timing_(timing), opt_(options) {}
+
+  WindowFit fit(const std::vector<WindowFrame>& frames, int window_index) const;
+
+ private:
+  CameraModel camera_;
+  KinematicTiming timing_;
+  KinematicOptions opt_;
+};
+
+WindowFit WindowFitter::fit(const std::vector<WindowFrame>& frames, int window_index) const {
+  const auto start = std::chrono::steady_clock::now();
+  WindowFit out;
+  out.camera = camera_;
+  const int nf = static_cast<int>(frames.size());
+  const std::string where =
+      nf ? fmt::format("window of frames {}–{} (t = {:.6g}–{:.6g} s)", frames.front().frame,
+                       frames.back().frame, frames.front().time_s, frames.back().time_s)
+         : std::string("empty window");
+
+  // Stars with enough points in this window.
+  std::unordered_map<int, int> count;
+  for (const WindowFrame& f : frames)
+    for (const TrackedPoint& p : f.points) ++count[p.trajectory];
+  std::unordered_map<int, int> star_of;
+  std::vector<Star> stars;
+  std::vector<int> ids;
+  for (const auto& [id, n] : count)
+    if (n >= opt_.min_points_per_trajectory) ids.push_back(id);
+  std::sort(ids.begin(), ids.end());
+  for (int id : ids) {
+    star_of[id] = static_cast<int>(stars.size());
+    stars.emplace_back();
+    stars.back().id = id;
+  }
+  if (stars.size() < 2)
+    throw Error(fmt::format(
+        "kinematic model: {} has {} trajectory(ies) with ≥ {} points; the rigid-rotation fit "
+        "needs at least 2",
+        where, stars.size(), opt_.min_points_per_trajectory));
+
+  Model m;
+  m.lens = Lens::from(camera_);
+  m.refine = opt_.refine_focal_length || opt_.refine_principal_point || opt_.refine_radial_k1;
+  m.intrinsics[0] = m.lens.f;
+  m.intrinsics[1] = m.lens.cx;
+  m.intrinsics[2] = m.lens.cy;
+  m.intrinsics[3] = m.lens.k1;
+  m.t_c = 0.5 * (frames.front().time_s + frames.back().time_s);
+  m.h = std::max(0.5 * (frames.back().time_s - frames.front().time_s), 1e-3);
+
+  // Observations; back-projected directions for the initial guess.
+  std::vector<Obs> obs;
+  std::vector<Vec3> dir;  // measured direction (sensor frame at the frame time)
+  for (int fi = 0; fi < nf; ++fi) {
+    for (const TrackedPoint& p : frames[fi].points) {
+      WindowFit::Point wp;
+      wp.frame_index = fi;
+      wp.src = p;
+      wp.corrected = Vec2(p.point.x, p.point.y);
+      out.points.push_back(wp);
+      auto it = star_of.find(p.trajectory);
+      if (it == star_of.end()) continue;
+      Obs o;
+      o.star = it->second;
+      o.frame = fi;
+      o.xy = Vec2(p.point.x, p.point.y);
+      o.sigma = p.point.sigma_xy > 0 ? p.point.sigma_xy : opt_.fallback_sigma_px;
+      o.delay = std::clamp(p.point.y, 0.0, camera_.height - 1.0) * timing_.line_time_s;
+      obs.push_back(o);
+      dir.push_back(camera_.pixel_to_direction(o.xy));
+    }
+  }
+  std::vector<std::size_t> obs_point;  // obs → out.points index
+  for (std::size_t i = 0; i < out.points.size(); ++i)
+    if (star_of.count(out.points[i].src.trajectory)) obs_point.push_back(i);
+
+  // Initial constant rate from frame pairs (Wahba), median per component.
+  std::vector<std::vector<int>> frame_obs(static_cast<std::size_t>(nf));
+  for (std::size_t k = 0; k < obs.size(); ++k)
+    frame_obs[obs[k].frame].push_back(static_cast<int>(k));
+  Vec3 w0 = Vec3::Zero();
+  for (int lag : {std::max(1, nf / 6), 1}) {
+    std::vector<double> wx, wy, wz;
+    for (int i = 0; i + lag < nf; ++i) {
+      std::vector<Vec3> a, b;
+      for (int ka : frame_obs[i])
+        for (int kb : frame_obs[i + lag])
+          if (obs[ka].star == obs[kb].star) {
+            a.push_back(dir[ka]);
+            b.push_back(dir[kb]);
+          }
+      if (a.size() < 2) continue;
+      const Vec3 w = -log_so3(wahba(a, b)) / (frames[i + lag].time_s - frames[i].time_s);
+      wx.push_back(w.x());
+      wy.push_back(w.y());
+      wz.push_back(w.z());
+    }
+    if (wx.empty()) continue;
+    auto median = [](std::vector<double>& v) {
+      std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+      return v[v.size() / 2];
+    };
+    w0 = Vec3(median(wx), median(wy), median(wz));
+    break;
+  }
+  for (int k = 0; k < 3; ++k) m.c[k] = w0[k] * m.h;
+  m.order = 1;
+  m.max_order = std::clamp(opt_.max_rate_order, 1, kMaxOrder);
+
+  // Initial directions: mean of the measured directions rotated back to t_c.
+  {
+    std::vector<Vec3> sum(stars.size(), Vec3::Zero());
+    for (std::size_t k = 0; k < obs.size(); ++k)
+      sum[obs[k].star] += m.rotation(frames[obs[k].frame].time_s).transpose() * dir[k];
+    for (std::size_t j = 0; j < stars.size(); ++j) {
+      Star& s = stars[j];
+      s.u0 = sum[j].normalized();
+      const Vec3 ref = std::abs(s.u0.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY();
+      s.e1 = s.u0.cross(ref).normalized();
+      s.e2 = s.u0.cross(s.e1);
+    }
+  }
+
+  // Exposure nodes: one node (mid-exposure) when the 3-node average differs from it by less
+  // than 1 % of the smallest σ everywhere in the window at the initial guess.
+  const double T = timing_.exposure_s;
+  std::vector<double> ns, nw;
+  auto build_nodes = [&](bool single) {
+    exposure_nodes(opt_.exposure_subintervals, single, ns, nw);
+    m.nodes_per_exposure = static_cast<int>(ns.size());
+    m.node_weight = nw;
+    m.nodes.clear();
+    const bool rolling = timing_.line_time_s > 0;
+    std::vector<std::size_t> frame_node0(static_cast<std::size_t>(nf));
+    if (!rolling) {
+      for (int fi = 0; fi < nf; ++fi) {
+        frame_node0[fi] = m.nodes.size();
+        for (double s : ns) m.nodes.push_back(node_at(m.tau_of(frames[fi].time_s + s * T)));
+      }
+    }
+    for (Obs& o : obs) {
+      if (rolling) {
+        o.node0 = m.nodes.size();
+        for (double s : ns)
+          m.nodes.push_back(node_at(m.tau_of(frames[o.frame].time_s + o.delay + s * T)));
+      } else {
+        o.node0 = frame_node0[o.frame];
+      }
+    }
+    m.update_nodes();
+  };
+  bool single = true;
+  if (T > 0) {
+    build_nodes(true);
+    std::vector<Vec2> p1(obs.size());
+    for (std::size_t k = 0; k < obs.size(); ++k)
+      predict(m, stars[obs[k].star], obs[k], stars[obs[k].star].ab, p1[k], nullptr, nullptr,
+              nullptr);
+    build_nodes(false);
+    double worst = 0;
+    for (std::size_t k = 0; k < obs.size(); ++k) {
+      Vec2 p3;
+      if (predict(m, stars[obs[k].star], obs[k], stars[obs[k].star].ab, p3, nullptr, nullptr,
+                  nullptr))
+        worst = std::max(worst, (p3 - p1[k]).norm() / obs[k].sigma);
+    }
+    single = worst < 0.01;
+  }
+  build_nodes(single);
+
+  // Ceres problem.
+  NodeCallback callback(m);
+  ceres::Problem::Options po;
+  po.evaluation_callback = &callback;
+  po.enable_fast_removal = true;
+  ceres::Problem problem(po);
+  std::vector<ceres::ResidualBlockId> block_ids;
+  const double loss_scale = opt_.loss_scale_sigmas;
+  for (std::size_t k = 0; k < obs.size(); ++k) {
+    ceres::LossFunction* loss = nullptr;
+    if (opt_.loss == KinematicOptions::Loss::kHuber) loss = new ceres::HuberLoss(loss_scale);
+    if (opt_.loss == KinematicOptions::Loss::kCauchy) loss = new ceres::CauchyLoss(loss_scale);
+    std::vector<double*> pb{m.c.data(), stars[obs[k].star].ab};
+    if (m.refine) pb.push_back(m.intrinsics);
+    block_ids.push_back(
+        problem.AddResidualBlock(new PointCost(m, stars[obs[k].star], obs[k]), loss, pb));
+  }
+  if (m.refine) {
+    std::vector<int> fixed;
+    if (!opt_.refine_focal_length) fixed.push_back(0);
+    if (!opt_.refine_principal_point) {
+      fixed.push_back(1);
+      fixed.push_back(2);
+    }
+    if (!opt_.refine_radial_k1) fixed.push_back(3);
+    if (!fixed.empty())
+      problem.SetManifold(m.intrinsics, new ceres::SubsetManifold(kIntrinsics, fixed));
+  }
+  // A fresh ordering per solve: Ceres edits it (drops the constant blocks).
+  auto make_ordering = [&] {
+    auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+    for (Star& s : stars) ordering->AddElementToGroup(s.ab, 0);
+    ordering->AddElementToGroup(m.c.data(), 1);
+    if (m.refine) ordering->AddElementToGroup(m.intrinsics, 1);
+    return ordering;
+  };
+
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_SCHUR;
+  so.max_num_iterations = opt_.max_iterations;
+  so.function_tolerance = opt_.function_tolerance;
+  so.num_threads = 1;
+  so.logging_type = ceres::SILENT;
+  so.minimizer_progress_to_stdout = false;
+
+  const int n_res = 2 * static_cast<int>(obs.size());
+  auto n_params = [&](int order) {
+    int p = 3 * order + 2 * static_cast<int>(stars.size());
+    if (m.refine)
+      p += (opt_.refine_focal_length ? 1 : 0) + (opt_.refine_principal_point ? 2 : 0) +
+           (opt_.refine_radial_k1 ? 1 : 0);
+    return p;
+  };
+  struct Saved {
+    std::array<double, 3 * kMaxOrder> c;
+    std::vector<std::array<double, 2>> ab;
+    double intr[kIntrinsics];
+  };
+  auto save = [&] {
+    Saved s;
+    s.c = m.c;
+    for (const Star& st : stars) s.ab.push_back({st.ab[0], st.ab[1]});
+    std::copy(m.intrinsics, m.intrinsics + kIntrinsics, s.intr);
+    return s;
+  };
+  auto restore = [&](const Saved& s) {
+    m.c = s.c;
+    for (std::size_t j = 0; j < stars.size(); ++j) {
+      stars[j].ab[0] = s.ab[j][0];
+      stars[j].ab[1] = s.ab[j][1];
+    }
+    std::copy(s.intr, s.intr + kIntrinsics, m.intrinsics);
+    m.update_nodes();
+  };
+
+  const int min_order = std::clamp(opt_.min_rate_order, 1, kMaxOrder);
+  const int max_order = m.max_order;
+  // The active order: coefficients above it held at 0 (a subset manifold).
+  auto set_order = [&](int order) {
+    m.order = order;
+    std::vector<int> fixed;
+    for (int q = 3 * order; q < 3 * max_order; ++q) {
+      m.c[q] = 0;
+      fixed.push_back(q);
+    }
+    problem.SetManifold(m.c.data(),
+                        fixed.empty() ? nullptr : new ceres::SubsetManifold(3 * max_order, fixed));
+    m.update_nodes();
+  };
+  auto solve = [&] {
+    so.linear_solver_ordering = make_ordering();
+    ceres::Solver::Summary sum;
+    ceres::Solve(so, &problem, &sum);
+    if (!sum.IsSolutionUsable())
+      throw Error(fmt::format("kinematic model: {}: the solver failed: {}", where, sum.message));
+    out.summary.iterations += static_cast<int>(sum.iterations.size());
+    return sum;
+  };
+  double best_bic = std::numeric_limits<double>::infinity();
+  int best_order = 0;
+  Saved best{};
+  ceres::Solver::Summary last;
+  bool first = true;
+  for (int order = min_order; order <= max_order; ++order) {
+    set_order(order);
+    const ceres::Solver::Summary sum = solve();
+    if (first) out.summary.initial_cost = sum.initial_cost;
+    first = false;
+    last = sum;
+    const double bic = 2 * sum.final_cost + n_params(order) * std::log(std::max(n_res, 2));
+    if (bic < best_bic) {
+      best_bic = bic;
+      best_order = order;
+      best = save();
+    } else {
+      break;
+    }
+  }
+  set_order(best_order);
+  restore(best);
+  // Reject the outliers and polish: the Huber loss bounds a wrong point's pull but does not
+  // remove it (15 wrong points at 150 σ doubled the error of the corrected points).
+  {
+    int rejected = 0;
+    for (std::size_t k = 0; k < obs.size(); ++k) {
+      Vec2 p;
+      const Star& st = stars[obs[k].star];
+      if (!predict(m, st, obs[k], st.ab, p, nullptr, nullptr, nullptr)) continue;
+      if ((p - obs[k].xy).norm() / obs[k].sigma > opt_.outlier_sigmas &&
+          problem.NumResidualBlocks() > 1) {
+        problem.RemoveResidualBlock(block_ids[k]);
+        ++rejected;
+      }
+    }
+    if (rejected > 0) last = solve();
+  }
+  out.summary.termination = last.message;
+  out.summary.rate_order = best_order;
+  const Lens lens = m.current_lens();
+  if (m.refine) {
+    out.camera.focal_length_mm = lens.f * camera_.pixel_pitch_mm;
+    out.camera.cx = lens.cx;
+    out.camera.cy = lens.cy;
+    out.camera.k1 = lens.k1;
+  }
+
+  // Residuals, outliers, robust weights; normal matrix blocks for the covariance.
+  const int ng = 3 * m.order;
+  std::vector<int> free_intr;
+  if (m.refine) {
+    if (opt_.refine_focal_length) free_intr.push_back(0);
+    if (opt_.refine_principal_point) {
+      free_intr.push_back(1);
+      free_intr.push_back(2);
+    }
+    if (opt_.refine_radial_k1) free_intr.push_back(3);
+  }
+  const int np = ng + static_cast<int>(free_intr.size());
+  Eigen::MatrixXd a = Eigen::MatrixXd::Zero(np, np);
+  std::vector<Eigen::MatrixXd> bj(stars.size(), Eigen::MatrixXd::Zero(np, 2));
+  std::vector<Eigen::Matrix2d> dj(stars.size(), Eigen::Matrix2d::Zero());
+  std::vector<bool> outlier(obs.size(), false);
+  std::vector<double> frame_chi2(static_cast<std::size_t>(nf), 0);
+  std::vector<int> frame_in(static_cast<std::size_t>(nf), 0),
+      frame_pts(static_cast<std::size_t>(nf), 0), frame_out(static_cast<std::size_t>(nf), 0);
+  double chi2 = 0, sq_px = 0;
+  int inliers = 0;
+  auto global_jac = [&](const Eigen::Matrix<double, 2, 3 * kMaxOrder>& jc, const Mat24& ji) {
+    Eigen::MatrixXd g(2, np);
+    g.leftCols(ng) = jc.leftCols(ng);
+    for (std::size_t q = 0; q < free_intr.size(); ++q)
+      g.col(ng + static_cast<int>(q)) = ji.col(free_intr[q]);
+    return g;
+  };
+  for (std::size_t k = 0; k < obs.size(); ++k) {
+    const Obs& o = obs[k];
+    const Star& s = stars[o.star];
+    Vec2 p;
+    Eigen::Matrix<double, 2, 3 * kMaxOrder> jc;
+    Eigen::Matrix2d jd;
+    Mat24 ji = Mat24::Zero();
+    if (!predict(m, s, o, s.ab, p, &jc, &jd, m.refine ? &ji : nullptr)) {
+      outlier[k] = true;
+      continue;
+    }
+    const Vec2 r = (p - o.xy) / o.sigma;
+    const double r2 = r.squaredNorm();
+    ++frame_pts[o.frame];
+    if (std::sqrt(r2) > opt_.outlier_sigmas) {
+      outlier[k] = true;
+      ++frame_out[o.frame];
+      continue;
+    }
+    chi2 += r2;
+    sq_px += (p - o.xy).squaredNorm();
+    ++inliers;
+    frame_chi2[o.frame] += r2;
+    ++frame_in[o.frame];
+    const double w = robust_weight(opt_.loss, loss_scale, r2) / (o.sigma * o.sigma);
+    const Eigen::MatrixXd g = global_jac(jc, ji);
+    a += w * g.transpose() * g;
+    bj[o.star] += w * g.transpose() * jd;
+    dj[o.star] += w * jd.transpose() * jd;
+  }
+  const int dof = std::max(1, 2 * inliers - n_params(m.order));
+  const double chi2_dof = chi2 / dof;
+  const double scale2 = std::max(1.0, chi2_dof);
+  // Schur complement over the directions.
+  std::vector<Eigen::Matrix2d> dinv(stars.size());
+  Eigen::MatrixXd schur = a;
+  for (std::size_t j = 0; j < stars.size(); ++j) {
+    dinv[j] = dj[j].determinant() > 0 ? Eigen::Matrix2d(dj[j].inverse()) : Eigen::Matrix2d::Zero();
+    schur -= bj[j] * dinv[j] * bj[j].transpose();
+  }
+  Eigen::MatrixXd cov_g = Eigen::MatrixXd::Zero(np, np);
+  {
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (schur + schur.transpose()));
+    const double top = es.eigenvalues().cwiseAbs().maxCoeff();
+    for (int i = 0; i < np; ++i) {
+      const double ev = es.eigenvalues()(i);
+      if (ev > 1e-12 * top && ev > 0)
+        cov_g += es.eigenvectors().col(i) * es.eigenvectors().col(i).transpose() / ev;
+    }
+  }
+  cov_g *= scale2;
+
+  // Per frame: rate, σ, rotation, misfit.
+  const bool window_misfit = chi2_dof > opt_.misfit_chi2;
+  out.frames.resize(static_cast<std::size_t>(nf));
+  out.rotations.resize(static_cast<std::size_t>(nf));
+  for (int fi = 0; fi < nf; ++fi) {
+    KinematicFrame& kf = out.frames[fi];
+    kf.frame = frames[fi].frame;
+    kf.time_s = frames[fi].time_s;
+    kf.window = window_index;
+    kf.omega = m.omega(kf.time_s);
+    // σ of ω: numerical derivative with respect to the coefficients.
+    Eigen::MatrixXd gw(3, ng);
+    for (int q = 0; q < ng; ++q) {
+      double& cq = m.c[q];
+      const double keep = cq, step = 1e-7;
+      cq = keep + step;
+      const Vec3 wp = m.omega(kf.time_s);
+      cq = keep - step;
+      gw.col(q) = (wp - m.omega(kf.time_s)) / (2 * step);
+      cq = keep;
+    }
+    const Eigen::Matrix3d cw = gw * cov_g.topLeftCorner(ng, ng) * gw.transpose();
+    kf.omega_sigma = cw.diagonal().cwiseMax(0).cwiseSqrt();
+    out.rotations[fi] = m.rotation(kf.time_s);
+    kf.points = frame_pts[fi];
+    kf.outliers = frame_out[fi];
+    kf.chi2_per_dof = frame_in[fi] ? frame_chi2[fi] / (2.0 * frame_in[fi]) : 0;
+    kf.misfit = window_misfit || kf.chi2_per_dof > opt_.misfit_chi2 ||
+                (kf.points > 0 && kf.outliers > opt_.misfit_outlier_fraction * kf.points);
+  }
+
+  // Corrected points at the frame time (global-shutter equivalent) with σ.
+  Model mid = m;
+  mid.nodes_per_exposure = 1;
+  mid.node_weight = {1.0};
+  mid.nodes.resize(static_cast<std::size_t>(nf));
+  for (int fi = 0; fi < nf; ++fi) mid.nodes[fi] = node_at(m.tau_of(frames[fi].time_s));
+  mid.update_nodes();
+  for (std::size_t k = 0; k < obs.size(); ++k) {
+    WindowFit::Point& wp = out.points[obs_point[k]];
+    const Obs& o = obs[k];
+    if (out.frames[o.frame].misfit) {
+      wp.status = CorrectionStatus::kModelMisfit;
+      continue;
+    }
+    if (outlier[k]) {
+      wp.status = CorrectionStatus::kNoCandidate;
+      continue;
+    }
+    Obs om = o;
+    om.node0 = static_cast<std::size_t>(o.frame);
+    const Star& s = stars[o.star];
+    Vec2 p;
+    Eigen::Matrix<double, 2, 3 * kMaxOrder> jc;
+    Eigen::Matrix2d jd;
+    Mat24 ji = Mat24::Zero();
+    if (!predict(mid, s, om, s.ab, p, &jc, &jd, m.refine ? &ji : nullptr)) {
+      wp.status = CorrectionStatus::kNoCandidate;
+      continue;
+    }
+    const Eigen::MatrixXd g = global_jac(jc, ji);
+    const Eigen::MatrixXd cgu = -cov_g * bj[o.star] * dinv[o.star];
+    const Eigen::Matrix2d cuu = scale2 * dinv[o.star] + dinv[o.star] * bj[o.star].transpose() *
+                                                            cov_g * bj[o.star] * dinv[o.star];
+    const Eigen::Matrix2d cov = g * cov_g * g.transpose() + g * cgu * jd.transpose() +
+                                jd * cgu.transpose() * g.transpose() + jd * cuu * jd.transpose();
+    wp.corrected = p;
+    wp.sigma = std::sqrt(std::max(0.0, 0.5 * cov.trace()));
+    wp.status = CorrectionStatus::kCorrected;
+  }
+
+  KinematicSummary& su = out.summary;
+  su.windows = 1;
+  su.final_cost = last.final_cost;
+  su.points = static_cast<int>(obs.size());
+  su.trajectories = static_cast<int>(stars.size());
+  su.outliers = static_cast<int>(std::count(outlier.begin(), outlier.end(), true));
+  su.not_fitted = static_cast<int>(out.points.size() - obs.size());
+  su.residual_rms_px = inliers ? std::sqrt(sq_px / (2.0 * inliers)) : 0;
+  su.chi2_per_dof = chi2_dof;
+  su.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return out;
+}
+
+void check_point(const CameraModel& camera, double margin, int trajectory, const StarPoint& p) {
+  if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.time_s) ||
+      !std::isfinite(p.sigma_xy) || p.sigma_xy < 0)
+    throw Error(fmt::format(
+        "kinematic model: trajectory {} frame {}: non-finite or negative value (x = {}, y = {}, "
+        "time_s = {}, sigma_xy = {})",
+        trajectory, p.frame, p.x, p.y, p.time_s, p.sigma_xy));
+  if (p.x < -0.5 - margin || p.x > camera.width - 0.5 + margin || p.y < -0.5 - margin ||
+      p.y > camera.height - 0.5 + margin)
+    throw Error(fmt::format(
+        "kinematic model: trajectory {} frame {}: point ({:.2f}, {:.2f}) lies outside the "
+        "camera's {}×{} image: the camera does not match the data's image size",
+        trajectory, p.frame, p.x, p.y, camera.width, camera.height));
+}
+
+}  // namespace
+
+void KinematicOptions::validate() const {
+  auto fail = [](const char* field, const std::string& what) {
+    throw Error(fmt::format("kinematic options: {} {}", field, what));
+  };
+  if (min_rate_order < 1 || min_rate_order > kMaxOrder)
+    fail("min_rate_order", fmt::format("must be in 1..{}", kMaxOrder));
+  if (max_rate_order < min_rate_order || max_rate_order > kMaxOrder)
+    fail("max_rate_order", fmt::format("must be in min_rate_order..{}", kMaxOrder));
+  if (!(loss_scale_sigmas > 0)) fail("loss_scale_sigmas", "must be > 0");
+  if (!(outlier_sigmas > 0)) fail("outlier_sigmas", "must be > 0");
+  if (!(fallback_sigma_px > 0)) fail("fallback_sigma_px", "must be > 0");
+  if (!(misfit_chi2 > 0)) fail("misfit_chi2", "must be > 0");
+  if (!(misfit_outlier_fraction >= 0 && misfit_outlier_fraction <= 1))
+    fail("misfit_outlier_fraction", "must be in [0, 1]");
+  if (min_points_per_trajectory < 2) fail("min_points_per_trajectory", "must be ≥ 2");
+  if (exposure_subintervals < 1) fail("exposure_subintervals", "must be ≥ 1");
+  if (!(image_margin_px >= 0)) fail("image_margin_px", "must be ≥ 0");
+  if (max_iterations < 1) fail("max_iterations", "must be ≥ 1");
+  if (window_frames < 0) fail("window_frames", "must be ≥ 0 (0 = one fit)");
+  if (window_frames > 0 && (overlap_frames < 2 || overlap_frames >= window_frames))
+    fail("overlap_frames", "must be in 2..window_frames−1");
+}
+
+std::string KinematicSummary::brief_report() const {
+  return fmt::format(
+      "kinematic fit: {} window(s), {} iterations, cost {:.6g} → {:.6g}, {} points of {} "
+      "trajectories, rate order {}, residual RMS {:.4f} px (χ²/dof {:.3f}), {} outliers, {} "
+      "not fitted, {} misfit frames, {:.1f} ms ({})",
+      windows, iterations, initial_cost, final_cost, points, trajectories, rate_order,
+      residual_rms_px, chi2_per_dof, outliers, not_fitted, misfit_frames, time_s * 1e3,
+      termination);
+}
+
+// ---------------------------------------------------------------------------------------
+// Streaming windows.
+
+struct KinematicStream::State {
+  WindowFitter fitter;
+  KinematicOptions opt;
+  CameraModel camera;
+  std::deque<WindowFrame> buffer;
+  int emitted_in_buffer = 0;  // the first frames of the buffer that were output already
+  int windows = 0;
+  bool finished = false;
+  bool have_last = false;
+  int last_frame = 0;
+  double last_time = 0;
+  Mat3 anchor_attitude = Mat3::Identity();  // sequence attitude of the last output frame
+  std::vector<CorrectedPoint> points;
+  std::vector<KinematicFrame> frames;
+  KinematicSummary summary;
+  double weighted_sq = 0;  // Σ rms²·points for the summary's RMS
+
+  State(const CameraModel& c, const KinematicTiming& t, const KinematicOptions& o)
+      : fitter(c, t, o), opt(o), camera(c) {}
+
+  int window_size() const {
+    return opt.window_frames > 0 ? opt.window_frames : std::numeric_limits<int>::max();
+  }
+
+  // Fits the whole buffer and outputs frames [emitted_in_buffer, emit_end).
+  void fit_and_emit(int emit_end) {
+    std::vector<WindowFrame> w(buffer.begin(), buffer.end());
+    WindowFit fit = fitter.fit(w, windows);
+    camera = fit.camera;
+    // Chain the attitude: the anchor is the last output frame (in this window), or the
+    // window's first frame for the first window.
+    const int anchor = emitted_in_buffer > 0 ? emitted_in_buffer - 1 : 0;
+    const Mat3 base = anchor_attitude;  // identity for the first window
+    const Mat3 r_anchor_t = fit.rotations[anchor].transpose();
+    for (int fi = emitted_in_buffer; fi < emit_end; ++fi) {
+      KinematicFrame kf = fit.frames[fi];
+      const Mat3 seq = fit.rotations[fi] * r_anchor_t * base;
+      kf.relative_attitude = Eigen::Quaterniond(seq).normalized();
+      if (kf.relative_attitude.w() < 0) kf.relative_attitude.coeffs() *= -1;
+      if (kf.misfit) ++summary.misfit_frames;
+      frames.push_back(kf);
+      if (fi == emit_end - 1) anchor_attitude = seq;
+    }
+    for (const WindowFit::Point& p : fit.points) {
+      if (p.frame_index < emitted_in_buffer || p.frame_index >= emit_end) continue;
+      CorrectedPoint cp;
+      cp.trajectory = p.src.trajectory;
+      cp.point = p.src.point;
+      cp.status = p.status;
+      const bool corrected = p.status == CorrectionStatus::kCorrected;
+      cp.x_corr = corrected ? p.corrected.x() : p.src.point.x;
+      cp.y_corr = corrected ? p.corrected.y() : p.src.point.y;
+      cp.sigma_corr = corrected ? p.sigma : 0;
+      points.push_back(cp);
+    }
+    const KinematicSummary& s = fit.summary;
+    summary.windows += 1;
+    summary.iterations += s.iterations;
+    summary.initial_cost += s.initial_cost;
+    summary.final_cost += s.final_cost;
+    summary.points += s.points;
+    summary.trajectories += s.trajectories;
+    summary.outliers += s.outliers;
+    summary.not_fitted += s.not_fitted;
+    summary.rate_order = std::max(summary.rate_order, s.rate_order);
+    weighted_sq += s.residual_rms_px * s.residual_rms_px * std::max(1, s.points - s.outliers);
+    summary.chi2_per_dof = std::max(summary.chi2_per_dof, s.chi2_per_dof);
+    summary.time_s += s.time_s;
+    summary.termination = s.termination;
+    ++windows;
+    emitted_in_buffer = emit_end;
+  }
+};
+
+KinematicStream::KinematicStream(const CameraModel& camera, const KinematicTiming& timing,
+                                 const KinematicOptions& options) {
+  options.validate();
+  camera.validate();
+  if (!(timing.exposure_s >= 0) || !std::isfinite(timing.exposure_s))
+    throw Error(
+        fmt::format("kinematic model: exposure_s must be ≥ 0 s, got {}", timing.exposure_s));
+  if (!(timing.line_time_s >= 0) || !std::isfinite(timing.line_time_s))
+    throw Error(
+        fmt::format("kinematic model: line_time_s must be ≥ 0 s, got {}", timing.line_time_s));
+  state_ = std::make_unique<State>(camera, timing, options);
+}
+
+KinematicStream::~KinematicStream() = default;
+
+void KinematicStream::add_frame(int frame, double time_s, const std::vector<TrackedPoint>& points) {
+  State& s = *state_;
+  if (s.finished) throw Error("kinematic stream: add_frame() after finish()");
+  if (!std::isfinite(time_s))
+    throw Error(
+        fmt::format("kinematic model: frame {} has no finite time (time_s = {})", frame, time_s));
+  if (s.have_last && !(frame > s.last_frame))
+    throw Error(fmt::format("kinematic model: frames not increasing: frame {} after frame {}",
+                            frame, s.last_frame));
+  if (s.have_last && !(time_s > s.last_time))
+    throw Error(fmt::format(
+        "kinematic model: times not increasing: frame {} at {} s after frame {} at {} s", frame,
+        time_s, s.last_frame, s.last_time));
+  for (const TrackedPoint& p : points) {
+    check_point(s.camera, s.opt.image_margin_px, p.trajectory, p.point);
+    if (p.point.frame != frame ||
+        std::abs(p.point.time_s - time_s) > 1e-9 * std::max(1.0, std::abs(time_s)))
+      throw Error(fmt::format(
+          "kinematic model: trajectory {}: point of frame {} at {} s given with frame {} at {} s "
+          "(one frame, one time)",
+          p.trajectory, p.point.frame, p.point.time_s, frame, time_s));
+  }
+  s.have_last = true;
+  s.last_frame = frame;
+  s.last_time = time_s;
+  s.buffer.push_back(WindowFrame{frame, time_s, points});
+  const int w = s.window_size();
+  if (static_cast<int>(s.buffer.size()) == w) {
+    const int o = s.opt.overlap_frames;
+    s.fit_and_emit(w - o / 2);
+    const int step = w - o;
+    for (int i = 0; i < step; ++i) s.buffer.pop_front();
+    s.emitted_in_buffer -= step;
+  }
+}
+
+void KinematicStream::finish() {
+  State& s = *state_;
+  if (s.finished) return;
+  s.finished = true;
+  const int n = static_cast<int>(s.buffer.size());
+  if (n > s.emitted_in_buffer) s.fit_and_emit(n);
+  s.summary.residual_rms_px =
+      s.summary.points > 0
+          ? std::sqrt(s.weighted_sq / std::max(1, s.summary.points - s.summary.outliers))
+          : 0;
+  s.buffer.clear();
+}
+
+std::vector<CorrectedPoint> KinematicStream::take_points() { return std::move(state_->points); }
+std::vector<KinematicFrame> KinematicStream::take_frames() { return std::move(state_->frames); }
+const KinematicSummary& KinematicStream::summary() const { return state_->summary; }
+const CameraModel& KinematicStream::camera() const { return state_->camera; }
+
+KinematicResult correct_kinematic(const std::vector<Trajectory>& trajectories,
+                                  const CameraModel& camera, const KinematicTiming& timing,
+                                  const KinematicOptions& options) {
+  options.validate();
+  camera.validate();
+  // Group points by frame; one time per frame, times increasing with frame.
+  std::map<int, std::vector<TrackedPoint>> by_frame;
+  std::map<int, double> frame_time;
+  std::unordered_map<int, int> seen_ids;
+  for (const Trajectory& t : trajectories) {
+    if (seen_ids[t.id]++)
+      throw Error(fmt::format("kinematic model: trajectory id {} appears twice", t.id));
+    for (const StarPoint& p : t.points) {
+      check_point(camera, options.image_margin_px, t.id, p);
+      auto [it, inserted] = frame_time.emplace(p.frame, p.time_s);
+      if (!inserted && std::abs(it->second - p.time_s) > 1e-9 * std::max(1.0, std::abs(p.time_s)))
+        throw Error(
+            fmt::format("kinematic model: frame {} has two times ({} s and {} s, trajectory {})",
+                        p.frame, it->second, p.time_s, t.id));
+      by_frame[p.frame].push_back(TrackedPoint{t.id, p});
+    }
+  }
+  KinematicStream stream(camera, timing, options);
+  for (auto& [frame, pts] : by_frame) stream.add_frame(frame, frame_time[frame], pts);
+  stream.finish();
+  KinematicResult result;
+  std::vector<CorrectedPoint> pts = stream.take_points();
+  result.frames = stream.take_frames();
+  result.summary = stream.summary();
+  result.camera = stream.camera();
+  // Back to the input order: grouped by trajectory, points as given.
+  std::map<std::pair<int, int>, std::size_t> index;
+  for (std::size_t i = 0; i < pts.size(); ++i) index[{pts[i].trajectory, pts[i].point.frame}] = i;
+  result.points.reserve(pts.size());
+  for (const Trajectory& t : trajectories)
+    for (const StarPoint& p : t.points) result.points.push_back(pts[index.at({t.id, p.frame})]);
+  return result;
+}
+
+}  // namespace startrail
