@@ -55,3 +55,7 @@ target_link_libraries(startrail PRIVATE startrail_experiment)
 target_link_libraries(startrail PRIVATE startrail_correct)
 target_link_libraries(startrail PRIVATE startrail_attitude startrail_correct)
 set_target_properties(startrail PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+# The kinematic correction model (correct/kinematic_model) solves with Ceres; its tests use
+# the simulator for truth.
+target_link_libraries(startrail_correct PUBLIC startrail_geometry Ceres::ceres)
+target_link_libraries(test_correct PRIVATE startrail_simulate)
