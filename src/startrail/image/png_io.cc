@@ -4,7 +4,9 @@
 // no C++ destructor is ever skipped.
 #include <fmt/format.h>
 #include <png.h>
+#include <zlib.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <csetjmp>
@@ -109,9 +111,11 @@ struct PngWriteState {
   std::uint32_t width = 0, height = 0;
   int bit_depth = 8;
   int color_type = PNG_COLOR_TYPE_GRAY;
-  int compression_level = 6;    // zlib level
-  int filter = 0;               // PNG_FILTER_* mask; 0 = libpng's default (adaptive)
-  std::vector<png_bytep> rows;  // rows of the encoded samples (16-bit in native order)
+  int compression_level = 6;       // zlib level
+  int filter = 0;                  // PNG_FILTER_* mask; 0 = libpng's default (adaptive)
+  int strategy = -1;               // zlib strategy; -1 = libpng's default
+  std::vector<png_color> palette;  // PNG_COLOR_TYPE_PALETTE only
+  std::vector<png_bytep> rows;     // rows of the encoded samples (16-bit in native order)
 };
 
 bool encode_png(PngWriteState* st) {
@@ -136,6 +140,9 @@ bool encode_png(PngWriteState* st) {
                PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
   png_set_compression_level(png, st->compression_level);
   if (st->filter != 0) png_set_filter(png, PNG_FILTER_TYPE_BASE, st->filter);
+  if (st->strategy >= 0) png_set_compression_strategy(png, st->strategy);
+  if (!st->palette.empty())
+    png_set_PLTE(png, info, st->palette.data(), static_cast<int>(st->palette.size()));
   png_write_info(png, info);
   if (st->bit_depth == 16) png_set_swap(png);
   png_write_image(png, st->rows.data());
@@ -255,6 +262,47 @@ void write_png(const fs::path& path, const Image& image, int bit_depth, double s
   write_png_file(path, st);
 }
 
+namespace {
+
+// The picture as palette indices if it has at most 256 colours (a grey stretch with a few
+// marker colours usually has): a third of the bytes to filter and compress. Grey pixels are
+// looked up in a table, the few colours in a short list.
+bool to_palette(const RgbImage& image, std::vector<std::uint8_t>& index,
+                std::vector<png_color>& palette) {
+  const std::size_t n = static_cast<std::size_t>(image.width) * image.height;
+  index.resize(n);
+  palette.clear();
+  int grey_index[256];
+  std::fill(grey_index, grey_index + 256, -1);
+  const std::uint8_t* p = image.rgb.data();
+  for (std::size_t i = 0; i < n; ++i, p += 3) {
+    int k = -1;
+    if (p[0] == p[1] && p[1] == p[2]) {
+      k = grey_index[p[0]];
+      if (k < 0) {
+        if (palette.size() == 256) return false;
+        k = grey_index[p[0]] = static_cast<int>(palette.size());
+        palette.push_back({p[0], p[0], p[0]});
+      }
+    } else {
+      for (std::size_t c = 0; c < palette.size(); ++c)
+        if (palette[c].red == p[0] && palette[c].green == p[1] && palette[c].blue == p[2]) {
+          k = static_cast<int>(c);
+          break;
+        }
+      if (k < 0) {
+        if (palette.size() == 256) return false;
+        k = static_cast<int>(palette.size());
+        palette.push_back({p[0], p[1], p[2]});
+      }
+    }
+    index[i] = static_cast<std::uint8_t>(k);
+  }
+  return true;
+}
+
+}  // namespace
+
 void write_png_rgb(const fs::path& path, const RgbImage& image) {
   if (image.width < 1 || image.height < 1 ||
       image.rgb.size() !=
@@ -268,16 +316,23 @@ void write_png_rgb(const fs::path& path, const RgbImage& image) {
   st.width = static_cast<std::uint32_t>(image.width);
   st.height = static_cast<std::uint32_t>(image.height);
   st.bit_depth = 8;
-  st.color_type = PNG_COLOR_TYPE_RGB;
-  // Pictures for looking at: zlib level 1 and the Sub filter only. Measured on a 1024² star
-  // frame overlay (bench_image BM_WritePngRgb1024): 38 ms and 1.39 MB instead of 400 ms and
-  // 1.30 MB with level 6 and libpng's adaptive filter choice (the dark sky's long matches
-  // make level 6's lazy matching slow).
+  // Pictures for looking at, written for speed: an 8-bit palette image when the picture has
+  // at most 256 colours (else RGB), zlib level 1 with run-length matching only (Z_RLE), no
+  // row filter. Measured on a 1024² star-frame overlay (bench_image BM_WritePngRgb1024, CPU
+  // time, one run): RGB, level 6, libpng's adaptive filters 400 ms, 1.30 MB (the first
+  // version); RGB, level 1, Sub 38 ms, 1.39 MB; palette, level 1, Sub 21 ms, 717 kB;
+  // palette, Z_RLE, no filter 10.7 ms, 594 kB (this); palette stored (level 0) 3.3 ms, 1.05 MB.
+  std::vector<std::uint8_t> index;
+  const bool indexed = to_palette(image, index, st.palette);
+  if (!indexed) st.palette.clear();
+  st.color_type = indexed ? PNG_COLOR_TYPE_PALETTE : PNG_COLOR_TYPE_RGB;
   st.compression_level = 1;
-  st.filter = PNG_FILTER_SUB;
+  st.strategy = Z_RLE;
+  st.filter = PNG_FILTER_NONE;
+  const std::size_t row_bytes = (indexed ? 1u : 3u) * st.width;
+  auto* base = indexed ? index.data() : const_cast<std::uint8_t*>(image.rgb.data());
   st.rows.resize(st.height);
-  auto* base = const_cast<std::uint8_t*>(image.rgb.data());
-  for (std::size_t y = 0; y < st.height; ++y) st.rows[y] = base + y * 3 * st.width;
+  for (std::size_t y = 0; y < st.height; ++y) st.rows[y] = base + y * row_bytes;
   write_png_file(path, st);
 }
 

@@ -1,6 +1,7 @@
 #include "startrail/image/render_png.h"
 
 #include <algorithm>
+#include <cfloat>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -22,12 +23,19 @@ std::vector<float> image_percentiles(const Image& image, const std::vector<doubl
   std::vector<float> out(percentiles.size(), 0.0f);
   float mn = INFINITY, mx = -INFINITY;
   std::size_t n = 0;
-  for (float f : image.data)
-    if (std::isfinite(f)) {
-      mn = std::min(mn, f);
-      mx = std::max(mx, f);
-      ++n;
+  {
+    float lo = INFINITY, hi = -INFINITY;  // locals: kept in registers
+    std::size_t count = 0;
+    for (float f : image.data) {
+      const bool ok = std::fabs(f) <= FLT_MAX;
+      lo = ok && f < lo ? f : lo;
+      hi = ok && f > hi ? f : hi;
+      count += ok;
     }
+    mn = lo;
+    mx = hi;
+    n = count;
+  }
   if (n == 0) return out;
   std::vector<std::size_t> ranks(percentiles.size());
   for (std::size_t i = 0; i < percentiles.size(); ++i) {
@@ -38,16 +46,24 @@ std::vector<float> image_percentiles(const Image& image, const std::vector<doubl
     std::fill(out.begin(), out.end(), mn);
     return out;
   }
-  constexpr int kBins = 65536;
+  // 16384 bins, counted in four interleaved copies (a star frame's sky puts most pixels in
+  // a few bins; one counter per bin would serialise on its increments).
+  constexpr int kBins = 16384;
   const double scale_d = kBins / (static_cast<double>(mx) - mn);
   const float scale = std::isfinite(scale_d) ? static_cast<float>(scale_d) : 0.0f;
-  auto bin_of = [&](float f) {
+  auto bin_of = [mn, scale](float f) {
     const float b = (f - mn) * scale;  // monotone in f
     return b >= static_cast<float>(kBins - 1) ? kBins - 1 : static_cast<int>(b);
   };
-  std::vector<std::uint32_t> hist(kBins, 0);
-  for (float f : image.data)
-    if (std::isfinite(f)) ++hist[static_cast<std::size_t>(bin_of(f))];
+  std::vector<std::uint32_t> copies(4 * kBins, 0);
+  const std::size_t total = image.data.size();
+  for (std::size_t i = 0; i < total; ++i) {
+    const float f = image.data[i];
+    if (std::isfinite(f)) ++copies[(i & 3u) * kBins + static_cast<std::size_t>(bin_of(f))];
+  }
+  std::vector<std::uint32_t> hist(kBins);
+  for (std::size_t b = 0; b < static_cast<std::size_t>(kBins); ++b)
+    hist[b] = copies[b] + copies[kBins + b] + copies[2 * kBins + b] + copies[3 * kBins + b];
   std::vector<float> in_bin;
   for (std::size_t i = 0; i < ranks.size(); ++i) {
     std::size_t below = 0;
