@@ -6,4 +6,5 @@ foreach(f ${bench_sources})
   add_executable(bench_${name} ${f})
   target_link_libraries(bench_${name} PRIVATE startrail_simulate startrail_extract startrail_track
     benchmark::benchmark benchmark::benchmark_main)
+  target_compile_definitions(bench_${name} PRIVATE STARTRAIL_SHARED_DIR="${STARTRAIL_SHARED_DIR}")
 endforeach()

@@ -35,6 +35,13 @@ std::vector<std::uint8_t> read_file_bytes(const fs::path& path) {
     throw Error(fmt::format("cannot open image '{}': {}", path.string(), std::strerror(errno)));
   }
   std::vector<std::uint8_t> bytes;
+  // One read of the whole file when its size is known (no growing buffer), then any rest.
+  std::error_code ec;
+  const auto size = fs::file_size(path, ec);
+  if (!ec && size > 0 && size < (std::uintmax_t{1} << 34)) {
+    bytes.resize(static_cast<std::size_t>(size));
+    bytes.resize(std::fread(bytes.data(), 1, bytes.size(), f));
+  }
   std::uint8_t buf[1 << 16];
   for (;;) {
     std::size_t n = std::fread(buf, 1, sizeof buf, f);

@@ -45,9 +45,40 @@ struct PngReadState {
   int channels = 0;
   int bit_depth = 0;
   bool too_large = false;
-  std::vector<std::uint8_t> pixels;
+  bool unsupported = false;          // channels / bit depth not 1..4 / 8 or 16
+  bool interlaced = false;           // rows in `pixels`, converted after decoding
+  std::vector<std::uint8_t> pixels;  // interlaced images only: all decoded rows
   std::vector<png_bytep> rows;
+  std::vector<std::uint8_t> row;  // non-interlaced: one decoded row, converted at once
+  Image image;                    // the result (non-interlaced: filled while decoding)
 };
+
+// One decoded row (channels samples of 8 or 16 bits each, alpha stripped) to grey floats.
+void convert_png_row(const std::uint8_t* row, int channels, int bit_depth, std::uint32_t width,
+                     float* dst) {
+  const bool colour = channels >= 3;
+  if (bit_depth == 8) {
+    if (!colour) {
+      for (std::uint32_t x = 0; x < width; ++x)
+        dst[x] = row[static_cast<std::size_t>(x) * channels];
+    } else {
+      for (std::uint32_t x = 0; x < width; ++x) {
+        const std::uint8_t* p = row + static_cast<std::size_t>(x) * channels;
+        dst[x] = detail::luma601(p[0], p[1], p[2]);
+      }
+    }
+    return;
+  }
+  auto sample = [&](std::size_t i) {
+    std::uint16_t v;
+    std::memcpy(&v, row + 2 * i, 2);
+    return static_cast<float>(v);
+  };
+  for (std::uint32_t x = 0; x < width; ++x) {
+    const std::size_t i = static_cast<std::size_t>(x) * channels;
+    dst[x] = colour ? detail::luma601(sample(i), sample(i + 1), sample(i + 2)) : sample(i);
+  }
+}
 
 extern "C" void png_read_cb(png_structp png, png_bytep out, png_size_t n) {
   auto* st = static_cast<PngReadState*>(png_get_io_ptr(png));
@@ -95,11 +126,27 @@ bool decode_png(PngReadState* st) {
   png_read_update_info(png, info);
   st->channels = png_get_channels(png, info);
   st->bit_depth = png_get_bit_depth(png, info);
+  if (st->channels < 1 || st->channels > 4 || (st->bit_depth != 8 && st->bit_depth != 16)) {
+    st->unsupported = true;
+    png_destroy_read_struct(&png, &info, nullptr);
+    return true;
+  }
   const std::size_t rowbytes = png_get_rowbytes(png, info);
-  st->pixels.resize(rowbytes * st->height);
-  st->rows.resize(st->height);
-  for (std::uint32_t y = 0; y < st->height; ++y) st->rows[y] = st->pixels.data() + y * rowbytes;
-  png_read_image(png, st->rows.data());
+  st->interlaced = png_get_interlace_type(png, info) != PNG_INTERLACE_NONE;
+  if (st->interlaced) {  // the passes need all rows at once
+    st->pixels.resize(rowbytes * st->height);
+    st->rows.resize(st->height);
+    for (std::uint32_t y = 0; y < st->height; ++y) st->rows[y] = st->pixels.data() + y * rowbytes;
+    png_read_image(png, st->rows.data());
+  } else {  // row by row straight into the image: no frame-sized intermediate buffer
+    st->image = Image(static_cast<int>(st->width), static_cast<int>(st->height));
+    st->row.resize(rowbytes);
+    for (std::uint32_t y = 0; y < st->height; ++y) {
+      png_read_row(png, st->row.data(), nullptr);
+      convert_png_row(st->row.data(), st->channels, st->bit_depth, st->width,
+                      st->image.data.data() + static_cast<std::size_t>(y) * st->width);
+    }
+  }
   png_read_end(png, nullptr);
   png_destroy_read_struct(&png, &info, nullptr);
   return true;
@@ -182,34 +229,19 @@ Image read_png(const fs::path& path, const std::vector<std::uint8_t>& bytes) {
   }
   if (st.too_large) check_image_size(path, st.width, st.height);
   check_image_size(path, st.width, st.height);
-  if (st.channels < 1 || st.channels > 4 || (st.bit_depth != 8 && st.bit_depth != 16)) {
+  if (st.unsupported) {
     throw Error(fmt::format("cannot read PNG '{}': unsupported layout ({} channels, {} bits)",
                             path.string(), st.channels, st.bit_depth));
   }
-  Image image(static_cast<int>(st.width), static_cast<int>(st.height));
+  if (st.interlaced) {
+    st.image = Image(static_cast<int>(st.width), static_cast<int>(st.height));
+    for (std::uint32_t y = 0; y < st.height; ++y)
+      convert_png_row(st.rows[y], st.channels, st.bit_depth, st.width,
+                      st.image.data.data() + static_cast<std::size_t>(y) * st.width);
+  }
+  Image image = std::move(st.image);
   image.info.bit_depth = st.bit_depth;
   image.info.saturation = st.bit_depth == 16 ? 65535.0 : 255.0;
-  const int ch = st.channels;
-  const bool colour = ch >= 3;
-  for (std::uint32_t y = 0; y < st.height; ++y) {
-    float* dst = image.data.data() + static_cast<std::size_t>(y) * st.width;
-    const png_bytep row = st.rows[y];
-    for (std::uint32_t x = 0; x < st.width; ++x) {
-      float s[3];
-      const int n = colour ? 3 : 1;
-      for (int c = 0; c < n; ++c) {
-        const std::size_t i = static_cast<std::size_t>(x) * ch + c;
-        if (st.bit_depth == 16) {
-          std::uint16_t v;
-          std::memcpy(&v, row + 2 * i, 2);
-          s[c] = v;
-        } else {
-          s[c] = row[i];
-        }
-      }
-      dst[x] = colour ? luma601(s[0], s[1], s[2]) : s[0];
-    }
-  }
   return image;
 }
 

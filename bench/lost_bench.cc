@@ -1,0 +1,119 @@
+// Extraction on the frames another star tracker (LOST) rendered, next to LOST's own figures:
+// ../shared/data/lost/lost_N.png (1024² 8-bit RGB, see that folder's README.md). Per frame:
+// decoding the PNG, and extraction with the default options (matched filter, CoG), with
+//   found        star points startrail returns
+//   truth_hit    truth stars (lost_N.truth-centroids.txt, shifted by -0.5 px to startrail's
+//                convention) with a startrail point within 2 px
+//   lost_found   LOST's own centre-of-gravity points (lost_N.lost-cog-centroids.txt)
+//   lost_hit     truth stars with a LOST point within 2 px
+//   lost_only    truth stars LOST finds (within 2 px) that startrail does not
+//   peer_ms      LOST's extraction time on the frame (the README: median of its 5 runs' range)
+// The benchmarks are skipped (with a message) when the folder is absent.
+//   build/bench/bench_lost --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "startrail/extract/extractor.h"
+#include "startrail/image/image_io.h"
+
+namespace {
+namespace fs = std::filesystem;
+using namespace startrail;
+
+const fs::path kDir = fs::path(STARTRAIL_SHARED_DIR) / "data" / "lost";
+
+struct Point {
+  double x, y;
+};
+
+// "PREFIX_K_x value" / "PREFIX_K_y value" lines, in startrail's convention (-0.5 px).
+std::vector<Point> read_centroids(const fs::path& file) {
+  std::ifstream in(file);
+  std::map<int, Point> by_index;
+  std::string key;
+  double value;
+  while (in >> key >> value) {
+    const auto last = key.rfind('_');
+    if (last == std::string::npos || last == 0) continue;
+    const std::string axis = key.substr(last + 1);
+    if (axis != "x" && axis != "y") continue;
+    const auto prev = key.rfind('_', last - 1);
+    if (prev == std::string::npos) continue;
+    const int k = std::stoi(key.substr(prev + 1, last - prev - 1));
+    (axis == "x" ? by_index[k].x : by_index[k].y) = value - 0.5;
+  }
+  std::vector<Point> v;
+  for (const auto& [k, p] : by_index) v.push_back(p);
+  return v;
+}
+
+template <class Points>
+bool has_near(const Points& pts, double x, double y, double reach) {
+  for (const auto& p : pts)
+    if (std::hypot(p.x - x, p.y - y) <= reach) return true;
+  return false;
+}
+
+// LOST's extraction time per frame (README: the middle of its 5 runs' range), ms.
+constexpr double kPeerMs[3] = {1.50, 1.365, 1.565};
+
+fs::path frame_file(int n) { return kDir / ("lost_" + std::to_string(n) + ".png"); }
+
+bool skip_if_absent(benchmark::State& state, int n) {
+  if (fs::exists(frame_file(n))) return false;
+  state.SkipWithError(("no " + frame_file(n).string() + " (the peer's frames): skipped").c_str());
+  return true;
+}
+
+void BM_LostDecodePng(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  if (skip_if_absent(state, n)) return;
+  for (auto _ : state) benchmark::DoNotOptimize(read_image(frame_file(n)).data.data());
+}
+
+void BM_LostExtract(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  if (skip_if_absent(state, n)) return;
+  const Image img = read_image(frame_file(n));
+  const std::string stem = "lost_" + std::to_string(n);
+  const std::vector<Point> truth = read_centroids(kDir / (stem + ".truth-centroids.txt"));
+  const std::vector<Point> lost = read_centroids(kDir / (stem + ".lost-cog-centroids.txt"));
+  ExtractOptions o;
+  o.detection.filter = state.range(1) ? DetectionFilter::kPsf : DetectionFilter::kNone;
+  ExtractResult r;
+  for (auto _ : state) {
+    r = extract_star_points(img, o);
+    benchmark::DoNotOptimize(r.points.data());
+  }
+  int truth_hit = 0, lost_hit = 0, lost_only = 0;
+  for (const Point& t : truth) {
+    const bool ours = has_near(r.points, t.x, t.y, 2.0);
+    const bool theirs = has_near(lost, t.x, t.y, 2.0);
+    truth_hit += ours;
+    lost_hit += theirs;
+    lost_only += theirs && !ours;
+  }
+  state.counters["found"] = static_cast<double>(r.points.size());
+  state.counters["truth"] = static_cast<double>(truth.size());
+  state.counters["truth_hit"] = truth_hit;
+  state.counters["lost_found"] = static_cast<double>(lost.size());
+  state.counters["lost_hit"] = lost_hit;
+  state.counters["lost_only"] = lost_only;
+  state.counters["peer_ms"] = kPeerMs[n];
+}
+
+}  // namespace
+
+// Args: frame, matched filter (1) or none (0).
+BENCHMARK(BM_LostDecodePng)->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_LostExtract)
+    ->ArgsProduct({{0, 1, 2}, {1, 0}})
+    ->ArgNames({"frame", "psf"})
+    ->Unit(benchmark::kMillisecond);
