@@ -18,6 +18,7 @@
 #include "startrail/extract/frame_sequence.h"
 #include "startrail/image/image_io.h"
 #include "startrail/image/render_png.h"
+#include "startrail/report/report_builder.h"
 #include "startrail/simulate/dataset_writer.h"
 #include "startrail/simulate/frame_renderer.h"
 #include "startrail/simulate/scenario.h"
@@ -141,6 +142,9 @@ void run_demo(const DemoArgs& a) {
     m.stream() << metrics.dump(2) << "\n";
     m.commit();
   }
+  // report.html: plots of whatever the folder holds (commands in it name --out, not the
+  // temporary folder).
+  report::write_report(out.path(), out.file("report.html"), a.out);
   out.commit();
   std::fputs(report.c_str(), stdout);
   std::fputs(fmt::format("\nwrote {}/: simulated/ (frames + truth), points.csv, tracks.csv, "

@@ -20,6 +20,7 @@
 #include "startrail/cli/commands.h"
 #include "startrail/core/atomic_output.h"
 #include "startrail/core/error.h"
+#include "startrail/core/progress.h"
 #include "startrail/core/star_point.h"
 #include "startrail/extract/extractor.h"
 #include "startrail/extract/frame_sequence.h"
@@ -97,6 +98,7 @@ void write_overlay(const fs::path& path, const Image& image, const std::vector<S
     if (p.flags & kFlagSaturated) colour = kYellow;
     if (p.flags & kFlagBlended) colour = kMagenta;
     draw_circle(rgb, p.x, p.y, r, colour);
+    draw_circle(rgb, p.x, p.y, r + 1.0, colour);  // 2 px thick: visible when scaled down
     if (p.flags & kFlagStreak) {
       const double dx = 0.5 * p.streak_length * std::cos(p.streak_angle);
       const double dy = 0.5 * p.streak_length * std::sin(p.streak_angle);
@@ -137,13 +139,15 @@ void run_extract(const ExtractArgs& a) {
   std::unique_ptr<AtomicDirectory> overlay;
   if (!a.overlay_dir.empty()) overlay = std::make_unique<AtomicDirectory>(a.overlay_dir);
 
-  FrameCallback draw_overlay;
-  if (overlay)
-    draw_overlay = [&](std::size_t i, const Image& image, const std::vector<StarPoint>& pts) {
-      write_overlay(overlay->file(fmt::format("frame_{:05d}.png", i)), image, pts);
-    };
+  ProgressBar bar("extract", files.size(), progress_options(!a.quiet && files.size() > 1));
+  FrameCallback draw_overlay = [&](std::size_t i, const Image& image,
+                                   const std::vector<StarPoint>& pts) {
+    if (overlay) write_overlay(overlay->file(fmt::format("frame_{:05d}.png", i)), image, pts);
+    bar.advance();
+  };
   const std::vector<FrameOutcome> frames =
       extract_frame_sequence(files, opt, time_sources, a.threads, draw_overlay);
+  bar.finish();
 
   // Bad files: abort on the first (in input order) unless --skip-bad.
   int skipped = 0;

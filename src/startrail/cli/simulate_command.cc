@@ -8,6 +8,7 @@
 
 #include "startrail/cli/commands.h"
 #include "startrail/core/error.h"
+#include "startrail/core/progress.h"
 #include "startrail/geometry/rotation.h"
 #include "startrail/simulate/dataset_writer.h"
 #include "startrail/simulate/frame_renderer.h"
@@ -144,7 +145,11 @@ void add_simulate_command(CLI::App& app) {
     opt.png = a.png;
     opt.points_only = a.points_only;
     opt.threads = a.threads;
+    ProgressBar bar("simulate", static_cast<std::size_t>(c.imaging.frames),
+                    progress_options(!a.quiet));
+    opt.progress = [&bar](int done) { bar.set(static_cast<std::size_t>(done)); };
     const DatasetSummary s = write_dataset(renderer, a.out, opt);
+    bar.finish();
     if (a.quiet) return;
     const CameraModel& cam = c.camera;
     std::printf(

@@ -45,12 +45,16 @@ enum class Stretch { kLinear, kAsinh };
 struct StretchOptions {
   Stretch stretch = Stretch::kAsinh;
   // Values at or below the low percentile map to black, at or above the high one to white
-  // (percentiles of all pixels, 0..100). Star fields are mostly dark sky, hence 99.9.
-  double low_percentile = 1.0;
-  double high_percentile = 99.9;
+  // (percentiles of all pixels, 0..100). A star field is sky with a few stars: the median
+  // (the sky level) is black, so the noise stays dark grey and cannot wash out the picture,
+  // and only star cores (the top 0.005 % of a 1024² frame ≈ 50 px) reach white.
+  double low_percentile = 50.0;
+  double high_percentile = 99.995;
   // asinh softness: output = asinh(t / a) / asinh(1 / a) for t in [0, 1]; smaller a
-  // brightens faint detail more. Ignored for kLinear.
-  double asinh_softness = 0.02;
+  // brightens faint detail more. Ignored for kLinear. 0.25 lifts faint stars a few times
+  // above a linear stretch without lifting the noise (at SNR 5 dB, +1σ of noise maps to
+  // about 25 % grey).
+  double asinh_softness = 0.25;
 };
 
 // Grey picture of `image` (R = G = B) using the stretch. A flat image maps to black.

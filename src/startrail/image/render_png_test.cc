@@ -44,6 +44,43 @@ TEST(RenderPng, LinearStretchMapsPercentilesToBlackAndWhite) {
   for (int x = 11; x <= 90; ++x) EXPECT_GE(a.at(x, 0)[0], a.at(x - 1, 0)[0]);
 }
 
+TEST(RenderPng, DefaultStretchKeepsNoisySkyDarkAndStarsBright) {
+  // Sky 1000 ADU with Gaussian-like noise σ ≈ 100 (sum of uniforms), 5 stars of peak 800.
+  Image img(256, 256);
+  std::uint32_t state = 12345;
+  auto uniform = [&] {
+    state = state * 1664525u + 1013904223u;
+    return static_cast<double>(state >> 8) / 16777216.0;
+  };
+  for (float& v : img.data) {
+    double s = 0;
+    for (int k = 0; k < 12; ++k) s += uniform();
+    v = static_cast<float>(1000.0 + 100.0 * (s - 6.0));
+  }
+  for (int k = 0; k < 5; ++k) {
+    for (int dy = -3; dy <= 3; ++dy) {
+      for (int dx = -3; dx <= 3; ++dx) {
+        img.at(40 + 40 * k + dx, 128 + dy) +=
+            static_cast<float>(800.0 * std::exp(-0.5 * (dx * dx + dy * dy) / 1.2));
+      }
+    }
+  }
+  const RgbImage r = render_grey(img);
+  double sky = 0;
+  for (int x = 0; x < 256; ++x) sky += r.at(x, 20)[0];
+  EXPECT_LT(sky / 256, 50) << "the noisy sky stays dark on average";
+  for (int k = 0; k < 5; ++k) EXPECT_GE(r.at(40 + 40 * k, 128)[0], 200) << "star " << k;
+  // The former default (1 %–99.9 %, softness 0.02) washed the same sky out to light grey.
+  StretchOptions old;
+  old.low_percentile = 1.0;
+  old.high_percentile = 99.9;
+  old.asinh_softness = 0.02;
+  const RgbImage w = render_grey(img, old);
+  double washed = 0;
+  for (int x = 0; x < 256; ++x) washed += w.at(x, 20)[0];
+  EXPECT_GT(washed / 256, 150);
+}
+
 TEST(RenderPng, FlatImageWithOneStarStillShowsTheStar) {
   Image img(50, 50, 100.0f);
   img.at(20, 30) = 5000.0f;

@@ -1156,4 +1156,10 @@ ReportResult write_report(const fs::path& dir, const fs::path& out, const Report
   return r;
 }
 
+ReportResult write_report(const fs::path& dir, const fs::path& out, const std::string& dir_label) {
+  ReportOptions o;
+  o.dir_label = dir_label;
+  return write_report(dir, out, o);
+}
+
 }  // namespace startrail::report

@@ -45,5 +45,9 @@ ReportResult build_report(const std::filesystem::path& dir, const ReportOptions&
 // build_report, then writes the HTML to `out` atomically (default: dir/report.html).
 ReportResult write_report(const std::filesystem::path& dir, const std::filesystem::path& out = {},
                           const ReportOptions& options = {});
+// The same with default options and the folder named `dir_label` in the report (e.g. a
+// command's --out while it writes into a temporary folder).
+ReportResult write_report(const std::filesystem::path& dir, const std::filesystem::path& out,
+                          const std::string& dir_label);
 
 }  // namespace startrail::report

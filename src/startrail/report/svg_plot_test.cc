@@ -173,7 +173,8 @@ TEST(SvgPlot, QuiverDrawsScaledArrowsWithHeads) {
   // Shaft from x=2 to x=6 (0.01 × 400) at y=5: 55.2 px per unit; one legend row moves the
   // plot area's top from 10 to 34 px, so y=5 is at (34 + 374) / 2.
   EXPECT_EQ(m[1].str().substr(0, 28), "M180.40 204.00L401.20 204.00");
-  EXPECT_EQ(std::count(m[1].str().begin(), m[1].str().end(), 'M'), 2) << "shaft + head";
+  const std::string d = m[1].str();
+  EXPECT_EQ(std::count(d.begin(), d.end(), 'M'), 2) << "shaft + head";
   EXPECT_NE(svg.find(">error ×400</text>"), std::string::npos);
 }
 

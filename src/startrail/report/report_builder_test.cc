@@ -1,0 +1,253 @@
+#include "startrail/report/report_builder.h"
+
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <string>
+
+#include "startrail/core/error.h"
+#include "startrail/core/star_point.h"
+#include "startrail/correct/corrected_point.h"
+#include "startrail/image/image_io.h"
+#include "startrail/report/svg_check.h"
+#include "startrail/report/svg_plot.h"
+#include "startrail/track/trajectory.h"
+
+namespace startrail::report {
+namespace {
+namespace fs = std::filesystem;
+
+constexpr double kArcsec = M_PI / 180.0 / 3600.0;
+
+void write_text(const fs::path& p, const std::string& s) {
+  fs::create_directories(p.parent_path());
+  std::ofstream(p) << s;
+}
+
+// A results folder with known errors: two stars over 10 frames of a 256 × 256 sensor.
+// Measured points are off the mid-exposure truth by (0.3, 0) and (0, −0.4) px, corrected
+// ones by (0.1, 0) and (0, 0.1); the attitude from measured points is 10″ off about the
+// sensor x axis (cross-boresight), from corrected points 2″; the rate is 1e-6 rad/s off in x.
+class ReportFolder : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("startrail_report_test_" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_ / "simulated");
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  static double true_x(int star, int f) { return star == 0 ? 50.0 + 5.0 * f : 200.0 - 3.0 * f; }
+  static double true_y(int star, int f) { return star == 0 ? 60.0 + 1.0 * f : 180.0 + 4.0 * f; }
+
+  void write_all() {
+    write_text(dir_ / "simulated/scenario.json", R"({"camera": {"width": 256, "height": 256}})");
+    std::string truth = "frame,hip,vmag,x_mid,y_mid,x_avg,y_avg,photons\n";
+    std::string frames = "frame,time_s,q0,q1,q2,q3,wx,wy,wz\n";
+    std::vector<StarPoint> points;
+    std::vector<Trajectory> tracks(2);
+    std::vector<CorrectedPoint> corrected;
+    std::string att_before = "frame,time_s,q0,q1,q2,q3,matched,status\n", att_after = att_before;
+    std::string rates = "frame,time_s,wx,wy,wz\n";
+    for (int f = 0; f < 10; ++f) {
+      const Eigen::Quaterniond q(
+          Eigen::AngleAxisd(0.01 * f, Eigen::Vector3d(0.3, 0.5, 0.8).normalized()));
+      frames +=
+          fmt::format("{},{},{},{},{},{},0.001,0.002,0.003\n", f, f, q.w(), q.x(), q.y(), q.z());
+      rates += fmt::format("{},{},{},0.002,0.003\n", f, f, 0.001 + 1e-6);
+      // Estimated = small rotation about sensor x after the truth: boresight moves by the angle.
+      auto off = [&](double arcsec) {
+        const Eigen::Quaterniond e(Eigen::AngleAxisd(arcsec * kArcsec, Eigen::Vector3d::UnitX()));
+        const Eigen::Quaterniond est = e * q;
+        return fmt::format("{},{},{:.17g},{:.17g},{:.17g},{:.17g},2,ok\n", f, f, est.w(), est.x(),
+                           est.y(), est.z());
+      };
+      att_before += off(10.0);
+      att_after += off(2.0);
+      for (int s = 0; s < 2; ++s) {
+        truth += fmt::format("{},{},{},{},{},{},{},1000\n", f, 100 + s, 3.0 + s, true_x(s, f),
+                             true_y(s, f), true_x(s, f), true_y(s, f));
+        StarPoint p;
+        p.frame = f;
+        p.time_s = f;
+        p.x = true_x(s, f) + (s == 0 ? 0.3 : 0.0);
+        p.y = true_y(s, f) + (s == 0 ? 0.0 : -0.4);
+        p.peak = 500;
+        p.pixels = 9;
+        if (s == 1 && f == 3) p.flags = kFlagBlended;
+        points.push_back(p);
+        tracks[static_cast<std::size_t>(s)].id = s + 1;
+        tracks[static_cast<std::size_t>(s)].points.push_back(p);
+        CorrectedPoint c;
+        c.trajectory = s + 1;
+        c.point = p;
+        c.x_corr = true_x(s, f) + (s == 0 ? 0.1 : 0.0);
+        c.y_corr = true_y(s, f) + (s == 0 ? 0.0 : 0.1);
+        c.status = CorrectionStatus::kCorrected;
+        corrected.push_back(c);
+      }
+    }
+    // One frame (frame 0) with the two stars on a flat sky, for the star map.
+    Image frame0(256, 256, 1000.0f);
+    for (int s = 0; s < 2; ++s) {
+      for (int dy = -2; dy <= 2; ++dy) {
+        for (int dx = -2; dx <= 2; ++dx) {
+          frame0.at(static_cast<int>(true_x(s, 0)) + dx, static_cast<int>(true_y(s, 0)) + dy) +=
+              static_cast<float>(3000.0 * std::exp(-0.5 * (dx * dx + dy * dy)));
+        }
+      }
+    }
+    write_fits_u16(dir_ / "simulated/frame_000000.fits", frame0);
+    write_text(dir_ / "simulated/truth_stars.csv", truth);
+    write_text(dir_ / "simulated/truth_frames.csv", frames);
+    write_star_points(dir_ / "points.csv", points);
+    write_trajectories(dir_ / "tracks.csv", tracks);
+    write_corrected_points(dir_ / "corrected_ellipsoid.csv", corrected);
+    write_text(dir_ / "attitude.csv", att_before);
+    write_text(dir_ / "attitude_ellipsoid.csv", att_after);
+    write_text(dir_ / "rates.csv", rates);
+    write_text(dir_ / "metrics.json",
+               R"({"format": "startrail.demo-metrics", "version": 1, "preset": "test",
+                   "frames": 10, "seed": 7, "seconds": {"simulate": 1.5, "extract": 0.5}})");
+    // Surfaces: κ_c(x, y) = c + 0.01·x (only p and l set); representative points on them.
+    std::string surfaces, trajs;
+    for (int c = 0; c < 6; ++c) {
+      surfaces += fmt::format("{}[0, 0, 0, 0.01, 0, {}]", c ? ", " : "", c);
+    }
+    write_text(dir_ / "model.json",
+               fmt::format(R"({{"format": "startrail.ellipsoid-model", "version": 1,
+                  "surfaces": [{}],
+                  "trajectories": [
+                    {{"id": 1, "x_rep": 70, "y_rep": 64, "coefficients": [0.7, 1.7, 2.7, 3.7, 4.7, 5.7]}},
+                    {{"id": 2, "x_rep": 185, "y_rep": 200, "coefficients": [1.85, 2.85, 3.85, 4.85, 5.85, 6.85]}}]}})",
+                           surfaces));
+    write_text(dir_ / "summary.json", R"({"format": "startrail.experiment-summary", "version": 1,
+      "levels": [
+        {"snr_db": 5, "rms_before_px": {"mean": 0.9, "std": 0.1}, "rms_after_px": {"mean": 0.5, "std": 0.05}, "fraction_corrected": {"mean": 0.8, "std": 0.02}},
+        {"snr_db": 20, "rms_before_px": {"mean": 0.3, "std": 0.03}, "rms_after_px": {"mean": 0.2, "std": 0.02}, "fraction_corrected": {"mean": 0.95, "std": 0.01}}]})");
+  }
+
+  const Section* find(const ReportResult& r, const std::string& id) {
+    for (const Section& s : r.page.sections) {
+      if (s.id == id) return &s;
+    }
+    return nullptr;
+  }
+  static std::string cell(const Section& s, std::size_t table, const std::string& row,
+                          std::size_t col) {
+    for (const auto& r : s.tables.at(table).rows) {
+      if (!r.empty() && r[0] == row) return r.at(col);
+    }
+    return "(no row " + row + ")";
+  }
+
+  fs::path dir_;
+};
+
+TEST_F(ReportFolder, EverySectionAppearsWithItsNumbersWhenAllFilesArePresent) {
+  write_all();
+  const ReportResult r = build_report(dir_);
+  EXPECT_TRUE(r.missing.empty()) << r.missing.front();
+  for (const Section& s : r.page.sections) {
+    EXPECT_TRUE(s.shown()) << s.id << ": " << s.problem;
+    for (const Figure& f : s.figures) EXPECT_EQ(check_svg(f.svg), "") << s.id;
+  }
+  // Errors: before √((0.3² + 0.4²) / 2) = 0.3536 px, after 0.1 px.
+  const Section* e = find(r, "errors-ellipsoid");
+  ASSERT_NE(e, nullptr);
+  EXPECT_EQ(cell(*e, 0, "RMS distance", 1), "0.3536");
+  EXPECT_EQ(cell(*e, 0, "RMS distance", 2), "0.1000");
+  EXPECT_EQ(cell(*e, 0, "RMS x", 1), "0.2121");
+  EXPECT_EQ(cell(*e, 0, "fraction corrected", 2), "1.000");
+  // Attitude: 10″ then 2″ cross-boresight, no roll.
+  const Section* a = find(r, "attitude");
+  ASSERT_NE(a, nullptr);
+  EXPECT_EQ(cell(*a, 0, "before (measured points)", 2), "10.00");
+  EXPECT_EQ(cell(*a, 0, "after: ellipsoid", 2), "2.00");
+  EXPECT_EQ(cell(*a, 0, "after: ellipsoid", 3), "0.00");
+  // Rate: 1e-6 rad/s = 0.206″/s in x.
+  const Section* w = find(r, "rate");
+  ASSERT_NE(w, nullptr);
+  EXPECT_EQ(cell(*w, 0, "x", 2), "0.206");
+  EXPECT_EQ(cell(*w, 0, "y", 2), "0.000");
+  // Residuals: star 1 moves along (5, 1): its 0.3 px x error is mostly along-track.
+  const Section* res = find(r, "residuals");
+  ASSERT_NE(res, nullptr);
+  EXPECT_EQ(cell(*res, 0, "1", 2), fixed(0.3 * 5 / std::hypot(5.0, 1.0), 4));
+  EXPECT_EQ(cell(*res, 0, "1", 3), fixed(0.3 * 1 / std::hypot(5.0, 1.0), 4));
+  // Model: representative points lie on the surfaces (κ_c = c + 0.01·x_rep).
+  const Section* m = find(r, "model");
+  ASSERT_NE(m, nullptr);
+  EXPECT_EQ(m->figures.size(), 6u);
+  EXPECT_LT(std::abs(std::stod(cell(*m, 0, "a", 7))), 1e-9) << "RMS residual at the points";
+  EXPECT_EQ(cell(*m, 0, "a", 4), "0.01") << "p of surface a";
+  // Experiments: both levels in the table.
+  const Section* x = find(r, "experiments");
+  ASSERT_NE(x, nullptr);
+  EXPECT_EQ(x->tables.at(0).rows.size(), 2u);
+  EXPECT_EQ(x->figures.size(), 2u) << "pixels and fractions on separate plots";
+  // Star map: frame 0 with its two detections (one blended in frame 3 only).
+  const Section* map = find(r, "star-map");
+  ASSERT_NE(map, nullptr);
+  EXPECT_EQ(cell(*map, 0, "no flag", 1), "2");
+  EXPECT_EQ(cell(*map, 0, "true stars in the frame", 1), "2");
+  EXPECT_NE(map->figures.at(0).svg.find("data:image/png;base64,"), std::string::npos);
+  EXPECT_EQ(r.html.find("nan"), std::string::npos);
+}
+
+TEST_F(ReportFolder, PageIsSelfContainedAndDeterministic) {
+  write_all();
+  const std::string a = build_report(dir_).html;
+  EXPECT_EQ(a, build_report(dir_).html);
+  EXPECT_EQ(a.find("<script"), std::string::npos);
+  EXPECT_EQ(a.find("http://"), a.find("http://www.w3.org/2000/svg"));  // only the namespace
+  EXPECT_EQ(a.find("https://"), std::string::npos);
+  EXPECT_NE(a.find("Content-Security-Policy"), std::string::npos);
+  EXPECT_NE(a.find("name=\"viewport\""), std::string::npos);
+}
+
+TEST_F(ReportFolder, EmptyFolderNamesWhatEachSectionNeeds) {
+  const ReportResult r = build_report(dir_);
+  EXPECT_TRUE(r.shown.empty());
+  for (const Section& s : r.page.sections) {
+    EXPECT_FALSE(s.missing.empty()) << s.id;
+    EXPECT_FALSE(s.commands.empty()) << s.id << ": the command that makes the inputs";
+  }
+  EXPECT_NE(r.html.find("Not shown: missing <code>model.json</code>"), std::string::npos);
+  EXPECT_NE(r.html.find("<code>rates.csv</code>"), std::string::npos);
+}
+
+TEST_F(ReportFolder, MalformedFileIsReportedInItsSectionOnly) {
+  write_all();
+  write_text(dir_ / "model.json", R"({"surfaces": [[0, 0, 0, "x", 0, 0]]})");
+  write_text(dir_ / "rates.csv", "frame,time_s,wx,wy,wz\n0,0,nan,0,0\n");
+  const ReportResult r = build_report(dir_);
+  const Section* m = find(r, "model");
+  ASSERT_NE(m, nullptr);
+  EXPECT_FALSE(m->shown());
+  EXPECT_NE(m->problem.find("model.json"), std::string::npos) << m->problem;
+  const Section* w = find(r, "rate");
+  EXPECT_NE(w->problem.find("rates.csv"), std::string::npos) << w->problem;
+  EXPECT_TRUE(find(r, "attitude")->shown());
+  EXPECT_TRUE(find(r, "errors-ellipsoid")->shown());
+}
+
+TEST_F(ReportFolder, WritesTheFileAtomicallyAndRefusesANonFolder) {
+  write_all();
+  const ReportResult r = write_report(dir_, {}, "results");
+  std::ifstream in(dir_ / "report.html");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(text, r.html);
+  EXPECT_NE(text.find("startrail report results"), std::string::npos) << "commands use the label";
+  EXPECT_THROW(build_report(dir_ / "points.csv"), Error);
+}
+
+}  // namespace
+}  // namespace startrail::report
