@@ -79,25 +79,22 @@ std::string encode_png(const RgbImage& image) {
   return st.bytes;
 }
 
-RgbImage shrink_keep_bright(const RgbImage& image, int factor) {
+RgbImage shrink_average(const RgbImage& image, int factor) {
   if (factor <= 1) return image;
   const int w = (image.width + factor - 1) / factor, h = (image.height + factor - 1) / factor;
   RgbImage out(w, h);
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
-      const std::uint8_t* best = nullptr;
-      int best_sum = -1;
+      int sum[3] = {0, 0, 0}, n = 0;
       for (int dy = 0; dy < factor && y * factor + dy < image.height; ++dy) {
         for (int dx = 0; dx < factor && x * factor + dx < image.width; ++dx) {
           const std::uint8_t* p = image.at(x * factor + dx, y * factor + dy);
-          const int sum = p[0] + p[1] + p[2];
-          if (sum > best_sum) best_sum = sum, best = p;
+          for (int c = 0; c < 3; ++c) sum[c] += p[c];
+          ++n;
         }
       }
       std::uint8_t* o = out.at(x, y);
-      o[0] = best[0];
-      o[1] = best[1];
-      o[2] = best[2];
+      for (int c = 0; c < 3; ++c) o[c] = static_cast<std::uint8_t>((sum[c] + n / 2) / n);
     }
   }
   return out;

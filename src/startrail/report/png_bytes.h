@@ -11,8 +11,9 @@ namespace startrail::report {
 // empty or inconsistent picture.
 std::string encode_png(const RgbImage& image);
 
-// Smaller by an integer factor, each output pixel the brightest (by R + G + B) of its
-// factor × factor block, so that single-pixel stars and thin marks survive the reduction.
-RgbImage shrink_keep_bright(const RgbImage& image, int factor);
+// Smaller by an integer factor, each output pixel the mean of its factor × factor block: the
+// sky noise averages down (by the factor) while a star, a few pixels wide, keeps most of its
+// peak. (Keeping the brightest pixel of each block instead lifts the noise.)
+RgbImage shrink_average(const RgbImage& image, int factor);
 
 }  // namespace startrail::report

@@ -349,7 +349,7 @@ Section star_map_section(const Inputs& in, const ReportOptions& options) {
   int shrink = options.star_map_shrink;
   if (shrink <= 0) shrink = std::max(1, (std::max(image.width, image.height) + 639) / 640);
   const RgbImage grey = render_grey(image);
-  const std::string png = encode_png(shrink_keep_bright(grey, shrink));
+  const std::string png = encode_png(shrink_average(grey, shrink));
   PlotOptions o =
       image_plot(in, "star-map",
                  fmt::format("Frame {} ({})", frame,
@@ -401,9 +401,7 @@ Section star_map_section(const Inputs& in, const ReportOptions& options) {
   }
   if (in.truth.value) t.rows.push_back({"true stars in the frame", std::to_string(truth_n)});
   s.tables.push_back(t);
-  s.figures.push_back(
-      {p.render(),
-       fmt::format("Picture shrunk {}× keeping the brightest pixel of each block.", shrink)});
+  s.figures.push_back({p.render(), fmt::format("Picture shrunk {}× (block means).", shrink)});
   return s;
 }
 

@@ -26,8 +26,8 @@ namespace startrail::report {
 struct ReportOptions {
   // How the report names the folder in its commands (default: the folder as given).
   std::string dir_label;
-  // Star map: shrink the frame picture by this factor (brightest pixel kept) to keep the
-  // file small; 0 = automatic (longest side at most 640 px).
+  // Star map: shrink the frame picture by this factor (block means) to keep the file
+  // small; 0 = automatic (longest side at most 640 px).
   int star_map_shrink = 0;
 };
 

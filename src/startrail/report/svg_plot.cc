@@ -120,10 +120,11 @@ std::string sequential_colour(double t) {
 // ---------------------------------------------------------------------------------------
 
 namespace {
-constexpr double kFont = 13;       // axis labels, legend
-constexpr double kTickFont = 12;   // tick labels
-constexpr double kTitleFont = 15;  // title
-constexpr double kLegendRow = 18;
+// Sizes in view-box px: a 640-wide plot shown 360 px wide on a phone still has ~8 px text.
+constexpr double kFont = 14;       // axis labels, legend
+constexpr double kTickFont = 13;   // tick labels
+constexpr double kTitleFont = 16;  // title
+constexpr double kLegendRow = 20;
 std::string px(double v) { return fixed(v, 2); }
 double text_width(const std::string& s, double font) {
   return 0.58 * font * static_cast<double>(s.size());

@@ -171,8 +171,8 @@ TEST(SvgPlot, QuiverDrawsScaledArrowsWithHeads) {
   std::smatch m;
   ASSERT_TRUE(std::regex_search(svg, m, std::regex(R"(class="quiver" d="([^"]+))")));
   // Shaft from x=2 to x=6 (0.01 × 400) at y=5: 55.2 px per unit; one legend row moves the
-  // plot area's top from 10 to 34 px, so y=5 is at (34 + 374) / 2.
-  EXPECT_EQ(m[1].str().substr(0, 28), "M180.40 204.00L401.20 204.00");
+  // plot area's top from 10 to 36 px, so y=5 is at (36 + 374) / 2.
+  EXPECT_EQ(m[1].str().substr(0, 28), "M180.40 205.00L401.20 205.00");
   const std::string d = m[1].str();
   EXPECT_EQ(std::count(d.begin(), d.end(), 'M'), 2) << "shaft + head";
   EXPECT_NE(svg.find(">error ×400</text>"), std::string::npos);
@@ -182,8 +182,8 @@ TEST(SvgPlot, ErrorBarsSpanMeanPlusMinusSpread) {
   SvgPlot p(unit_square(false));
   p.error_bars({5}, {5}, {1}, Style{}, "mean ± std");
   const std::string svg = p.render();
-  // Plot area y 34..374 (one legend row): y = 4 → 238.00, y = 6 → 170.00.
-  EXPECT_NE(svg.find("M346.00 238.00V170.00"), std::string::npos);
+  // Plot area y 36..374 (one legend row): y = 4 → 238.80, y = 6 → 171.20.
+  EXPECT_NE(svg.find("M346.00 238.80V171.20"), std::string::npos);
 }
 
 TEST(SvgPlot, LegendEscapesLabelsAndShowsEachSeries) {
