@@ -26,6 +26,7 @@
 #include "startrail/extract/frame_sequence.h"
 #include "startrail/image/image_io.h"
 #include "startrail/image/render_png.h"
+#include "startrail/report/report_builder.h"
 #include "startrail/simulate/dataset_writer.h"
 #include "startrail/simulate/frame_renderer.h"
 #include "startrail/simulate/scenario.h"
@@ -203,6 +204,9 @@ void run_demo(const DemoArgs& a) {
     m.stream() << metrics.dump(2) << "\n";
     m.commit();
   }
+  // report.html: plots of whatever the folder holds (commands in it name --out, not the
+  // temporary folder).
+  report::write_report(out, out / "report.html", a.out);
   plan.commit();
   std::fputs(report.c_str(), stdout);
   std::fputs(fmt::format("\nwrote {}/: simulated/ (frames + truth), points.csv, tracks.csv, "

@@ -11,6 +11,7 @@
 #include "startrail/cli/option_checks.h"
 #include "startrail/core/error.h"
 #include "startrail/core/output_plan.h"
+#include "startrail/core/progress.h"
 #include "startrail/geometry/rotation.h"
 #include "startrail/geometry/time.h"
 #include "startrail/simulate/dataset_writer.h"
@@ -184,7 +185,11 @@ void add_simulate_command(CLI::App& app) {
     opt.png = a.png;
     opt.points_only = a.points_only;
     opt.threads = a.threads;
+    ProgressBar bar("simulate", static_cast<std::size_t>(c.imaging.frames),
+                    progress_options(!a.quiet));
+    opt.progress = [&bar](int done) { bar.set(static_cast<std::size_t>(done)); };
     const DatasetSummary s = write_dataset(renderer, out_dir, opt);
+    bar.finish();
     plan.commit();
     if (s.stars_max == 0)
       std::fprintf(stderr,

@@ -26,8 +26,8 @@ namespace startrail::report {
 struct ReportOptions {
   // How the report names the folder in its commands (default: the folder as given).
   std::string dir_label;
-  // Star map: shrink the frame picture by this factor (brightest pixel kept) to keep the
-  // file small; 0 = automatic (longest side at most 640 px).
+  // Star map: shrink the frame picture by this factor (block means) to keep the file
+  // small; 0 = automatic (longest side at most 640 px).
   int star_map_shrink = 0;
 };
 
@@ -45,5 +45,9 @@ ReportResult build_report(const std::filesystem::path& dir, const ReportOptions&
 // build_report, then writes the HTML to `out` atomically (default: dir/report.html).
 ReportResult write_report(const std::filesystem::path& dir, const std::filesystem::path& out = {},
                           const ReportOptions& options = {});
+// The same with default options and the folder named `dir_label` in the report (e.g. a
+// command's --out while it writes into a temporary folder).
+ReportResult write_report(const std::filesystem::path& dir, const std::filesystem::path& out,
+                          const std::string& dir_label);
 
 }  // namespace startrail::report
