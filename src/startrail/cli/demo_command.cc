@@ -120,7 +120,7 @@ void run_demo(const DemoArgs& a) {
   for (const CorrectionMethod& cm : default_methods(samples, 2.0, a.seed)) {
     const MethodOutcome o = cm.run(fit_on, tracks.trajectories);
     const CorrectionEvaluation e = evaluate_correction(o.points, truth);
-    if (first_method) write_corrected_points(out.file("corrected.csv"), o.points);
+    if (first_method) write_corrected_points(out / "corrected.csv", o.points);
     first_method = false;
     const CorrectionGroup* c = e.group("corrected");
     const CorrectionGroup* all = e.group("all");
