@@ -111,6 +111,13 @@ printf 'hip,ra_deg,dec_deg,vmag\n24608,79.17,45.99,0.08\n24608,79.17,45.99,0.08\
 expect 1 "repeats line 2" catalog --source csv --file dup_cat.csv
 printf 'hip,ra_deg,dec_deg,vmag,epoch\n24608,79.17,45.99,0.08,1e9\n' > epoch_cat.csv
 expect 1 "column 'epoch': 1e+09 is not a Julian year" catalog --source csv --file epoch_cat.csv
+# What spreadsheets write is read: a byte order mark, quoted names and fields, CRLF.
+awk 'BEGIN { printf "\xef\xbb\xbf\"frame\",\"time_s\",\"x\",\"y\",\"flux\"\r\n" }
+  NR > 1 { split($0, f, ","); printf "%s,\"%s\",%s,%s,%s\r\n", f[1], f[2], f[3], f[4], f[5] }' points.csv > sheet.csv
+expect 0 "" track sheet.csv --out out2.csv --quiet
+[ "$(tail -n +2 out2.csv | wc -l)" -eq 36 ] || { echo "FAIL: spreadsheet CSV: expected 36 tracked points"; fails=$((fails + 1)); }
+printf 'frame,time_s,x,y\n0,"0,1,2\n' > badquote.csv
+expect 1 "badquote.csv:2: a quoted field is not closed" track badquote.csv --out out.csv
 # Catalog options before the subcommand are used, not silently ignored.
 printf 'hip,ra_deg,dec_deg,vmag\n24608,79.17,45.99,0.08\n32349,101.29,-16.72,-1.46\n' > cat.csv
 expect 0 "" catalog --source csv --file cat.csv query --ra 79.17 --dec 45.99 --radius 1

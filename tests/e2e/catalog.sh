@@ -35,8 +35,10 @@ spurious=$(awk '/^spurious dropped:/ { print $3 }' "$dir/summary6.txt")
 [ $((stars + merged + spurious)) -eq 4979 ] || fail "stars $stars + merged $merged + spurious $spurious != 4979"
 "$bin" catalog export --mag 6 --epoch 2016.5 --out "$dir/stars.csv" 2> "$dir/stderr.txt" ||
   { cat "$dir/stderr.txt"; fail "export exited non-zero"; }
-grep -q '^# epoch J2016.5$' "$dir/stars.csv" || fail "export does not state its epoch"
-head -5 "$dir/stars.csv" | grep -q '^hip,ra_deg,dec_deg,vmag' || fail "export header"
+# A plain CSV (one header row, no comment lines); the epoch and assumptions in stars.json.
+grep -q '"epoch_jyear": 2016.5' "$dir/stars.json" || fail "the sidecar stars.json does not state the epoch"
+grep -q '^#' "$dir/stars.csv" && fail "export has comment lines"
+head -1 "$dir/stars.csv" | grep -q '^hip,ra_deg,dec_deg,vmag' || fail "export header"
 rows=$(grep -v '^#' "$dir/stars.csv" | tail -n +2 | wc -l)
 [ "$rows" -eq "$stars" ] || fail "export has $rows rows, summary says $stars stars"
 [ "$rows" -gt 4800 ] && [ "$rows" -lt 4979 ] || fail "export row count $rows not in (4800, 4979)"

@@ -36,6 +36,11 @@ for card in "BITPIX  =                   16" "NAXIS1  =                 1024" TI
 done
 grep -q "^DATE-OBS= '2016-06-22T10:00:01" <(head -c 28800 "$dir/a/frame_000001.fits" | fold -w 80) ||
   fail "frame 1 DATE-OBS is not start + 1 s"
+# Plain CSVs (one header row, no comment lines); what the columns are is in the sidecars.
+for f in truth_frames truth_stars; do
+  grep -q '^#' "$dir/a/$f.csv" && fail "$f.csv has comment lines"
+  grep -q '"format": "startrail.csv-metadata"' "$dir/a/$f.json" || fail "no sidecar $f.json"
+done
 hf=$(grep -v '^#' "$dir/a/truth_frames.csv" | head -1)
 for col in frame time_s date_utc q0 q1 q2 q3 wx wy wz; do
   echo "$hf" | tr ',' '\n' | grep -qx "$col" || fail "truth_frames.csv lacks column $col: $hf"

@@ -145,9 +145,10 @@ TextCatalog parse_catalog_csv(const std::string& text, const std::string& source
                               double default_epoch_jyear) {
   // A '# epoch J2016.5' comment (before any data) sets the default epoch.
   {
-    std::istringstream in(text);
+    std::istringstream in(text.rfind("\xEF\xBB\xBF", 0) == 0 ? text.substr(3) : text);
     std::string line;
     while (std::getline(in, line)) {
+      if (!line.empty() && line.back() == '\r') line.pop_back();
       if (line.empty() || line[0] != '#') break;
       std::string body = trim(line.substr(1));
       if (body.rfind("epoch", 0) == 0) {

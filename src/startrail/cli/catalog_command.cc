@@ -6,8 +6,11 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "startrail/catalog/star_catalog.h"
@@ -200,7 +203,9 @@ void add_catalog_command(CLI::App& app) {
 
   auto ea = std::make_shared<CatalogArgs>();
   auto* exp = cmd->add_subcommand(
-      "export", "Write stars with V < mag as CSV, positions propagated to --epoch (atomic)");
+      "export",
+      "Write stars with V < mag as CSV (plain, one header row), positions propagated to --epoch; "
+      "metadata (epoch, assumptions, column units) in the sidecar <name>.json");
   CatalogOptionRefs er = add_source_options(exp, *ea);
   er.epoch = add_epoch_option(exp, *ea);
   auto out = std::make_shared<std::string>();
@@ -210,26 +215,55 @@ void add_catalog_command(CLI::App& app) {
   exp->add_option("--out", *out, "output CSV file (- = standard output)")->required();
   exp->callback([sa, top, ea, er, out] {
     inherit(*sa, top, *ea, er);
-    // The output is checked and staged first; it appears only if the whole export worked.
+    // The output (and its sidecar <name>.json, unless on stdout) is checked and staged
+    // first; both appear only if the whole export worked. The CSV is plain (one header row);
+    // what it is lives in the sidecar.
     OutputPlan plan;
     plan.add_input(ea->file);
     plan.add_input(ea->catalog_dir);
-    AtomicFile f(plan.add_file("--out", *out, /*allow_stdout=*/true));
+    const std::filesystem::path csv_path = plan.add_file("--out", *out, /*allow_stdout=*/true);
+    std::filesystem::path meta_path;
+    if (*out != "-")
+      meta_path =
+          plan.add_file("--out (sidecar)", std::filesystem::path(*out).replace_extension(".json"));
     StarCatalog c = load(*ea);
-    auto& os = f.stream();
-    os << fmt::format("# startrail catalog export: {} stars with V < {:g}\n", c.size(), ea->mag);
-    os << fmt::format("# epoch J{:g}\n", c.epoch());
-    os << fmt::format("# positions propagated from each star's catalog epoch; {}\n",
-                      c.summary().epoch_assumption);
-    os << "hip,ra_deg,dec_deg,vmag,bv,pmra_mas_yr,pmdec_mas_yr,parallax_mas,epoch\n";
-    for (const auto& s : c.stars()) {
-      double r = 0, d = 0;
-      unit_to_radec(s.unit, r, d);
-      os << fmt::format("{},{:.9f},{:.9f},{:.3f},{},{:.3f},{:.3f},{:.2f},{}\n", s.hip, r, d, s.vmag,
-                        fmt_bv(s.bv), s.pmra_masyr, s.pmdec_masyr, s.parallax_mas,
-                        format_number(c.epoch()));
+    {
+      std::ofstream os(csv_path, std::ios::binary);
+      os << "hip,ra_deg,dec_deg,vmag,bv,pmra_mas_yr,pmdec_mas_yr,parallax_mas,epoch\n";
+      for (const auto& s : c.stars()) {
+        double r = 0, d = 0;
+        unit_to_radec(s.unit, r, d);
+        os << fmt::format("{},{:.9f},{:.9f},{:.3f},{},{:.3f},{:.3f},{:.2f},{}\n", s.hip, r, d,
+                          s.vmag, fmt_bv(s.bv), s.pmra_masyr, s.pmdec_masyr, s.parallax_mas,
+                          format_number(c.epoch()));
+      }
+      os.close();
+      if (!os) throw Error(fmt::format("write error on '{}'", *out));
     }
-    f.commit();
+    if (!meta_path.empty()) {
+      const nlohmann::ordered_json meta = {
+          {"format", "startrail.csv-metadata"},
+          {"version", 1},
+          {"file", std::filesystem::path(*out).filename().string()},
+          {"description",
+           fmt::format("startrail catalog export: {} stars with V < {:g}", c.size(), ea->mag)},
+          {"epoch_jyear", c.epoch()},
+          {"epoch_assumption", c.summary().epoch_assumption},
+          {"columns",
+           {{"hip", "Hipparcos number (0: none)"},
+            {"ra_deg", "right ascension at epoch_jyear, deg (ICRS)"},
+            {"dec_deg", "declination at epoch_jyear, deg (ICRS)"},
+            {"vmag", "V magnitude"},
+            {"bv", "B-V colour index (empty: unknown)"},
+            {"pmra_mas_yr", "proper motion in RA (times cos dec), mas/yr"},
+            {"pmdec_mas_yr", "proper motion in Dec, mas/yr"},
+            {"parallax_mas", "parallax, mas"},
+            {"epoch", "Julian year of the positions"}}}};
+      std::ofstream ms(meta_path, std::ios::binary);
+      ms << meta.dump(2) << "\n";
+      ms.close();
+      if (!ms) throw Error(fmt::format("write error on '{}'", meta_path.string()));
+    }
     plan.commit();
     std::fprintf(stderr, "wrote %zu stars (V < %g, epoch J%g) to %s\n", c.size(), ea->mag,
                  c.epoch(), out->c_str());

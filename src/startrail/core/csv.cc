@@ -2,31 +2,86 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <fstream>
 #include <sstream>
+#include <string_view>
 
 #include "startrail/core/error.h"
 
 namespace startrail {
 namespace {
-std::vector<std::string> split_fields(const std::string& line) {
+
+std::string trim_blanks(const std::string& f) {
+  const std::size_t b = f.find_first_not_of(" \t");
+  const std::size_t e = f.find_last_not_of(" \t");
+  return b == std::string::npos ? std::string() : f.substr(b, e - b + 1);
+}
+
+// Splits one record starting at text[pos] (RFC 4180: a field in double quotes may hold
+// commas, line breaks and doubled quotes ""). Moves pos past the record's line break and
+// counts the lines it spans. Unquoted fields are trimmed of spaces so "1, 2" reads as users
+// expect; quoted fields are kept as written.
+std::vector<std::string> split_record(const std::string& text, std::size_t& pos, std::size_t& lines,
+                                      const std::string& source, std::size_t first_line) {
   std::vector<std::string> fields;
-  std::size_t start = 0;
-  while (true) {
-    std::size_t comma = line.find(',', start);
-    std::string f =
-        line.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
-    // Trim spaces so "1, 2" reads as users expect.
-    std::size_t b = f.find_first_not_of(" \t");
-    std::size_t e = f.find_last_not_of(" \t");
-    fields.push_back(b == std::string::npos ? std::string() : f.substr(b, e - b + 1));
-    if (comma == std::string::npos) break;
-    start = comma + 1;
+  std::string field;
+  bool quoted = false;       // this field was quoted
+  bool in_quotes = false;    // inside the quotes now
+  bool after_quote = false;  // the closing quote was seen: only blanks may follow
+  lines = 1;
+  while (pos < text.size()) {
+    const char c = text[pos++];
+    if (in_quotes) {
+      if (c == '"') {
+        if (pos < text.size() && text[pos] == '"') {
+          field += '"';
+          ++pos;
+        } else {
+          in_quotes = false;
+          after_quote = true;
+        }
+      } else {
+        if (c == '\n') ++lines;
+        field += c;
+      }
+      continue;
+    }
+    if (c == ',') {
+      fields.push_back(quoted ? field : trim_blanks(field));
+      field.clear();
+      quoted = after_quote = false;
+      continue;
+    }
+    if (c == '\n') break;
+    if (c == '\r' && (pos >= text.size() || text[pos] == '\n')) continue;
+    if (c == '"' && !quoted && trim_blanks(field).empty()) {
+      field.clear();
+      quoted = in_quotes = true;
+      continue;
+    }
+    if (after_quote) {
+      if (c == ' ' || c == '\t') continue;
+      throw Error(
+          fmt::format("{}:{}: text after a closing quote (a quote inside a quoted field "
+                      "is written as \"\")",
+                      source, first_line + lines - 1));
+    }
+    if (c == '"')
+      throw Error(
+          fmt::format("{}:{}: a quote inside an unquoted field; quote the whole field "
+                      "and double the quote (\"\")",
+                      source, first_line + lines - 1));
+    field += c;
   }
+  if (in_quotes)
+    throw Error(fmt::format("{}:{}: a quoted field is not closed", source, first_line));
+  fields.push_back(quoted ? field : trim_blanks(field));
   return fields;
 }
+
 }  // namespace
 
 CsvTable CsvTable::read(const std::filesystem::path& path) {
@@ -46,27 +101,38 @@ CsvTable CsvTable::read(const std::filesystem::path& path) {
 CsvTable CsvTable::parse(const std::string& text, const std::string& source_name) {
   CsvTable t;
   t.source_ = source_name;
-  std::istringstream in(text);
-  std::string line;
-  std::size_t line_no = 0;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty() || line[0] == '#') continue;
-    if (line.find('\0') != std::string::npos) {
-      throw Error(fmt::format("{}:{}: not a text CSV file (binary data)", source_name, line_no));
+  if (text.find('\0') != std::string::npos) {
+    const std::size_t at = text.find('\0');
+    const auto line = 1 + std::count(text.begin(), text.begin() + static_cast<long>(at), '\n');
+    throw Error(fmt::format("{}:{}: not a text CSV file (binary data)", source_name, line));
+  }
+  // A UTF-8 byte order mark (what spreadsheets write) is not part of the first name.
+  std::size_t pos = text.rfind("\xEF\xBB\xBF", 0) == 0 ? 3 : 0;
+  std::size_t line_no = 1;
+  while (pos < text.size()) {
+    const std::size_t line_end = text.find('\n', pos);
+    const std::string_view line(text.data() + pos,
+                                (line_end == std::string::npos ? text.size() : line_end) - pos);
+    const std::size_t first = line.find_first_not_of(" \t\r");
+    if (first == std::string_view::npos || line[0] == '#') {  // blank or comment line
+      pos = line_end == std::string::npos ? text.size() : line_end + 1;
+      ++line_no;
+      continue;
     }
-    auto fields = split_fields(line);
+    std::size_t spanned = 1;
+    auto fields = split_record(text, pos, spanned, source_name, line_no);
+    const std::size_t record_line = line_no;
+    line_no += spanned;
     if (t.header_.empty()) {
       t.header_ = std::move(fields);
       continue;
     }
     if (fields.size() != t.header_.size()) {
       throw Error(fmt::format("{}:{}: expected {} fields as in the header, got {}", source_name,
-                              line_no, t.header_.size(), fields.size()));
+                              record_line, t.header_.size(), fields.size()));
     }
     t.rows_.push_back(std::move(fields));
-    t.lines_.push_back(line_no);
+    t.lines_.push_back(record_line);
   }
   if (t.header_.empty())
     throw Error(fmt::format("{}: empty CSV file (no header row)", source_name));

@@ -1,7 +1,10 @@
 #pragma once
-// Minimal CSV tables: a header row, then one observation per row, comma-separated,
-// no quoting of commas (startrail's own files never need it). Lines starting with '#'
-// are comments. Errors name the file, the line and the column.
+// CSV tables as spreadsheets and pandas write them (RFC 4180): a header row, then one
+// observation per row, comma-separated; a field in double quotes may hold commas, line breaks
+// and doubled quotes (""); a UTF-8 byte order mark is skipped; CRLF line ends are accepted.
+// Blank lines and lines starting with '#' are skipped (comments). What startrail writes is
+// always plain: one header row, no comments, no quotes. Errors name the file, the line and
+// the column.
 #include <cstddef>
 #include <filesystem>
 #include <string>

@@ -5,6 +5,10 @@
 #include <algorithm>
 #include <chrono>
 #include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "startrail/core/atomic_output.h"
 #include "startrail/core/csv.h"
@@ -26,6 +30,63 @@ void write_text(const std::filesystem::path& path, const std::string& text) {
   if (!f) throw Error(fmt::format("{}: write failed", path.string()));
 }
 
+// Sidecar of a truth CSV: what the file and each column are, with units (the CSV itself
+// stays plain so spreadsheets and pandas read it as it is).
+nlohmann::ordered_json csv_metadata(const std::string& file, const std::string& description,
+                            const std::vector<std::pair<std::string, std::string>>& columns) {
+  nlohmann::ordered_json cols = nlohmann::ordered_json::object();
+  for (const auto& [name, meaning] : columns) cols[name] = meaning;
+  return {{"format", "startrail.csv-metadata"},
+          {"version", 1},
+          {"file", file},
+          {"description", description},
+          {"columns", cols}};
+}
+
+nlohmann::ordered_json truth_frames_metadata(const ScenarioConfig& c) {
+  nlohmann::ordered_json j = csv_metadata(
+      "truth_frames.csv", "startrail simulated truth, one row per frame",
+      {{"frame", "frame index, from 0"},
+       {"time_s", "s after start_utc, mid-exposure of row 0"},
+       {"date_utc", "ISO 8601 UTC of time_s"},
+       {"q0", "attitude quaternion, Hamilton scalar-first, inertial -> sensor (scalar)"},
+       {"q1", "attitude quaternion x"},
+       {"q2", "attitude quaternion y"},
+       {"q3", "attitude quaternion z"},
+       {"wx", "sensor-frame angular velocity x, rad/s"},
+       {"wy", "sensor-frame angular velocity y, rad/s"},
+       {"wz", "sensor-frame angular velocity z, rad/s"},
+       {"boresight_ra_deg", "boresight right ascension, deg (ICRS)"},
+       {"boresight_dec_deg", "boresight declination, deg (ICRS)"},
+       {"stars", "stars rendered in the frame"},
+       {"substeps", "smear sub-steps of the exposure"},
+       {"max_smear_px", "largest star smear in the frame, px"},
+       {"background_e", "mean sky + dark electrons per pixel"},
+       {"noise_sigma_adu", "noise standard deviation, ADU"}});
+  j["start_utc"] = c.start_utc;
+  j["scenario"] = "scenario.json";
+  return j;
+}
+
+nlohmann::ordered_json truth_stars_metadata() {
+  return csv_metadata(
+      "truth_stars.csv",
+      "startrail simulated truth, one row per star and frame; pixels: x right, y down, centre "
+      "of the top-left pixel = (0,0)",
+      {{"frame", "frame index, from 0"},
+       {"hip", "Hipparcos number (0: none)"},
+       {"vmag", "V magnitude"},
+       {"x_mid", "x at the frame time (mid-exposure), px"},
+       {"y_mid", "y at the frame time (mid-exposure), px"},
+       {"x_avg", "x averaged over the exposure, px"},
+       {"y_avg", "y averaged over the exposure, px"},
+       {"photons", "expected electrons of the star in the exposure"},
+       {"peak_e", "the star's noise-free peak pixel, electrons (unsaturated)"},
+       {"smear_px", "smear length over the exposure, px"},
+       {"smear_angle_deg", "smear direction, deg from +x towards +y"},
+       {"row_delay_s", "rolling-shutter delay of the star's row, s"}});
+}
+
 }  // namespace
 
 DatasetSummary write_dataset(const FrameRenderer& renderer, const std::filesystem::path& out_dir,
@@ -35,16 +96,11 @@ DatasetSummary write_dataset(const FrameRenderer& renderer, const std::filesyste
   AtomicDirectory dir(out_dir);
   save_scenario(dir.file("scenario.json"), c);
 
+  // Plain CSVs (one header row, no comments); what the columns mean is in the sidecar JSONs.
   std::string frames_csv =
-      "# startrail simulated truth per frame; time_s: seconds after start_utc (mid-exposure, "
-      "row 0), UTC; q: Hamilton scalar-first inertial->sensor; w: sensor-frame angular "
-      "velocity, rad/s\n"
       "frame,time_s,date_utc,q0,q1,q2,q3,wx,wy,wz,boresight_ra_deg,boresight_dec_deg,stars,"
       "substeps,max_smear_px,background_e,noise_sigma_adu\n";
   std::string stars_csv =
-      "# startrail simulated truth per star; pixels: x right, y down, centre of the top-left "
-      "pixel = (0,0); mid: at the frame time; avg: exposure average; photons: expected "
-      "electrons\n"
       "frame,hip,vmag,x_mid,y_mid,x_avg,y_avg,photons,peak_e,smear_px,smear_angle_deg,"
       "row_delay_s\n";
   std::vector<StarPoint> pts_true, pts_noisy;
@@ -113,6 +169,8 @@ DatasetSummary write_dataset(const FrameRenderer& renderer, const std::filesyste
   }
   write_text(dir.file("truth_frames.csv"), frames_csv);
   write_text(dir.file("truth_stars.csv"), stars_csv);
+  write_text(dir.file("truth_frames.json"), truth_frames_metadata(c).dump(2) + "\n");
+  write_text(dir.file("truth_stars.json"), truth_stars_metadata().dump(2) + "\n");
   if (options.points_only) {
     write_star_points(dir.file("points_true.csv"), pts_true);
     write_star_points(dir.file("points.csv"), pts_noisy);

@@ -11,6 +11,9 @@
 //                          noise_sigma_adu            (w: sensor-frame angular velocity, rad/s)
 //   truth_stars.csv        frame,hip,vmag,x_mid,y_mid,x_avg,y_avg,photons,peak_e,smear_px,
 //                          smear_angle_deg,row_delay_s
+//   truth_frames.json, truth_stars.json   sidecars: each column's meaning and unit
+//                          (format startrail.csv-metadata v1); the CSVs are plain (one header
+//                          row, no comment lines)
 //   scenario.json          the full configuration incl. seed (startrail.scenario v1)
 //   points_true.csv, points.csv   with points_only = true instead of the frames: star points
 //                          (core/star_point.h format) as described in star_points.h
