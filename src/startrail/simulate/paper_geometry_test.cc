@@ -1,8 +1,8 @@
 // The `paper` presets against the paper's own fitted trajectories (Sensors 2018, 18, 4259,
 // Eq. 3–4): x = a·y² + b·y + c with a = 1.5e-3 … 7.7e-3, b = 0.42 … 1.69, and
-// y = a'·x² + b'·x + c' with a' = −8.1e-4 … −6.5e-4 (−7.4e-5 for one, likely a misprint of
-// −7.4e-4), b' = 1.06 … 1.49. Those six arcs lie in the upper left of the image, 306–429 px
-// long, with a common centre of curvature at (1093, −860) px (±50 px).
+// y = a'·x² + b'·x + c' with a' = −8.1e-4 … −6.5e-4 (see below for a'₅), b' = 1.06 … 1.49. Those
+// six arcs lie in the upper left of the image, 306–429 px long, with a common centre of curvature
+// at (1093, −860) px (±50 px).
 //
 // The coefficients depend on where an arc lies (b is the slope dx/dy extrapolated to y = 0,
 // …), so only arcs in the paper's part of the image can match them; the test takes the
@@ -10,8 +10,14 @@
 // (x 250–725, y 30–280). Measured (truth of 300 frames): paper 4, paper-0702 4, paper-0712 7
 // such arcs; their a' reaches −9.6e-4 and b' 1.55 for arcs cut short by the top edge (closer
 // to the axis, more curved), and the x(y) fit of a steep arc (dx/dy > 2) has a up to 1.1e-2
-// and b down to −1.2 — so the test asserts the exact ranges for the long arcs (≥ 250 px, as
-// the paper's) of the 2 June presets and the ranges widened by 25 % of their span for all.
+// and b down to −1.2. So the test asserts, for every arc in the box: radius of curvature
+// 900–1,500 px (the paper's: 907–1,429), b' within the range widened by 25 % of its span on
+// each side, a' within it widened by 100 %, a within it widened by 25 % unless dx/dy > 2;
+// and for `paper` and `paper-0702` at least two long arcs (≥ 250 px, as the paper's) with
+// a, b, b' inside the exact ranges and a' within 25 % of it. For every arc of the upper half
+// it asserts the common centre of curvature.
+// (The printed a'₅ = −7.35e-5 is taken as a misprint of −7.35e-4: with it the two fits of
+// arc 5 agree within 5 px over 393 px; as printed they agree nowhere in the image.)
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
