@@ -5,6 +5,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <string>
 #include <vector>
@@ -189,6 +190,83 @@ TEST(Conic, PixelScaleEllipses) {
   const std::vector<Vec2> expected{
       {500 + xp, 400 + yp}, {500 + xp, 400 - yp}, {500 - xp, 400 + yp}, {500 - xp, 400 - yp}};
   expect_points(intersect_conics(e, c, ConicFrame{511.5, 511.5, 512}), expected, 1e-8);
+}
+
+}  // namespace
+}  // namespace startrail
+
+namespace startrail {
+namespace {
+
+// Independent check on random conic pairs: the real roots of the resultant quartic in x
+// (companion-matrix eigenvalues) give the intersections; the pencil finds the same ones.
+// Trials whose roots are ambiguous (nearly real, nearly double) are skipped.
+TEST(Conic, RandomPairsAgreeWithTheResultantQuartic) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> coef(-1, 1);
+  int compared = 0, points = 0;
+  int by_count[5] = {0, 0, 0, 0, 0};
+  for (int t = 0; t < 2000; ++t) {
+    const Conic p{coef(rng), coef(rng), coef(rng), coef(rng), coef(rng), coef(rng)};
+    const Conic q{coef(rng), coef(rng), coef(rng), coef(rng), coef(rng), coef(rng)};
+    // As quadratics in y: P = p2 y² + p1(x) y + p0(x), p1 = b x + e, p0 = a x² + d x + f.
+    using Poly = std::array<double, 5>;  // coefficients of x^0..x^4
+    auto mul = [](const Poly& u, const Poly& v) {
+      Poly r{};
+      for (int i = 0; i < 5; ++i)
+        for (int j = 0; i + j < 5; ++j) r[i + j] += u[i] * v[j];
+      return r;
+    };
+    auto sub = [](const Poly& u, const Poly& v) {
+      Poly r{};
+      for (int i = 0; i < 5; ++i) r[i] = u[i] - v[i];
+      return r;
+    };
+    const Poly p2{p.c}, q2{q.c}, p1{p.e, p.b}, q1{q.e, q.b}, p0{p.f, p.d, p.a}, q0{q.f, q.d, q.a};
+    const Poly u = sub(mul(p2, q0), mul(q2, p0));  // p2 q0 − q2 p0
+    const Poly v = sub(mul(p2, q1), mul(q2, p1));  // p2 q1 − q2 p1
+    const Poly w = sub(mul(p1, q0), mul(q1, p0));  // p1 q0 − q1 p0
+    const Poly res = sub(mul(u, u), mul(v, w));    // resultant in x, degree <= 4
+    if (std::abs(res[4]) < 1e-3) continue;
+    Eigen::Matrix4d companion = Eigen::Matrix4d::Zero();
+    for (int i = 0; i < 3; ++i) companion(i + 1, i) = 1;
+    for (int i = 0; i < 4; ++i) companion(i, 3) = -res[static_cast<std::size_t>(i)] / res[4];
+    const Eigen::Vector4cd roots = companion.eigenvalues();
+    std::vector<Vec2> expected;
+    bool ambiguous = false;
+    for (int i = 0; i < 4; ++i) {
+      const double im = std::abs(roots[i].imag()), re = roots[i].real();
+      if (im > 1e-7 && im < 1e-2) ambiguous = true;
+      if (im > 1e-7) continue;
+      const double vx = ((v[1] * re) + v[0]), ux = (u[2] * re + u[1]) * re + u[0];
+      if (std::abs(vx) < 1e-3 || std::abs(re) > 50) {
+        ambiguous = true;
+        continue;
+      }
+      expected.push_back({re, -ux / vx});
+    }
+    for (std::size_t i = 0; i < expected.size(); ++i)
+      for (std::size_t j = i + 1; j < expected.size(); ++j)
+        if (std::hypot(expected[i].x - expected[j].x, expected[i].y - expected[j].y) < 1e-2)
+          ambiguous = true;
+    for (const Vec2& e : expected)
+      if (std::abs(e.y) > 50) ambiguous = true;
+    if (ambiguous) continue;
+    expect_points(intersect_conics(p, q), expected, 1e-6);
+    if (::testing::Test::HasFailure()) {
+      ADD_FAILURE() << "trial " << t;
+      return;
+    }
+    ++compared;
+    points += static_cast<int>(expected.size());
+    ++by_count[expected.size()];
+  }
+  EXPECT_GT(compared, 1000);
+  EXPECT_GT(by_count[0], 50);
+  EXPECT_GT(by_count[2], 300);
+  EXPECT_GT(by_count[4], 50);
+  std::printf("compared %d random pairs (%d points): 0/2/4 real points: %d/%d/%d\n", compared,
+              points, by_count[0], by_count[2], by_count[4]);
 }
 
 }  // namespace
