@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -102,9 +104,16 @@ TEST(StarIdentifier, LostInSpaceThousandRandomFrames) {
   testing::SyntheticFrameOptions o;
   int eligible = 0, solved = 0, wrong = 0, wrong_ids = 0, matches = 0;
   double err2 = 0, pred2 = 0;
-  for (int f = 0; f < 1000; ++f) {
+  // STARTRAIL_ATTITUDE_TRIALS=20000 for a larger run (not in CI).
+  const char* env = std::getenv("STARTRAIL_ATTITUDE_TRIALS");
+  const int trials = env ? std::max(1000, std::atoi(env)) : 1000;
+  double ms = 0;
+  std::vector<double> times;
+  for (int f = 0; f < trials; ++f) {
     auto frame = testing::synthetic_frame(cat, cam, testing::random_attitude(rng), f, o, rng);
     FrameSolution s = id.lost_in_space(frame.points);
+    times.push_back(s.time_ms);
+    ms += s.time_ms;
     if (frame.detectable >= 4) ++eligible;
     if (!s.solved) continue;
     AttitudeError e = attitude_error(s.q, frame.q);
@@ -124,6 +133,13 @@ TEST(StarIdentifier, LostInSpaceThousandRandomFrames) {
     err2 += e.cross_boresight_arcsec * e.cross_boresight_arcsec;
     pred2 += s.sigma_cross_arcsec * s.sigma_cross_arcsec;
   }
+  std::sort(times.begin(), times.end());
+  std::printf(
+      "%d frames: %d of %d eligible solved, %d wrong (> 10'), %d of %d stars misidentified, "
+      "RMS cross-boresight error / predicted %.3f, wall ms per frame mean %.3f median "
+      "%.3f p99 %.3f\n",
+      trials, solved, eligible, wrong, wrong_ids, matches, std::sqrt(err2 / pred2), ms / trials,
+      times[times.size() / 2], times[times.size() * 99 / 100]);
   EXPECT_EQ(wrong, 0);
   EXPECT_GE(solved, 0.99 * eligible) << solved << " of " << eligible;
   // A false star can sit on a catalog position by chance; almost all identities are right.

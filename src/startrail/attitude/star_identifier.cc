@@ -163,23 +163,55 @@ void project_catalog(const PatternDatabase& db, const CameraModel& cam, const Ei
 }
 
 // One-to-one nearest matches of points (skipping `skip` flags) to projected stars within r:
-// points in brightness order take their nearest free star.
+// points in brightness order take their nearest free star. Projected stars are bucketed in a
+// grid of cells ≥ r, so each point looks at its 3 × 3 neighbouring cells only.
 int match_points(const std::vector<Eigen::Vector2d>& pts, const std::vector<char>* skip,
                  const Projected& proj, double radius, std::vector<int>& match_of_point,
                  std::vector<char>& star_taken) {
   const double r2 = radius * radius;
   match_of_point.assign(pts.size(), -1);
   star_taken.assign(proj.px.size(), 0);
+  if (proj.px.empty()) return 0;
+  double x0 = proj.px[0].x(), y0 = proj.px[0].y(), x1 = x0, y1 = y0;
+  for (const auto& p : proj.px) {
+    x0 = std::min(x0, p.x()), x1 = std::max(x1, p.x());
+    y0 = std::min(y0, p.y()), y1 = std::max(y1, p.y());
+  }
+  const double cell = std::max(radius, 32.0);  // ≤ 32² cells for a 1024² image
+  const int nx = std::min(512, static_cast<int>((x1 - x0) / cell) + 1);
+  const int ny = std::min(512, static_cast<int>((y1 - y0) / cell) + 1);
+  const double sx = nx / std::max(x1 - x0 + 1e-9, 1e-9) * (1 - 1e-12);
+  const double sy = ny / std::max(y1 - y0 + 1e-9, 1e-9) * (1 - 1e-12);
+  // Cell size may exceed `cell` when clamped at 512; the neighbourhood reach is in cells.
+  const int reach_x = static_cast<int>(std::ceil(radius * sx)),
+            reach_y = static_cast<int>(std::ceil(radius * sy));
+  thread_local std::vector<int> head, next;
+  head.assign(static_cast<std::size_t>(nx) * ny, -1);
+  next.assign(proj.px.size(), -1);
+  auto cx_of = [&](double x) { return std::clamp(static_cast<int>((x - x0) * sx), 0, nx - 1); };
+  auto cy_of = [&](double y) { return std::clamp(static_cast<int>((y - y0) * sy), 0, ny - 1); };
+  for (std::size_t j = 0; j < proj.px.size(); ++j) {
+    const std::size_t c =
+        static_cast<std::size_t>(cy_of(proj.px[j].y())) * nx + cx_of(proj.px[j].x());
+    next[j] = head[c];
+    head[c] = static_cast<int>(j);
+  }
   int m = 0;
   for (std::size_t i = 0; i < pts.size(); ++i) {
     if (skip && (*skip)[i]) continue;
+    const Eigen::Vector2d& p = pts[i];
+    if (p.x() < x0 - radius || p.x() > x1 + radius || p.y() < y0 - radius || p.y() > y1 + radius)
+      continue;
+    const int ci = cx_of(p.x()), cj = cy_of(p.y());
     int best = -1;
     double bd = r2;
-    for (std::size_t j = 0; j < proj.px.size(); ++j) {
-      if (star_taken[j]) continue;
-      const double d = (proj.px[j] - pts[i]).squaredNorm();
-      if (d <= bd) bd = d, best = static_cast<int>(j);
-    }
+    for (int v = std::max(0, cj - reach_y); v <= std::min(ny - 1, cj + reach_y); ++v)
+      for (int u = std::max(0, ci - reach_x); u <= std::min(nx - 1, ci + reach_x); ++u)
+        for (int j = head[static_cast<std::size_t>(v) * nx + u]; j >= 0; j = next[j]) {
+          if (star_taken[j]) continue;
+          const double d = (proj.px[j] - p).squaredNorm();
+          if (d <= bd) bd = d, best = j;
+        }
     if (best >= 0) {
       star_taken[best] = 1;
       match_of_point[i] = best;
@@ -192,7 +224,7 @@ int match_points(const std::vector<Eigen::Vector2d>& pts, const std::vector<char
 }  // namespace
 
 bool StarIdentifier::refine(const Prepared& pts, Eigen::Quaterniond q, double focal_px,
-                            double radius_px, FrameSolution& out) const {
+                            double radius_px, int iterations, FrameSolution& out) const {
   CameraModel cam = camera_;
   Projected proj;
   std::vector<std::size_t> scratch;
@@ -202,7 +234,7 @@ bool StarIdentifier::refine(const Prepared& pts, Eigen::Quaterniond q, double fo
   double radius = radius_px;
   AttitudeEstimate est;
   double rms_px = 0;
-  for (int iter = 0; iter < 3; ++iter) {
+  for (int iter = 0; iter < iterations; ++iter) {
     cam.focal_length_mm = focal_px * camera_.pixel_pitch_mm;
     project_catalog(*db_, cam, q, 100000, proj, scratch);
     const int m = match_points(pts.px, nullptr, proj, radius, match, taken);
@@ -427,7 +459,7 @@ FrameSolution StarIdentifier::lost_in_space(const std::vector<StarPoint>& points
               if (bound > options_.false_match_threshold || m + 4 < options_.min_matches) return;
               FrameSolution sol = out;
               sol.false_match_probability = bound;
-              if (!refine(pts, est.q, focal, radius_px, sol)) return;
+              if (!refine(pts, est.q, focal, radius_px, 3, sol)) return;
               sol.solved = true;
               sol.mode = SolveMode::kLostInSpace;
               sol.reason.clear();
@@ -493,7 +525,8 @@ FrameSolution StarIdentifier::track(const std::vector<StarPoint>& points,
   }
   AttitudeEstimate est = quest(pairs);
   out.false_match_probability = bound;
-  if (!est.valid || !refine(pts, est.q, f, radius, out)) {
+  // The focal length comes refined from the previous frame: two passes suffice.
+  if (!est.valid || !refine(pts, est.q, f, radius, 2, out)) {
     if (out.reason.empty()) out.reason = "tracking: degenerate geometry";
     out.time_ms = ms_since(t0);
     return out;

@@ -120,7 +120,7 @@ class StarIdentifier {
   struct Prepared;
   Prepared prepare(const std::vector<StarPoint>& points, FrameSolution& out) const;
   bool refine(const Prepared& pts, Eigen::Quaterniond q, double focal_px, double radius_px,
-              FrameSolution& out) const;
+              int iterations, FrameSolution& out) const;
 
   const PatternDatabase* db_;
   CameraModel camera_;
