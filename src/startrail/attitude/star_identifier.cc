@@ -299,6 +299,20 @@ bool StarIdentifier::refine(const Prepared& pts, Eigen::Quaterniond q, double fo
             [](const StarMatch& a, const StarMatch& b) { return a.point < b.point; });
   out.matched = static_cast<int>(out.matches.size());
   out.residual_arcsec = std::sqrt(sum2 / std::max(1, out.matched));
+  // A right attitude leaves residuals of the centroid noise (RMS √2·σ per star); a fit that
+  // locked onto a wrong neighbour solution leaves far more (seen once in 20,000 frames:
+  // 5.7 px RMS at 1 px noise). Reject above 3·√2·σ_rms + 1 px.
+  double s2 = 0;
+  for (std::size_t i = 0; i < pts.px.size(); ++i)
+    if (match[i] >= 0) s2 += pts.sigma_px[i] * pts.sigma_px[i];
+  const double sigma_rms = std::sqrt(s2 / std::max(1, out.matched));
+  const double residual_px = out.residual_arcsec * kArcsecToRad * focal_px;
+  if (residual_px > 3 * std::sqrt(2.0) * sigma_rms + 1.0) {
+    out.reason =
+        fmt::format("fit residual {:.2f} px RMS is far above the centroid noise ({:.2f} px)",
+                    residual_px, sigma_rms);
+    return false;
+  }
   (void)rms_px;
   return true;
 }
