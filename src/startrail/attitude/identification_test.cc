@@ -118,11 +118,11 @@ TEST(StarIdentifier, LostInSpaceThousandRandomFrames) {
     if (!s.solved) continue;
     AttitudeError e = attitude_error(s.q, frame.q);
     if (e.total_arcsec > 600) {
-      std::printf("wrong: frame %d, error %.0f arcsec, matched %d of %d points (%d true), "
-                  "bound %.2g, residual %.1f arcsec, focal %.1f px, candidates %d\n",
-                  f, e.total_arcsec, s.matched, s.points, frame.detectable,
-                  s.false_match_probability, s.residual_arcsec, s.focal_px,
-                  s.candidates_verified);
+      std::printf(
+          "wrong: frame %d, error %.0f arcsec, matched %d of %d points (%d true), "
+          "bound %.2g, residual %.1f arcsec, focal %.1f px, candidates %d\n",
+          f, e.total_arcsec, s.matched, s.points, frame.detectable, s.false_match_probability,
+          s.residual_arcsec, s.focal_px, s.candidates_verified);
       ++wrong;
       continue;
     }
