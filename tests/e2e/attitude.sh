@@ -40,6 +40,29 @@ assert j["roll_arcsec"]["rms"] < 8.0, j              # σ ≈ 1.7″ predicted
 assert j["wrong_over_1deg"] == 0, j
 ' || fail "attitude accuracy out of bounds"
 
+# --use-corrected reads x_corr, y_corr: x, y are spoilt by 40 px, the corrected columns hold
+# the points; every frame must still solve.
+awk -F, 'NR == 1 { print "trajectory," $0 ",x_corr,y_corr,sigma_corr,status"; next }
+  { xc = $3; yc = $4; $3 = $3 + 40; $4 = $4 - 40; OFS = ","; $1 = $1; print NR - 1 "," $0 "," xc "," yc ",0,corrected" }' \
+  "$dir/sim/points.csv" > "$dir/corrected.csv"
+"$bin" attitude "$dir/corrected.csv" --use-corrected --camera "$dir/sim/scenario.json" \
+  --database "$dir/db20.bin" --out "$dir/att_corr.csv" --quiet || fail "attitude --use-corrected exited non-zero"
+[ "$(grep -c ',solved,' "$dir/att_corr.csv")" -eq 40 ] || fail "--use-corrected: not all frames solved"
+
+# A camera.json (no time, no orbit: mean places, epoch given) solves the same frames to within
+# the aberration (≤ 30″).
+cat > "$dir/camera.json" <<'JSON'
+{"format": "startrail.camera", "version": 1, "focal_length_mm": 43.3, "pixel_pitch_mm": 0.015,
+ "width": 1024, "height": 1024}
+JSON
+"$bin" attitude "$dir/sim/points.csv" --camera "$dir/camera.json" --epoch 2016.5 \
+  --database "$dir/db20.bin" --out "$dir/att_cam.csv" --quiet || fail "attitude with camera.json exited non-zero"
+"$bin" evaluate attitude "$dir/att_cam.csv" --truth "$dir/sim/truth_frames.csv" --json | tail -1 | python3 -c '
+import json, sys
+j = json.loads(sys.stdin.read())
+assert j["fraction_solved"] == 1.0 and j["cross_boresight_arcsec"]["max"] < 30, j
+' || fail "camera.json attitude out of bounds"
+
 # Noise-free mid-exposure points: the attitude is exact up to float rounding (aberration and
 # proper motion both modelled).
 "$bin" attitude "$dir/sim/points_true.csv" --camera "$dir/sim/scenario.json" --database "$dir/db20.bin" \
