@@ -10,3 +10,6 @@ endforeach()
 if(TARGET bench_kinematic)  # the kinematic correction model (Ceres)
   target_link_libraries(bench_kinematic PRIVATE startrail_correct)
 endif()
+# Accuracy over many seeds (a program, not a test): kinematic_experiment [paper|slew|jitter]
+add_executable(kinematic_experiment kinematic_experiment.cc)
+target_link_libraries(kinematic_experiment PRIVATE startrail_correct startrail_simulate)

@@ -52,3 +52,4 @@ set_target_properties(startrail PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BI
 # the simulator for truth.
 target_link_libraries(startrail_correct PUBLIC startrail_geometry Ceres::ceres)
 target_link_libraries(test_correct PRIVATE startrail_simulate)
+target_link_libraries(startrail PRIVATE startrail_correct)

@@ -12,5 +12,6 @@ void add_extract_command(CLI::App& app);
 void add_track_command(CLI::App& app);
 void add_demo_command(CLI::App& app);
 void add_evaluate_command(CLI::App& app);
+void add_correct_kinematic_command(CLI::App& app);  // until `correct --method kinematic`
 
 }  // namespace startrail::cli

@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   startrail::cli::add_extract_command(app);
   startrail::cli::add_track_command(app);
   startrail::cli::add_evaluate_command(app);
+  startrail::cli::add_correct_kinematic_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -304,6 +304,17 @@ Mat3 wahba(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
   return svd.matrixU() * d * svd.matrixV().transpose();
 }
 
+// P(χ² > x) for k = 2n degrees of freedom (exact for even k): e^{−x/2} Σ_{i<n} (x/2)^i / i!.
+double chi2_survival_even(double x, int n) {
+  const double h = 0.5 * x;
+  double term = 1, sum = 0;
+  for (int i = 0; i < n; ++i) {
+    sum += term;
+    term *= h / (i + 1);
+  }
+  return std::exp(-h) * sum;
+}
+
 double robust_weight(KinematicOptions::Loss loss, double scale, double s) {
   switch (loss) {
     case KinematicOptions::Loss::kNone:
@@ -766,7 +777,9 @@ WindowFit WindowFitter::fit(const std::vector<WindowFrame>& frames, int window_i
     kf.points = frame_pts[fi];
     kf.outliers = frame_out[fi];
     kf.chi2_per_dof = frame_in[fi] ? frame_chi2[fi] / (2.0 * frame_in[fi]) : 0;
-    kf.misfit = window_misfit || kf.chi2_per_dof > opt_.misfit_chi2 ||
+    kf.misfit = window_misfit ||
+                (frame_in[fi] > 0 &&
+                 chi2_survival_even(frame_chi2[fi], frame_in[fi]) < opt_.misfit_frame_p) ||
                 (kf.points > 0 && kf.outliers > opt_.misfit_outlier_fraction * kf.points);
   }
 
@@ -852,6 +865,7 @@ void KinematicOptions::validate() const {
   if (!(outlier_sigmas > 0)) fail("outlier_sigmas", "must be > 0");
   if (!(fallback_sigma_px > 0)) fail("fallback_sigma_px", "must be > 0");
   if (!(misfit_chi2 > 0)) fail("misfit_chi2", "must be > 0");
+  if (!(misfit_frame_p > 0 && misfit_frame_p < 1)) fail("misfit_frame_p", "must be in (0, 1)");
   if (!(misfit_outlier_fraction >= 0 && misfit_outlier_fraction <= 1))
     fail("misfit_outlier_fraction", "must be in [0, 1]");
   if (min_points_per_trajectory < 2) fail("min_points_per_trajectory", "must be ≥ 2");

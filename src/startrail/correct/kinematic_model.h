@@ -42,9 +42,10 @@
 // Jacobian: cheaper). It is scaled by max(1, χ²/dof). σ of a corrected position (per axis,
 // RMS of x and y like sigma_xy) and of ω propagate it linearly.
 //
-// Misfit. A window whose χ²/dof exceeds misfit_chi2, or a frame whose inlier χ²/(2·points)
-// exceeds it or whose points are mostly outliers, is reported per frame (misfit = true) and
-// its points get status model_misfit with x_corr = x: never silently "corrected".
+// Misfit. A window whose χ²/dof exceeds misfit_chi2, or a frame whose inlier χ² is too
+// improbable (misfit_frame_p) or whose points are mostly outliers, is reported per frame
+// (misfit = true) and its points get status model_misfit with x_corr = x: never silently
+// "corrected".
 //
 // Windows. A long sequence is fitted in overlapping windows of window_frames frames that
 // step by window_frames − overlap_frames; each frame takes its values from the window whose
@@ -91,9 +92,12 @@ struct KinematicOptions {
   double outlier_sigmas = 5.0;
   // σ per axis (px) for points without sigma_xy (sigma_xy = 0).
   double fallback_sigma_px = 0.5;
-  // χ²/dof above which a window or frame is a misfit; a frame whose share of outliers
-  // exceeds misfit_outlier_fraction is one too.
+  // A window whose inlier χ²/dof exceeds misfit_chi2 is a misfit (all its frames). A frame
+  // is one when its inlier χ² is improbable for its 2n degrees of freedom (chance below
+  // misfit_frame_p: with 1e-6, 1 false alarm in 10⁶ frames; 28 for one point, 90 for 20
+  // points of χ²/dof 2.2) or more than misfit_outlier_fraction of its points are outliers.
   double misfit_chi2 = 4.0;
+  double misfit_frame_p = 1e-6;
   double misfit_outlier_fraction = 0.5;
   // Trajectories with fewer points than this in a window are not fitted (status not_fitted).
   int min_points_per_trajectory = 3;
