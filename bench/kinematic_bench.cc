@@ -42,24 +42,30 @@ KinematicTiming timing() {
   return {data().config.imaging.exposure_s, data().config.imaging.line_time_s};
 }
 
-void fit(benchmark::State& state, int max_order) {
+void fit(benchmark::State& state, int min_order, int max_order) {
   const BenchData& d = data();
   KinematicOptions o;
+  o.min_rate_order = min_order;
   o.max_rate_order = max_order;
   std::size_t points = 0;
   for (const auto& t : d.trajectories) points += t.size();
+  KinematicSummary summary;
   for (auto _ : state) {
     KinematicResult r = correct_kinematic(d.trajectories, d.config.camera, timing(), o);
     benchmark::DoNotOptimize(r.points.data());
+    summary = r.summary;
   }
+  state.counters["order"] = summary.rate_order;
+  state.counters["iterations"] = summary.iterations;
   state.counters["trajectories"] = static_cast<double>(d.trajectories.size());
   state.counters["points"] = static_cast<double>(points);
 }
 
-// Baseline: constant rate only (no order selection).
-void BM_KinematicFitConstantRate(benchmark::State& s) { fit(s, 1); }
-// Default: orders 1..3 by the information criterion.
-void BM_KinematicFit30x240(benchmark::State& s) { fit(s, 3); }
+// Baselines: constant rate only; rate + drift only (no order selection).
+void BM_KinematicFitConstantRate(benchmark::State& s) { fit(s, 1, 1); }
+void BM_KinematicFitOrder2(benchmark::State& s) { fit(s, 2, 2); }
+// Default: orders 2..3 by the information criterion.
+void BM_KinematicFit30x240(benchmark::State& s) { fit(s, 2, 3); }
 
 void BM_KinematicStreamPerFrame(benchmark::State& state) {
   const BenchData& d = data();
@@ -86,6 +92,7 @@ void BM_KinematicStreamPerFrame(benchmark::State& state) {
 }
 
 BENCHMARK(BM_KinematicFitConstantRate)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_KinematicFitOrder2)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_KinematicFit30x240)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_KinematicStreamPerFrame)
     ->Args({60, 20})

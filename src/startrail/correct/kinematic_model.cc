@@ -27,6 +27,9 @@ using Mat24 = Eigen::Matrix<double, 2, 4>;
 
 constexpr int kMaxOrder = 6;
 constexpr int kIntrinsics = 4;  // f (px), cx, cy, k1
+// Jacobian of a 2-D residual with respect to the window-wide parameters (no heap).
+using GlobalJac =
+    Eigen::Matrix<double, 2, Eigen::Dynamic, Eigen::RowMajor, 2, 3 * kMaxOrder + kIntrinsics>;
 
 Mat3 skew(const Vec3& v) {
   Mat3 m;
@@ -528,14 +531,14 @@ WindowFit WindowFitter::fit(const std::vector<WindowFrame>& frames, int window_i
   NodeCallback callback(m);
   ceres::Problem::Options po;
   po.evaluation_callback = &callback;
-  po.enable_fast_removal = true;
   ceres::Problem problem(po);
   std::vector<ceres::ResidualBlockId> block_ids;
   const double loss_scale = opt_.loss_scale_sigmas;
+  // One loss object for all residual blocks (the problem owns and deletes it once).
+  ceres::LossFunction* loss = nullptr;
+  if (opt_.loss == KinematicOptions::Loss::kHuber) loss = new ceres::HuberLoss(loss_scale);
+  if (opt_.loss == KinematicOptions::Loss::kCauchy) loss = new ceres::CauchyLoss(loss_scale);
   for (std::size_t k = 0; k < obs.size(); ++k) {
-    ceres::LossFunction* loss = nullptr;
-    if (opt_.loss == KinematicOptions::Loss::kHuber) loss = new ceres::HuberLoss(loss_scale);
-    if (opt_.loss == KinematicOptions::Loss::kCauchy) loss = new ceres::CauchyLoss(loss_scale);
     std::vector<double*> pb{m.c.data(), stars[obs[k].star].ab};
     if (m.refine) pb.push_back(m.intrinsics);
     block_ids.push_back(
@@ -622,6 +625,44 @@ WindowFit WindowFitter::fit(const std::vector<WindowFrame>& frames, int window_i
     out.summary.iterations += static_cast<int>(sum.iterations.size());
     return sum;
   };
+  // Score (Lagrange-multiplier) test: the χ² decrease a Gauss–Newton step would gain by also
+  // freeing the next order's coefficients, at the current solution (one pass over the
+  // points instead of a solve). The camera parameters are left out of it.
+  auto score_gain = [&](int order) {
+    const int saved = m.order;
+    m.order = order + 1;  // its coefficients are 0: the predictions do not change
+    const int n1 = 3 * (order + 1);
+    Eigen::MatrixXd a1 = Eigen::MatrixXd::Zero(n1, n1);
+    Eigen::VectorXd g1 = Eigen::VectorXd::Zero(n1);
+    std::vector<Eigen::MatrixXd> b1(stars.size(), Eigen::MatrixXd::Zero(n1, 2));
+    std::vector<Eigen::Matrix2d> d1(stars.size(), Eigen::Matrix2d::Zero());
+    std::vector<Vec2> gu(stars.size(), Vec2::Zero());
+    Eigen::Matrix<double, 2, 3 * kMaxOrder> jc;
+    Eigen::Matrix2d jd;
+    for (const Obs& o : obs) {
+      const Star& st = stars[o.star];
+      Vec2 p;
+      if (!predict(m, st, o, st.ab, p, &jc, &jd, nullptr)) continue;
+      const Vec2 e = p - o.xy;
+      const double r2 = e.squaredNorm() / (o.sigma * o.sigma);
+      if (std::sqrt(r2) > opt_.outlier_sigmas) continue;
+      const double w = robust_weight(opt_.loss, loss_scale, r2) / (o.sigma * o.sigma);
+      const auto j = jc.leftCols(n1);
+      a1.noalias() += w * j.transpose() * j;
+      g1.noalias() += w * j.transpose() * e;
+      b1[o.star].noalias() += w * j.transpose() * jd;
+      d1[o.star].noalias() += w * jd.transpose() * jd;
+      gu[o.star].noalias() += w * jd.transpose() * e;
+    }
+    m.order = saved;
+    for (std::size_t i = 0; i < stars.size(); ++i) {
+      if (!(d1[i].determinant() > 0)) continue;
+      const Eigen::Matrix2d di = d1[i].inverse();
+      a1.noalias() -= b1[i] * di * b1[i].transpose();
+      g1.noalias() -= b1[i] * (di * gu[i]);
+    }
+    return g1.dot(a1.ldlt().solve(g1));
+  };
   double best_bic = std::numeric_limits<double>::infinity();
   int best_order = 0;
   Saved best{};
@@ -638,6 +679,8 @@ WindowFit WindowFitter::fit(const std::vector<WindowFrame>& frames, int window_i
       best_bic = bic;
       best_order = order;
       best = save();
+      // Try the next order only if a Gauss–Newton step with it could pay its BIC penalty.
+      if (order < max_order && score_gain(order) < 3 * std::log(std::max(n_res, 2))) break;
     } else {
       break;
     }
@@ -692,7 +735,7 @@ WindowFit WindowFitter::fit(const std::vector<WindowFrame>& frames, int window_i
   double chi2 = 0, sq_px = 0;
   int inliers = 0;
   auto global_jac = [&](const Eigen::Matrix<double, 2, 3 * kMaxOrder>& jc, const Mat24& ji) {
-    Eigen::MatrixXd g(2, np);
+    GlobalJac g(2, np);
     g.leftCols(ng) = jc.leftCols(ng);
     for (std::size_t q = 0; q < free_intr.size(); ++q)
       g.col(ng + static_cast<int>(q)) = ji.col(free_intr[q]);
@@ -723,9 +766,9 @@ WindowFit WindowFitter::fit(const std::vector<WindowFrame>& frames, int window_i
     frame_chi2[o.frame] += r2;
     ++frame_in[o.frame];
     const double w = robust_weight(opt_.loss, loss_scale, r2) / (o.sigma * o.sigma);
-    const Eigen::MatrixXd g = global_jac(jc, ji);
-    a += w * g.transpose() * g;
-    bj[o.star] += w * g.transpose() * jd;
+    const GlobalJac g = global_jac(jc, ji);
+    a.noalias() += w * g.transpose() * g;
+    bj[o.star].noalias() += w * g.transpose() * jd;
     dj[o.star] += w * jd.transpose() * jd;
   }
   const int dof = std::max(1, 2 * inliers - n_params(m.order));
@@ -812,7 +855,7 @@ WindowFit WindowFitter::fit(const std::vector<WindowFrame>& frames, int window_i
       wp.status = CorrectionStatus::kNoCandidate;
       continue;
     }
-    const Eigen::MatrixXd g = global_jac(jc, ji);
+    const GlobalJac g = global_jac(jc, ji);
     const Eigen::MatrixXd cgu = -cov_g * bj[o.star] * dinv[o.star];
     const Eigen::Matrix2d cuu = scale2 * dinv[o.star] + dinv[o.star] * bj[o.star].transpose() *
                                                             cov_g * bj[o.star] * dinv[o.star];
@@ -1064,11 +1107,17 @@ KinematicResult correct_kinematic(const std::vector<Trajectory>& trajectories,
   result.summary = stream.summary();
   result.camera = stream.camera();
   // Back to the input order: grouped by trajectory, points as given.
-  std::map<std::pair<int, int>, std::size_t> index;
-  for (std::size_t i = 0; i < pts.size(); ++i) index[{pts[i].trajectory, pts[i].point.frame}] = i;
+  std::unordered_map<std::uint64_t, std::size_t> index;
+  auto key = [](int id, int frame) {
+    return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(id)) << 32) |
+           static_cast<std::uint32_t>(frame);
+  };
+  index.reserve(pts.size());
+  for (std::size_t i = 0; i < pts.size(); ++i)
+    index[key(pts[i].trajectory, pts[i].point.frame)] = i;
   result.points.reserve(pts.size());
   for (const Trajectory& t : trajectories)
-    for (const StarPoint& p : t.points) result.points.push_back(pts[index.at({t.id, p.frame})]);
+    for (const StarPoint& p : t.points) result.points.push_back(pts[index.at(key(t.id, p.frame))]);
   return result;
 }
 

@@ -34,7 +34,9 @@
 // warm-started from the previous), keeping the K with the lowest Bayesian information criterion
 //   BIC = 2·cost + p·ln(n)   (cost: Ceres' robustified cost, ½Σρ(‖r‖²) — so 2·cost is the
 //   χ² of the σ-normalised residuals for inliers; p free parameters, n residuals),
-// stopping at the first K that does not lower it.
+// stopping at the first K that does not lower it. Before solving K + 1 a score test (the χ²
+// a Gauss–Newton step freeing the K + 1 coefficients would gain, from the K solution) must
+// exceed the 3·ln(n) penalty, which saves the solve when it cannot pay.
 //
 // Uncertainty. The covariance of the parameters is the Gauss–Newton one, (JᵀWJ)⁻¹ with the
 // robust weights W at the solution, computed by a Schur complement over the star directions
