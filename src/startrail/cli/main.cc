@@ -30,6 +30,7 @@ int main(int argc, char** argv) {
   startrail::cli::add_attitude_command(app);
   startrail::cli::add_solve_command(app);
   startrail::cli::add_evaluate_attitude_command(app);
+  startrail::cli::add_correct_kinematic_command(app);
   // Exit status scheme: cli/exit_status.h.
   startrail::cli::add_exit_status_footer(app);
   if (auto status = startrail::cli::check_command_names(app, argc, argv)) return *status;
