@@ -5,6 +5,8 @@
 
 #include <cfloat>
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <limits>
@@ -228,6 +230,65 @@ double raw_type_min(int bitpix) {
   }
 }
 
+// The pixels of an uncompressed BITPIX 16 image without a BLANK card (the common sensor
+// frame, and what write_fits_u16 writes), read with one fread of the data block and
+// converted here: raw·BSCALE + BZERO as cfitsio computes it for TFLOAT (in double, then
+// rounded to float), bottom row first. cfitsio's per-row reads cost ~4× more (measured in
+// bench_image BM_ReadFits1024). Returns false (image untouched) when this path does not
+// apply; the caller then reads through cfitsio.
+bool read_int16_direct(const fs::path& path, fitsfile* f, Image& image) {
+  int status = 0;
+  LONGLONG blank = 0;
+  fits_read_key(f, TLONGLONG, "BLANK", &blank, nullptr, &status);
+  fits_clear_errmsg();
+  if (status == 0) return false;  // undefined pixels: cfitsio's NaN handling
+  status = 0;
+  double bscale = 1.0, bzero = 0.0;
+  fits_read_key(f, TDOUBLE, "BSCALE", &bscale, nullptr, &status);
+  if (status) bscale = 1.0;
+  status = 0;
+  fits_read_key(f, TDOUBLE, "BZERO", &bzero, nullptr, &status);
+  if (status) bzero = 0.0;
+  status = 0;
+  fits_clear_errmsg();
+  LONGLONG head = 0, data_start = 0, data_end = 0;
+  fits_get_hduaddrll(f, &head, &data_start, &data_end, &status);
+  if (status) return false;
+  const std::size_t w = static_cast<std::size_t>(image.width);
+  const std::size_t h = static_cast<std::size_t>(image.height);
+  thread_local std::vector<std::uint8_t> raw;  // reused across frames: no page faults
+  raw.resize(2 * w * h);
+  std::FILE* in = std::fopen(path.c_str(), "rb");
+  if (!in) return false;
+  // A file cut inside its last 2880-byte block is refused by cfitsio: leave it to cfitsio.
+  const bool complete =
+      std::fseek(in, 0, SEEK_END) == 0 && std::ftell(in) >= static_cast<long>(data_end);
+  const bool ok = complete && std::fseek(in, static_cast<long>(data_start), SEEK_SET) == 0 &&
+                  std::fread(raw.data(), 1, raw.size(), in) == raw.size();
+  std::fclose(in);
+  if (!ok) return false;
+  image.data.resize(w * h);
+  // Integer offsets with unit scale (BZERO 32768 for unsigned data) are exact in int32/float.
+  const bool integer_offset = bscale == 1.0 && bzero == std::round(bzero) && std::abs(bzero) < 1e7;
+  const auto offset = static_cast<std::int32_t>(integer_offset ? bzero : 0.0);
+  for (std::size_t j = 0; j < h; ++j) {  // FITS row j (0-based, bottom first) -> y = h-1-j
+    const std::uint8_t* src = raw.data() + 2 * w * j;
+    float* dst = image.data.data() + (h - 1 - j) * w;
+    if (integer_offset) {
+      for (std::size_t x = 0; x < w; ++x) {
+        const auto v = static_cast<std::int16_t>((src[2 * x] << 8) | src[2 * x + 1]);
+        dst[x] = static_cast<float>(v + offset);
+      }
+    } else {
+      for (std::size_t x = 0; x < w; ++x) {
+        const auto v = static_cast<std::int16_t>((src[2 * x] << 8) | src[2 * x + 1]);
+        dst[x] = static_cast<float>(v * bscale + bzero);
+      }
+    }
+  }
+  return true;
+}
+
 }  // namespace
 
 namespace detail {
@@ -309,6 +370,7 @@ Image read_fits(const fs::path& path) {
 
   image.width = w;
   image.height = h;
+  if (!compressed && bitpix == 16 && read_int16_direct(path, file.f, image)) return image;
   image.data.assign(static_cast<std::size_t>(w) * static_cast<std::size_t>(h), 0.0f);
   // Integer images with a BLANK card: undefined pixels come back as NaN and are refused
   // below, like NaN in float images.
