@@ -209,8 +209,16 @@ Image read_tiff(const fs::path& path) {
     }
   };
   const int nplanes = separate ? std::min<int>(spp, ncolour) : 1;
-  // Chunk buffer, not zero-filled (libtiff fills it; zero-filling megabytes costs page faults).
-  std::unique_ptr<std::uint8_t[]> buf;
+  // Chunk buffer, reused by the thread across frames (libtiff fills it; a fresh buffer of
+  // megabytes per frame costs its page faults every time).
+  thread_local std::vector<std::uint8_t> chunk;
+  struct ChunkBuffer {
+    std::vector<std::uint8_t>& v;
+    void reset_size(std::size_t n) {
+      if (v.size() < n) v.resize(n);
+    }
+    std::uint8_t* get() { return v.data(); }
+  } buf{chunk};
   if (TIFFIsTiled(t)) {
     std::uint32_t tw = 0, th = 0;
     if (!TIFFGetField(t, TIFFTAG_TILEWIDTH, &tw) || !TIFFGetField(t, TIFFTAG_TILELENGTH, &th) ||
@@ -222,7 +230,7 @@ Image read_tiff(const fs::path& path) {
     if (tsize <= 0 || tsize > kMaxChunkBytes || static_cast<std::size_t>(tsize) < need) {
       throw fail(fmt::format("bad tile size {} x {}", tw, th));
     }
-    buf.reset(new std::uint8_t[static_cast<std::size_t>(tsize)]);
+    buf.reset_size(static_cast<std::size_t>(tsize));
     for (int p = 0; p < nplanes; ++p) {
       for (std::uint32_t ty = 0; ty < h; ty += th) {
         for (std::uint32_t tx = 0; tx < w; tx += tw) {
@@ -240,7 +248,7 @@ Image read_tiff(const fs::path& path) {
     if (rps == 0 || rps > h) rps = h;
     const tmsize_t ssize = TIFFStripSize(t);
     if (ssize <= 0 || ssize > kMaxChunkBytes) throw fail("bad strip size");
-    buf.reset(new std::uint8_t[static_cast<std::size_t>(ssize)]);
+    buf.reset_size(static_cast<std::size_t>(ssize));
     const std::uint32_t strips_per_plane = (h + rps - 1) / rps;
     const std::size_t row_bytes = W * px_samples * bytes;
     for (int p = 0; p < nplanes; ++p) {
