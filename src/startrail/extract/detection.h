@@ -19,7 +19,8 @@
 //          needing min_pixels of them above k·σ each: completeness at peak SNR 3/4/5 is
 //          0.67/0.99/1.00 instead of 0.00/0.00/0.04 (σ = 1.2 px stars, accuracy_test.cc).
 //          Cost: close pairs merge more often (a 6:1 pair 7.8 px apart becomes one blended
-//          component), and ~1.3 ms more per 1024² frame.
+//          component), and ~1.0 ms more CPU per 1024² frame (bench_extract: 1.85 vs 0.82 ms
+//          with kNone, machine under load).
 //          The component's pixels (runs, bounding box, pixel count) are the filtered-image
 //          pixels above max(k·σ_f, measure_fraction·filtered peak): the centroid methods then
 //          use the ORIGINAL image's pixels there (CoG) or in a window around them (iwcog,
@@ -32,6 +33,12 @@
 //
 // Rejected: components with fewer than min_pixels pixels above the threshold (single-pixel
 // events, noise), or more than max_pixels (glare, the Moon); and "hot pixels", by the
+// [kPsf and min_pixels: a star whose filtered peak is just above k·σ_f has only 1–2 filtered
+// pixels above it, so min_pixels = 3 is what loses the faintest stars. Measured (σ = 5 e⁻
+// noise frames, 100 × 1024²; 25 × 20 σ = 1.2 px stars): false detections per frame
+// 0.03 / 0.14 / 0.60 and completeness at peak SNR 3 0.68 / 0.80 / 0.87 for min_pixels
+// 3 / 2 / 1; on the peer's frame lost_0.png the two isolated stars LOST finds and startrail
+// misses are two such components (filtered peaks 6.4 and 5.3 σ_f, 2 and 1 pixels).]
 // original image's 3 × 3 pixels about the peak (values above the local background):
 // components whose brightest 8-neighbour of the peak is below min_neighbour_fraction of the
 // peak, or (kPsf only) whose 4 edge neighbours sum to less than min_cross_fraction of it
