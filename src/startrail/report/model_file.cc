@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <Eigen/Dense>
 #include <cmath>
 #include <fstream>
 #include <string>
@@ -78,7 +79,7 @@ EllipsoidModelFile parse_ellipsoid_model(const json& j, const std::string& sourc
   EllipsoidModelFile m;
   const json* s = nullptr;
   std::string key;
-  for (const char* k : {"surfaces", "coefficient_surfaces", "model", "ellipsoid"}) {
+  for (const char* k : {"surfaces_px", "surfaces", "coefficient_surfaces", "model", "ellipsoid"}) {
     if (j.contains(k)) {
       s = &j[k];
       key = k;
@@ -148,6 +149,61 @@ EllipsoidModelFile read_ellipsoid_model_file(const std::filesystem::path& path) 
     throw Error(fmt::format("{}: not valid JSON: {}", path.string(), e.what()));
   }
   return parse_ellipsoid_model(j, path.string());
+}
+
+namespace {
+// v = c2·u² + c1·u + c0 by least squares in centred, scaled u (for conditioning), returned in
+// pixel units; false when ill-conditioned.
+bool parabola(const std::vector<double>& u, const std::vector<double>& v, double out[3]) {
+  const std::size_t n = u.size();
+  double mu = 0;
+  for (double x : u) mu += x;
+  mu /= static_cast<double>(n);
+  double sc = 0;
+  for (double x : u) sc = std::max(sc, std::abs(x - mu));
+  if (!(sc > 1e-6)) return false;
+  Eigen::MatrixXd a(n, 3);
+  Eigen::VectorXd b(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double t = (u[i] - mu) / sc;
+    a(static_cast<Eigen::Index>(i), 0) = t * t;
+    a(static_cast<Eigen::Index>(i), 1) = t;
+    a(static_cast<Eigen::Index>(i), 2) = 1;
+    b(static_cast<Eigen::Index>(i)) = v[i];
+  }
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(a, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  const auto sv = svd.singularValues();
+  if (!(sv(2) > 1e-9 * sv(0))) return false;
+  const Eigen::Vector3d c = svd.solve(b);
+  // c0 + c1 t + c2 t², t = (u − mu)/sc  →  pixel-unit coefficients.
+  out[0] = c(0) / (sc * sc);
+  out[1] = c(1) / sc - 2 * c(0) * mu / (sc * sc);
+  out[2] = c(2) - c(1) * mu / sc + c(0) * mu * mu / (sc * sc);
+  return std::isfinite(out[0]) && std::isfinite(out[1]) && std::isfinite(out[2]);
+}
+}  // namespace
+
+std::vector<ModelTrajectory> fit_trajectories_for_display(const std::vector<Trajectory>& tracks,
+                                                          std::size_t min_points) {
+  std::vector<ModelTrajectory> out;
+  for (const Trajectory& t : tracks) {
+    if (t.size() < std::max<std::size_t>(min_points, 3)) continue;
+    std::vector<double> x, y;
+    for (const StarPoint& p : t.points) x.push_back(p.x), y.push_back(p.y);
+    ModelTrajectory m;
+    m.id = t.id;
+    double fx[3], fy[3];
+    if (!parabola(y, x, fx) || !parabola(x, y, fy)) continue;
+    m.coefficients = {fx[0], fx[1], fx[2], fy[0], fy[1], fy[2]};
+    double best = 1e300;
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      const double ex = x[i] - (fx[0] * y[i] * y[i] + fx[1] * y[i] + fx[2]);
+      const double ey = y[i] - (fy[0] * x[i] * x[i] + fy[1] * x[i] + fy[2]);
+      if (ex * ex + ey * ey < best) best = ex * ex + ey * ey, m.x_rep = x[i], m.y_rep = y[i];
+    }
+    out.push_back(m);
+  }
+  return out;
 }
 
 }  // namespace startrail::report

@@ -3,7 +3,8 @@
 // coefficient surfaces and, per trajectory, its representative point and its six fitted
 // coefficients. The reader is deliberately tolerant of the spelling (the model's own loader
 // in correct/ is the authority on the format): it accepts
-//   surfaces:      "surfaces" | "coefficient_surfaces" | "model" | "ellipsoid" — six entries
+//   surfaces:      "surfaces_px" (what `startrail fit` writes: {"a": {"k", …, "l"}, …, "c'"})
+//                  | "surfaces" | "coefficient_surfaces" | "model" | "ellipsoid" — six entries
 //                  in the order a, b, c, a', b', c' (an array), or an object keyed by those
 //                  names ("a'" also as "a_prime", "ap", "a2"); each entry is [k, m, n, p, q, l]
 //                  or an object with those keys (or with "coefficients": [...]).
@@ -16,6 +17,8 @@
 #include <vector>
 
 #include <nlohmann/json.hpp>
+
+#include "startrail/track/trajectory.h"
 
 namespace startrail::report {
 
@@ -34,5 +37,14 @@ struct EllipsoidModelFile {
 // a value is not a finite number.
 EllipsoidModelFile parse_ellipsoid_model(const nlohmann::json& j, const std::string& source);
 EllipsoidModelFile read_ellipsoid_model_file(const std::filesystem::path& path);
+
+// For display when the model file carries no per-trajectory fits (`fit` keeps them in its
+// summary, not in model.json): least-squares parabolas of both directions on all points of
+// each trajectory of at least `min_points` (the model itself fits N stratified samples, so
+// its coefficients differ slightly), and the representative point of METHOD.md step 3 (the
+// point minimising |x − x̂(y)|² + |y − ŷ(x)|²). Nearly straight or too short trajectories
+// are left out.
+std::vector<ModelTrajectory> fit_trajectories_for_display(const std::vector<Trajectory>& tracks,
+                                                          std::size_t min_points = 20);
 
 }  // namespace startrail::report

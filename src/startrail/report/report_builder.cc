@@ -102,6 +102,7 @@ struct Inputs {
   std::vector<std::pair<std::string, Loaded<std::vector<CorrectedPoint>>>> corrected;
   std::vector<std::pair<std::string, Loaded<CsvTable>>> attitude;  // "" = before correction
   std::vector<fs::path> frames;
+  bool local_fits = false;  // the per-trajectory fits were made here, not read from model.json
 
   template <typename T, typename F>
   Loaded<T> load(const fs::path& rel, F reader) {
@@ -172,6 +173,10 @@ Inputs load_inputs(const fs::path& dir, const std::string& label) {
       for (const char* c : {"frame", "q0", "q1", "q2", "q3"}) t.column(c);
       return t;
     }));
+  }
+  if (in.model.value && in.model.value->trajectories.empty() && in.tracks.value) {
+    in.model.value->trajectories = fit_trajectories_for_display(*in.tracks.value);
+    in.local_fits = true;
   }
   std::error_code ec;
   if (fs::is_directory(dir / "simulated", ec)) {
@@ -327,7 +332,7 @@ Section star_map_section(const Inputs& in, const ReportOptions& options) {
   s.intro =
       "The frame with the most detections, display-stretched (median sky black, asinh), with "
       "the detections as rings coloured by their flags and the true star positions (V ≤ 6 "
-      "simulated stars, most below the noise at SNR 5 dB) as crosses.";
+      "simulated stars, most below the noise at SNR 5 dB) as open crosses.";
   s.commands = {cmd_in(in, "startrail extract simulated --out points.csv --overlay overlays/"),
                 report_cmd(in)};
   if (in.frames.empty()) s.missing.push_back("simulated/frame_*.fits");
@@ -371,8 +376,8 @@ Section star_map_section(const Inputs& in, const ReportOptions& options) {
     truth_n = tx.size();
     Style ts;
     ts.colour = "#56b4e9";
-    ts.marker = Marker::kCross;
-    ts.size = 6;
+    ts.marker = Marker::kReticle;
+    ts.size = 9;
     ts.width = 1.5;
     p.scatter(tx, ty, ts, "truth (mid-exposure)");
   }
@@ -470,7 +475,11 @@ Section trajectories_section(const Inputs& in) {
       p.line(bx, by, fy, any ? "" : "fit y(x)");
       any = true;
     }
-    caption += " Black lines: the model's per-trajectory fits (solid x(y), dashed y(x)).";
+    caption += in.local_fits
+                   ? " Black lines: parabola fits of both directions (solid x(y), dashed y(x)) "
+                     "on all points of each trajectory of ≥ 20 points, made by the report "
+                     "(model.json keeps the surfaces only)."
+                   : " Black lines: the model's per-trajectory fits (solid x(y), dashed y(x)).";
   }
   s.figures.push_back({p.render(), caption});
   s.tables.push_back(t);
@@ -837,7 +846,10 @@ Section model_section(const Inputs& in) {
     std::vector<std::string> stops;
     for (int k = 0; k <= 8; ++k) stops.push_back(sequential_colour(k / 8.0));
     p.colour_bar(stops, lo, hi, kNames[c]);
-    s.figures.push_back({p.render(), ""});
+    s.figures.push_back({p.render(), in.local_fits
+                                         ? "Points: representative points of parabola fits on all "
+                                           "points of each trajectory (≥ 20 points), made here."
+                                         : ""});
     std::vector<std::string> row = {kNames[c]};
     for (double x : sc) row.push_back(fmt::format("{:.4g}", x));
     row.push_back(fmt::format("{:.3g}", rms(res)));
@@ -1018,91 +1030,147 @@ Section attitude_section(const Inputs& in) {
   return s;
 }
 
-// summary.json: experiments over seeds. Accepted shapes: {"levels": [{<level key>: number,
-// <metric>: {"mean": m, "std": s}, …}, …]} (also under "noise_levels", "sweep", "rows",
-// "results"), or the metrics at the top level (one level).
+// summary.json: experiments over seeds. Accepted shapes (statistics are {"mean", "std"}):
+// - `experiment sweep` ("startrail.sweep-summary"): {"cells": [{"snr_db", "level",
+//   "fit_trajectories_max", "methods": {<method>: {<metric>: stat}}}]};
+// - a list of levels under "levels" | "noise_levels" | "rows" | "results": [{<level key>,
+//   <metric>: stat}];
+// - `experiment paper|transfer` ("startrail.experiment-summary"): the metrics at the top level.
 Section experiments_section(const Inputs& in) {
   Section s;
   s.id = "experiments";
   s.title = "Experiments over seeds";
   s.intro = "Mean over the seeds with ±1 standard deviation as error bars, per noise level.";
-  s.commands = {"startrail experiment paper --seeds 20 --out " + in.label, report_cmd(in)};
+  s.commands = {"startrail experiment sweep --seeds 20 --out " + in.label,
+                "startrail experiment paper --seeds 20 --out " + in.label, report_cmd(in)};
   if (!need(s, in.summary, "summary.json")) return s;
   const nlohmann::json& j = *in.summary.value;
-  nlohmann::json levels = nlohmann::json::array();
-  for (const char* key : {"levels", "noise_levels", "sweep", "rows", "results"}) {
-    if (j.contains(key) && j[key].is_array()) {
-      levels = j[key];
-      break;
-    }
-  }
-  if (levels.empty()) levels.push_back(j);
-  static const char* kLevelKeys[] = {"snr_db",      "noise_snr_db", "snr",   "noise_level",
-                                     "noise_sigma", "noise",        "level", "sigma"};
-  std::string level_key;
-  for (const char* k : kLevelKeys) {
-    if (levels[0].is_object() && levels[0].contains(k) && levels[0][k].is_number()) {
-      level_key = k;
-      break;
-    }
-  }
-  std::map<std::string, std::vector<std::array<double, 3>>> series;  // metric → (x, mean, std)
-  Table tab;
-  tab.caption = "summary.json (mean ± std over seeds)";
-  std::vector<std::string> metric_names;
-  for (std::size_t i = 0; i < levels.size(); ++i) {
-    const auto& lv = levels[i];
-    if (!lv.is_object()) continue;
-    const double x = level_key.empty() ? static_cast<double>(i) : lv[level_key].get<double>();
-    for (const auto& [k, v] : lv.items()) {
+  struct Rec {
+    double x;
+    std::string level, series, metric;
+    double mean, sd;
+  };
+  std::vector<Rec> recs;
+  std::string x_name = "level";
+  auto stats = [&](const nlohmann::json& obj, double x, const std::string& level,
+                   const std::string& series) {
+    for (const auto& [k, v] : obj.items()) {
       if (v.is_object() && v.contains("mean") && v["mean"].is_number()) {
         const double sd = v.contains("std") && v["std"].is_number() ? v["std"].get<double>() : 0;
-        if (!series.count(k)) metric_names.push_back(k);
-        series[k].push_back({x, v["mean"].get<double>(), sd});
+        recs.push_back({x, level, series, k, v["mean"].get<double>(), sd});
       }
     }
+  };
+  static const char* kLevelKeys[] = {"snr_db", "noise_snr_db", "noise_level", "noise_sigma",
+                                     "noise",  "level",        "sigma"};
+  auto level_x = [&](const nlohmann::json& o, std::size_t i) {
+    for (const char* k : kLevelKeys) {
+      if (o.contains(k) && o[k].is_number()) {
+        x_name = k;
+        return o[k].get<double>();
+      }
+    }
+    return static_cast<double>(i);
+  };
+  if (j.contains("cells") && j["cells"].is_array()) {
+    std::size_t i = 0;
+    for (const auto& c : j["cells"]) {
+      if (!c.is_object()) continue;
+      const double x = level_x(c, i++);
+      const std::string level = c.value("level", fixed(x, 1));
+      const int jmax = c.value("fit_trajectories_max", 0);
+      if (c.contains("methods") && c["methods"].is_object()) {
+        for (const auto& [m, st] : c["methods"].items()) {
+          stats(st, x, level, jmax > 0 ? fmt::format("{}, J ≤ {}", m, jmax) : m);
+        }
+      }
+    }
+  } else {
+    const nlohmann::json* list = nullptr;
+    for (const char* key : {"levels", "noise_levels", "rows", "results"}) {
+      if (j.contains(key) && j[key].is_array()) list = &j[key];
+    }
+    if (list) {
+      std::size_t i = 0;
+      for (const auto& lv : *list) {
+        if (!lv.is_object()) continue;
+        const double x = level_x(lv, i++);
+        stats(lv, x, fixed(x, 1), "");
+      }
+    } else {
+      stats(j, 0, j.value("experiment", std::string("run")),
+            j.contains("main") ? j["main"].value("method", std::string()) : "");
+    }
   }
-  if (series.empty()) {
-    s.problem = "summary.json: no metric with {\"mean\", \"std\"} found";
+  if (recs.empty()) {
+    s.problem = "summary.json: no statistic {\"mean\", \"std\"} found";
     return s;
   }
-  tab.header = {level_key.empty() ? "level" : level_key};
-  for (const auto& m : metric_names) tab.header.push_back(m);
-  for (std::size_t i = 0; i < levels.size(); ++i) {
-    if (!levels[i].is_object()) continue;
-    std::vector<std::string> row = {level_key.empty() ? std::to_string(i)
-                                                      : num(levels[i][level_key].get<double>(), 2)};
-    for (const auto& m : metric_names) {
-      const auto& v = levels[i].value(m, nlohmann::json());
-      row.push_back(v.is_object() ? fmt::format("{} ± {}", num(v.value("mean", NAN)),
-                                                num(v.value("std", NAN)))
-                                  : "–");
-    }
-    tab.rows.push_back(row);
+  Table tab;
+  tab.caption = "summary.json (mean ± std over seeds)";
+  tab.header = {"level", "series", "metric", "mean ± std"};
+  for (const Rec& r : recs) {
+    tab.rows.push_back(
+        {r.level, r.series, r.metric, fmt::format("{} ± {}", num(r.mean), num(r.sd))});
   }
-  // One plot for metrics in pixels, one for the rest.
-  for (int group = 0; group < 2; ++group) {
+  s.tables.push_back(tab);
+  std::set<double> xs;
+  for (const Rec& r : recs) xs.insert(r.x);
+  if (xs.size() > 1) {
+    // One plot per headline metric, a series per method (and J).
+    for (const char* metric :
+         {"rms_before_px", "rms_after_px", "rms_all_after_px", "fraction_corrected"}) {
+      std::map<std::string, std::vector<const Rec*>> by_series;
+      std::vector<std::string> order;
+      for (const Rec& r : recs) {
+        if (r.metric != metric) continue;
+        if (!by_series.count(r.series)) order.push_back(r.series);
+        by_series[r.series].push_back(&r);
+      }
+      if (by_series.empty()) continue;
+      PlotOptions o;
+      o.id = std::string("experiments-") + metric;
+      o.title = metric;
+      o.x_label = x_name == "snr_db" ? "SNR (dB)" : x_name;
+      o.y_label =
+          std::string(metric).find("_px") != std::string::npos ? "RMS error (px)" : "fraction";
+      o.height = 380;
+      SvgPlot p(o);
+      std::size_t k = 0;
+      for (const std::string& name : order) {
+        std::vector<double> x, y, e;
+        for (const Rec* r : by_series[name])
+          x.push_back(r->x), y.push_back(r->mean), e.push_back(r->sd);
+        Style st = style(k++, Marker::kDot, 4);
+        // Series at the same level side by side, so their bars do not hide each other.
+        const double shift =
+            0.15 * (static_cast<double>(k) - 0.5 * static_cast<double>(order.size() + 1));
+        for (double& v : x) v += shift;
+        p.error_bars(x, y, e, st, name.empty() ? metric : name);
+      }
+      s.figures.push_back({p.render(), "Series at one level are drawn slightly apart."});
+    }
+  } else {
     PlotOptions o;
-    o.id = group == 0 ? "experiments-px" : "experiments-other";
-    o.title = group == 0 ? "Errors over seeds" : "Other metrics over seeds";
-    o.x_label = level_key.empty() ? "level (index)" : level_key;
-    o.y_label = group == 0 ? "error (px)" : "value";
+    o.id = "experiments-metrics";
+    o.title = "Errors over seeds";
+    o.x_label = "metric (see table)";
+    o.y_label = "px";
     o.height = 360;
     SvgPlot p(o);
-    std::size_t k = 0;
-    for (const auto& m : metric_names) {
-      const bool px = m.size() > 3 && m.substr(m.size() - 3) == "_px";
-      if (px != (group == 0)) continue;
-      std::vector<double> x, y, e;
-      for (const auto& [a, b, c] : series[m]) x.push_back(a), y.push_back(b), e.push_back(c);
-      Style st = style(k++, Marker::kDot, 4);
-      p.error_bars(x, y, e, st, m);
-      st.width = 1;
-      p.line(x, y, st, "");
+    std::vector<double> x, y, e;
+    int k = 0;
+    for (const Rec& r : recs) {
+      if (r.metric.size() < 3 || r.metric.substr(r.metric.size() - 3) != "_px") continue;
+      x.push_back(++k);
+      y.push_back(r.mean);
+      e.push_back(r.sd);
+      Style st = style(static_cast<std::size_t>(k - 1), Marker::kDot, 5);
+      p.error_bars({static_cast<double>(k)}, {r.mean}, {r.sd}, st,
+                   fmt::format("{}: {}", k, r.metric));
     }
     if (k > 0) s.figures.push_back({p.render(), ""});
   }
-  s.tables.push_back(tab);
   return s;
 }
 

@@ -14,6 +14,7 @@
 #include "startrail/core/star_point.h"
 #include "startrail/correct/corrected_point.h"
 #include "startrail/image/image_io.h"
+#include "startrail/report/model_file.h"
 #include "startrail/report/svg_check.h"
 #include "startrail/report/svg_plot.h"
 #include "startrail/track/trajectory.h"
@@ -191,8 +192,13 @@ TEST_F(ReportFolder, EverySectionAppearsWithItsNumbersWhenAllFilesArePresent) {
   // Experiments: both levels in the table.
   const Section* x = find(r, "experiments");
   ASSERT_NE(x, nullptr);
-  EXPECT_EQ(x->tables.at(0).rows.size(), 2u);
-  EXPECT_EQ(x->figures.size(), 2u) << "pixels and fractions on separate plots";
+  EXPECT_EQ(x->tables.at(0).rows.size(), 6u) << "2 levels × 3 metrics";
+  EXPECT_EQ(x->figures.size(), 3u) << "one plot per headline metric";
+  std::string before_20;
+  for (const auto& row : x->tables.at(0).rows) {
+    if (row[0] == "20.0" && row[2] == "rms_before_px") before_20 = row[3];
+  }
+  EXPECT_EQ(before_20, "0.3000 ± 0.0300");
   // Star map: frame 0 with its two detections (one blended in frame 3 only).
   const Section* map = find(r, "star-map");
   ASSERT_NE(map, nullptr);
@@ -200,6 +206,57 @@ TEST_F(ReportFolder, EverySectionAppearsWithItsNumbersWhenAllFilesArePresent) {
   EXPECT_EQ(cell(*map, 0, "true stars in the frame", 1), "2");
   EXPECT_NE(map->figures.at(0).svg.find("data:image/png;base64,"), std::string::npos);
   EXPECT_EQ(r.html.find("nan"), std::string::npos);
+}
+
+TEST_F(ReportFolder, ReadsTheSweepSummaryAndTheFitsModelFile) {
+  write_all();
+  // `experiment sweep`: cells per level × J, statistics per method.
+  write_text(dir_ / "summary.json", R"({"format": "startrail.sweep-summary", "version": 1,
+    "cells": [
+      {"level": "image_power 5 dB", "snr_db": 5, "fit_trajectories_max": 6,
+       "methods": {"ellipsoid": {"rms_after_px": {"mean": 0.5, "std": 0.1, "seeds": 3}}}},
+      {"level": "image_power 20 dB", "snr_db": 20, "fit_trajectories_max": 6,
+       "methods": {"ellipsoid": {"rms_after_px": {"mean": 0.2, "std": 0.05, "seeds": 3}}}}]})");
+  // `startrail fit`: surfaces_px keyed by coefficient name, no per-trajectory fits.
+  std::string px;
+  for (const char* n : {"a", "b", "c", "a'", "b'", "c'"}) {
+    px += fmt::format(R"({}"{}": {{"k": 0, "m": 0, "n": 0, "p": 0, "q": 0, "l": 1}})",
+                      px.empty() ? "" : ", ", n);
+  }
+  write_text(
+      dir_ / "model.json",
+      R"({"format": "startrail-ellipsoid-model", "version": 1, "surfaces_px": {)" + px + "}}");
+  const ReportResult r = build_report(dir_);
+  const Section* x = find(r, "experiments");
+  ASSERT_TRUE(x->shown()) << x->problem;
+  EXPECT_EQ(cell(*x, 0, "image_power 20 dB", 1), "ellipsoid, J ≤ 6");
+  EXPECT_NE(x->figures.at(0).svg.find(">SNR (dB)</text>"), std::string::npos);
+  const Section* m = find(r, "model");
+  ASSERT_TRUE(m->shown()) << m->problem;
+  // The two 10-point trajectories are too short for the display fits (≥ 20 points).
+  EXPECT_EQ(m->figures.at(0).svg.find("<circle"), m->figures.at(0).svg.rfind("<circle"))
+      << "only the legend's marker";
+}
+
+TEST(DisplayFits, RecoverParabolasAndTheRepresentativePoint) {
+  Trajectory t;
+  t.id = 4;
+  for (int i = 0; i < 40; ++i) {
+    StarPoint p;
+    p.frame = i;
+    p.time_s = i;
+    p.y = 100.0 + 10.0 * i;
+    p.x = 2e-4 * p.y * p.y - 0.3 * p.y + 500.0;  // x(y) exactly
+    t.points.push_back(p);
+  }
+  const auto fits = fit_trajectories_for_display({t});
+  ASSERT_EQ(fits.size(), 1u);
+  EXPECT_EQ(fits[0].id, 4);
+  EXPECT_NEAR(fits[0].coefficients[0], 2e-4, 1e-10);
+  EXPECT_NEAR(fits[0].coefficients[1], -0.3, 1e-7);
+  EXPECT_NEAR(fits[0].coefficients[2], 500.0, 1e-4);
+  EXPECT_GT(fits[0].y_rep, 99.0);
+  EXPECT_LT(fits[0].y_rep, 491.0);
 }
 
 TEST_F(ReportFolder, PageIsSelfContainedAndDeterministic) {

@@ -191,6 +191,11 @@ void marker(std::string& out, Marker m, double x, double y, double r, const std:
       out += fmt::format(R"(<path d="M{} {}H{}M{} {}V{}"/>)", px(x - r), px(y), px(x + r), px(x),
                          px(y - r), px(y + r));
       break;
+    case Marker::kReticle:
+      out += fmt::format(R"(<path d="M{} {}H{}M{} {}H{}M{} {}V{}M{} {}V{}"/>)", px(x - r), px(y),
+                         px(x - 0.4 * r), px(x + 0.4 * r), px(y), px(x + r), px(x), px(y - r),
+                         px(y - 0.4 * r), px(x), px(y + 0.4 * r), px(y + r));
+      break;
     case Marker::kX:
       out += fmt::format(R"(<path d="M{} {}L{} {}M{} {}L{} {}"/>)", px(x - r), px(y - r), px(x + r),
                          px(y + r), px(x - r), px(y + r), px(x + r), px(y - r));

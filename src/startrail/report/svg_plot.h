@@ -36,7 +36,8 @@ std::string fixed(double value, int decimals);
 // Tick positions for [lo, hi]: steps of 1, 2 or 5 × 10^k, about `target` ticks.
 std::vector<double> nice_ticks(double lo, double hi, int target = 6);
 
-enum class Marker { kDot, kCircle, kCross, kX, kSquare };
+// kReticle: a "+" with its centre left open, so that what it marks stays visible.
+enum class Marker { kDot, kCircle, kCross, kX, kSquare, kReticle };
 
 struct Style {
   std::string colour = "#0072b2";
