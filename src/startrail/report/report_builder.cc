@@ -836,13 +836,11 @@ Section model_section(const Inputs& in) {
     Style ps;
     ps.size = 7;
     p.scatter_coloured(rx, ry, colours, ps);
-    p.legend_entry(Style{.colour = "#ffffff",
-                         .width = 1.5,
-                         .size = 5,
-                         .dashed = false,
-                         .opacity = 1.0,
-                         .marker = Marker::kCircle},
-                   "representative points");
+    Style legend_marker;
+    legend_marker.colour = "#777777";
+    legend_marker.marker = Marker::kDot;
+    legend_marker.size = 5;
+    p.legend_entry(legend_marker, "representative points (colour = own κ)");
     std::vector<std::string> stops;
     for (int k = 0; k <= 8; ++k) stops.push_back(sequential_colour(k / 8.0));
     p.colour_bar(stops, lo, hi, kNames[c]);

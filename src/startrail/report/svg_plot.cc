@@ -129,6 +129,13 @@ std::string px(double v) { return fixed(v, 2); }
 double text_width(const std::string& s, double font) {
   return 0.58 * font * static_cast<double>(s.size());
 }
+// Tick label: fixed decimals for ordinary ranges, 3 significant digits (e.g. "-1e+05",
+// "2.5e-06") where fixed notation would be long.
+std::string tick_label(double t, int decimals) {
+  const double a = std::abs(t);
+  if (a != 0 && (a >= 1e5 || decimals > 5)) return fmt::format("{:.3g}", t);
+  return fixed(t, decimals);
+}
 int tick_decimals(const std::vector<double>& ticks) {
   if (ticks.size() < 2) return 2;
   const double step = std::abs(ticks[1] - ticks[0]);
@@ -537,8 +544,9 @@ std::string SvgPlot::render() const {
   out += fmt::format(R"(<g class="x-axis" font-size="{}" text-anchor="middle" fill="#222222">)",
                      kTickFont);
   for (double t : xt) {
-    out += fmt::format(R"(<path d="M{} {}v5" stroke="#333333"/><text x="{}" y="{}">{}</text>)",
-                       px(f.sx(t)), px(f.bottom), px(f.sx(t)), px(f.bottom + 18), fixed(t, xd));
+    out +=
+        fmt::format(R"(<path d="M{} {}v5" stroke="#333333"/><text x="{}" y="{}">{}</text>)",
+                    px(f.sx(t)), px(f.bottom), px(f.sx(t)), px(f.bottom + 18), tick_label(t, xd));
   }
   out += fmt::format(R"(<text class="axis-label" x="{}" y="{}" font-size="{}">{}</text>)",
                      px(0.5 * (f.left + f.right)), px(opt_.height - 8.0), kFont,
@@ -548,7 +556,7 @@ std::string SvgPlot::render() const {
                      kTickFont);
   for (double t : yt) {
     out += fmt::format(R"(<path d="M{} {}h-5" stroke="#333333"/><text x="{}" y="{}">{}</text>)",
-                       px(f.left), px(f.sy(t)), px(f.left - 8), px(f.sy(t) + 4), fixed(t, yd));
+                       px(f.left), px(f.sy(t)), px(f.left - 8), px(f.sy(t) + 4), tick_label(t, yd));
   }
   const double ly = 0.5 * (f.top + f.bottom);
   out += fmt::format(
@@ -565,8 +573,8 @@ std::string SvgPlot::render() const {
     const int bd = tick_decimals(bt);
     for (double t : bt) {
       const double y = f.bottom - (t - bar_->lo) / (bar_->hi - bar_->lo) * (f.bottom - f.top);
-      out +=
-          fmt::format(R"(<text x="{}" y="{}">{}</text>)", px(bx + bw + 4), px(y + 4), fixed(t, bd));
+      out += fmt::format(R"(<text x="{}" y="{}">{}</text>)", px(bx + bw + 4), px(y + 4),
+                         tick_label(t, bd));
     }
     if (!bar_->label.empty()) {
       out += fmt::format(R"(<text x="{}" y="{}" text-anchor="middle">{}</text>)", px(bx + 10),

@@ -241,6 +241,18 @@ TEST(SvgPlot, SameCallsGiveSameBytes) {
   EXPECT_EQ(make(), make());
 }
 
+TEST(SvgPlot, LargeAndTinyTickValuesStayShort) {
+  PlotOptions o;
+  o.y_min = -400000;
+  o.y_max = 0;
+  o.x_min = 0;
+  o.x_max = 3e-6;
+  const std::string svg = SvgPlot(o).render();
+  EXPECT_NE(svg.find(">-2e+05</text>"), std::string::npos);
+  EXPECT_NE(svg.find(">1e-06</text>"), std::string::npos);
+  EXPECT_EQ(svg.find("0.000001"), std::string::npos);
+}
+
 TEST(SvgPlot, EmptyPlotStillHasAxes) {
   const std::string svg = SvgPlot(PlotOptions{}).render();
   EXPECT_NE(svg.find("class=\"x-axis\""), std::string::npos);
