@@ -840,7 +840,7 @@ Section model_section(const Inputs& in) {
     legend_marker.colour = "#777777";
     legend_marker.marker = Marker::kDot;
     legend_marker.size = 5;
-    p.legend_entry(legend_marker, "representative points (colour = own κ)");
+    p.legend_entry(legend_marker, "representative points");
     std::vector<std::string> stops;
     for (int k = 0; k <= 8; ++k) stops.push_back(sequential_colour(k / 8.0));
     p.colour_bar(stops, lo, hi, kNames[c]);
