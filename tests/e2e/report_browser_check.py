@@ -224,10 +224,15 @@ def check(report, shots_dir, readme_shot):
 
 
 def write_readme_shot(browser, session, out):
-    """The top of the page (header, run table, star map) at 1280 px, halved to 640 px."""
+    """The star map and trajectories sections at 1280 px, halved to 640 px (small file)."""
+    top = browser.send("Runtime.evaluate", {
+        "expression": "document.getElementById('star-map').getBoundingClientRect().top"
+                      " + window.scrollY", "returnByValue": True},
+        session=session)["result"].get("value", 0)
     shot = browser.send("Page.captureScreenshot",
                         {"format": "png", "captureBeyondViewport": True,
-                         "clip": {"x": 0, "y": 0, "width": 1280, "height": 1500, "scale": 1}},
+                         "clip": {"x": 0, "y": max(0, top - 12), "width": 1280,
+                                  "height": 1560, "scale": 1}},
                         session=session)
     tmp = out + ".full.png"
     with open(tmp, "wb") as f:
