@@ -4,6 +4,11 @@ foreach(f ${bench_sources})
   get_filename_component(stem ${f} NAME_WE)
   string(REGEX REPLACE "_bench$" "" name ${stem})
   add_executable(bench_${name} ${f})
-  target_link_libraries(bench_${name} PRIVATE startrail_simulate startrail_extract startrail_track
+  target_link_libraries(bench_${name} PRIVATE startrail_simulate startrail_extract startrail_track startrail_correct
     benchmark::benchmark benchmark::benchmark_main)
+  target_link_libraries(bench_${name} PRIVATE startrail_attitude)
+  target_compile_definitions(bench_${name} PRIVATE STARTRAIL_SHARED_DIR="${STARTRAIL_SHARED_DIR}")
 endforeach()
+if(TARGET bench_kinematic)  # the kinematic correction model (Ceres)
+  target_link_libraries(bench_kinematic PRIVATE startrail_correct)
+endif()

@@ -4,7 +4,9 @@
 // no C++ destructor is ever skipped.
 #include <fmt/format.h>
 #include <png.h>
+#include <zlib.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <csetjmp>
@@ -43,9 +45,40 @@ struct PngReadState {
   int channels = 0;
   int bit_depth = 0;
   bool too_large = false;
-  std::vector<std::uint8_t> pixels;
+  bool unsupported = false;          // channels / bit depth not 1..4 / 8 or 16
+  bool interlaced = false;           // rows in `pixels`, converted after decoding
+  std::vector<std::uint8_t> pixels;  // interlaced images only: all decoded rows
   std::vector<png_bytep> rows;
+  std::vector<std::uint8_t> row;  // non-interlaced: one decoded row, converted at once
+  Image image;                    // the result (non-interlaced: filled while decoding)
 };
+
+// One decoded row (channels samples of 8 or 16 bits each, alpha stripped) to grey floats.
+void convert_png_row(const std::uint8_t* row, int channels, int bit_depth, std::uint32_t width,
+                     float* dst) {
+  const bool colour = channels >= 3;
+  if (bit_depth == 8) {
+    if (!colour) {
+      for (std::uint32_t x = 0; x < width; ++x)
+        dst[x] = row[static_cast<std::size_t>(x) * channels];
+    } else {
+      for (std::uint32_t x = 0; x < width; ++x) {
+        const std::uint8_t* p = row + static_cast<std::size_t>(x) * channels;
+        dst[x] = detail::luma601(p[0], p[1], p[2]);
+      }
+    }
+    return;
+  }
+  auto sample = [&](std::size_t i) {
+    std::uint16_t v;
+    std::memcpy(&v, row + 2 * i, 2);
+    return static_cast<float>(v);
+  };
+  for (std::uint32_t x = 0; x < width; ++x) {
+    const std::size_t i = static_cast<std::size_t>(x) * channels;
+    dst[x] = colour ? detail::luma601(sample(i), sample(i + 1), sample(i + 2)) : sample(i);
+  }
+}
 
 extern "C" void png_read_cb(png_structp png, png_bytep out, png_size_t n) {
   auto* st = static_cast<PngReadState*>(png_get_io_ptr(png));
@@ -93,11 +126,27 @@ bool decode_png(PngReadState* st) {
   png_read_update_info(png, info);
   st->channels = png_get_channels(png, info);
   st->bit_depth = png_get_bit_depth(png, info);
+  if (st->channels < 1 || st->channels > 4 || (st->bit_depth != 8 && st->bit_depth != 16)) {
+    st->unsupported = true;
+    png_destroy_read_struct(&png, &info, nullptr);
+    return true;
+  }
   const std::size_t rowbytes = png_get_rowbytes(png, info);
-  st->pixels.resize(rowbytes * st->height);
-  st->rows.resize(st->height);
-  for (std::uint32_t y = 0; y < st->height; ++y) st->rows[y] = st->pixels.data() + y * rowbytes;
-  png_read_image(png, st->rows.data());
+  st->interlaced = png_get_interlace_type(png, info) != PNG_INTERLACE_NONE;
+  if (st->interlaced) {  // the passes need all rows at once
+    st->pixels.resize(rowbytes * st->height);
+    st->rows.resize(st->height);
+    for (std::uint32_t y = 0; y < st->height; ++y) st->rows[y] = st->pixels.data() + y * rowbytes;
+    png_read_image(png, st->rows.data());
+  } else {  // row by row straight into the image: no frame-sized intermediate buffer
+    st->image = Image(static_cast<int>(st->width), static_cast<int>(st->height));
+    st->row.resize(rowbytes);
+    for (std::uint32_t y = 0; y < st->height; ++y) {
+      png_read_row(png, st->row.data(), nullptr);
+      convert_png_row(st->row.data(), st->channels, st->bit_depth, st->width,
+                      st->image.data.data() + static_cast<std::size_t>(y) * st->width);
+    }
+  }
   png_read_end(png, nullptr);
   png_destroy_read_struct(&png, &info, nullptr);
   return true;
@@ -109,7 +158,11 @@ struct PngWriteState {
   std::uint32_t width = 0, height = 0;
   int bit_depth = 8;
   int color_type = PNG_COLOR_TYPE_GRAY;
-  std::vector<png_bytep> rows;  // rows of the encoded samples (16-bit in native order)
+  int compression_level = 6;       // zlib level
+  int filter = 0;                  // PNG_FILTER_* mask; 0 = libpng's default (adaptive)
+  int strategy = -1;               // zlib strategy; -1 = libpng's default
+  std::vector<png_color> palette;  // PNG_COLOR_TYPE_PALETTE only
+  std::vector<png_bytep> rows;     // rows of the encoded samples (16-bit in native order)
 };
 
 bool encode_png(PngWriteState* st) {
@@ -132,7 +185,11 @@ bool encode_png(PngWriteState* st) {
   png_init_io(png, st->file);
   png_set_IHDR(png, info, st->width, st->height, st->bit_depth, st->color_type, PNG_INTERLACE_NONE,
                PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-  png_set_compression_level(png, 6);
+  png_set_compression_level(png, st->compression_level);
+  if (st->filter != 0) png_set_filter(png, PNG_FILTER_TYPE_BASE, st->filter);
+  if (st->strategy >= 0) png_set_compression_strategy(png, st->strategy);
+  if (!st->palette.empty())
+    png_set_PLTE(png, info, st->palette.data(), static_cast<int>(st->palette.size()));
   png_write_info(png, info);
   if (st->bit_depth == 16) png_set_swap(png);
   png_write_image(png, st->rows.data());
@@ -172,34 +229,19 @@ Image read_png(const fs::path& path, const std::vector<std::uint8_t>& bytes) {
   }
   if (st.too_large) check_image_size(path, st.width, st.height);
   check_image_size(path, st.width, st.height);
-  if (st.channels < 1 || st.channels > 4 || (st.bit_depth != 8 && st.bit_depth != 16)) {
+  if (st.unsupported) {
     throw Error(fmt::format("cannot read PNG '{}': unsupported layout ({} channels, {} bits)",
                             path.string(), st.channels, st.bit_depth));
   }
-  Image image(static_cast<int>(st.width), static_cast<int>(st.height));
+  if (st.interlaced) {
+    st.image = Image(static_cast<int>(st.width), static_cast<int>(st.height));
+    for (std::uint32_t y = 0; y < st.height; ++y)
+      convert_png_row(st.rows[y], st.channels, st.bit_depth, st.width,
+                      st.image.data.data() + static_cast<std::size_t>(y) * st.width);
+  }
+  Image image = std::move(st.image);
   image.info.bit_depth = st.bit_depth;
   image.info.saturation = st.bit_depth == 16 ? 65535.0 : 255.0;
-  const int ch = st.channels;
-  const bool colour = ch >= 3;
-  for (std::uint32_t y = 0; y < st.height; ++y) {
-    float* dst = image.data.data() + static_cast<std::size_t>(y) * st.width;
-    const png_bytep row = st.rows[y];
-    for (std::uint32_t x = 0; x < st.width; ++x) {
-      float s[3];
-      const int n = colour ? 3 : 1;
-      for (int c = 0; c < n; ++c) {
-        const std::size_t i = static_cast<std::size_t>(x) * ch + c;
-        if (st.bit_depth == 16) {
-          std::uint16_t v;
-          std::memcpy(&v, row + 2 * i, 2);
-          s[c] = v;
-        } else {
-          s[c] = row[i];
-        }
-      }
-      dst[x] = colour ? luma601(s[0], s[1], s[2]) : s[0];
-    }
-  }
   return image;
 }
 
@@ -252,6 +294,47 @@ void write_png(const fs::path& path, const Image& image, int bit_depth, double s
   write_png_file(path, st);
 }
 
+namespace {
+
+// The picture as palette indices if it has at most 256 colours (a grey stretch with a few
+// marker colours usually has): a third of the bytes to filter and compress. Grey pixels are
+// looked up in a table, the few colours in a short list.
+bool to_palette(const RgbImage& image, std::vector<std::uint8_t>& index,
+                std::vector<png_color>& palette) {
+  const std::size_t n = static_cast<std::size_t>(image.width) * image.height;
+  index.resize(n);
+  palette.clear();
+  int grey_index[256];
+  std::fill(grey_index, grey_index + 256, -1);
+  const std::uint8_t* p = image.rgb.data();
+  for (std::size_t i = 0; i < n; ++i, p += 3) {
+    int k = -1;
+    if (p[0] == p[1] && p[1] == p[2]) {
+      k = grey_index[p[0]];
+      if (k < 0) {
+        if (palette.size() == 256) return false;
+        k = grey_index[p[0]] = static_cast<int>(palette.size());
+        palette.push_back({p[0], p[0], p[0]});
+      }
+    } else {
+      for (std::size_t c = 0; c < palette.size(); ++c)
+        if (palette[c].red == p[0] && palette[c].green == p[1] && palette[c].blue == p[2]) {
+          k = static_cast<int>(c);
+          break;
+        }
+      if (k < 0) {
+        if (palette.size() == 256) return false;
+        k = static_cast<int>(palette.size());
+        palette.push_back({p[0], p[1], p[2]});
+      }
+    }
+    index[i] = static_cast<std::uint8_t>(k);
+  }
+  return true;
+}
+
+}  // namespace
+
 void write_png_rgb(const fs::path& path, const RgbImage& image) {
   if (image.width < 1 || image.height < 1 ||
       image.rgb.size() !=
@@ -265,10 +348,23 @@ void write_png_rgb(const fs::path& path, const RgbImage& image) {
   st.width = static_cast<std::uint32_t>(image.width);
   st.height = static_cast<std::uint32_t>(image.height);
   st.bit_depth = 8;
-  st.color_type = PNG_COLOR_TYPE_RGB;
+  // Pictures for looking at, written for speed: an 8-bit palette image when the picture has
+  // at most 256 colours (else RGB), zlib level 1 with run-length matching only (Z_RLE), no
+  // row filter. Measured on a 1024² star-frame overlay (bench_image BM_WritePngRgb1024, CPU
+  // time, one run): RGB, level 6, libpng's adaptive filters 400 ms, 1.30 MB (the first
+  // version); RGB, level 1, Sub 38 ms, 1.39 MB; palette, level 1, Sub 21 ms, 717 kB;
+  // palette, Z_RLE, no filter 10.7 ms, 594 kB (this); palette stored (level 0) 3.3 ms, 1.05 MB.
+  std::vector<std::uint8_t> index;
+  const bool indexed = to_palette(image, index, st.palette);
+  if (!indexed) st.palette.clear();
+  st.color_type = indexed ? PNG_COLOR_TYPE_PALETTE : PNG_COLOR_TYPE_RGB;
+  st.compression_level = 1;
+  st.strategy = Z_RLE;
+  st.filter = PNG_FILTER_NONE;
+  const std::size_t row_bytes = (indexed ? 1u : 3u) * st.width;
+  auto* base = indexed ? index.data() : const_cast<std::uint8_t*>(image.rgb.data());
   st.rows.resize(st.height);
-  auto* base = const_cast<std::uint8_t*>(image.rgb.data());
-  for (std::size_t y = 0; y < st.height; ++y) st.rows[y] = base + y * 3 * st.width;
+  for (std::size_t y = 0; y < st.height; ++y) st.rows[y] = base + y * row_bytes;
   write_png_file(path, st);
 }
 
