@@ -63,9 +63,10 @@ Conic sum(const Conic& p, const Conic& q, double lambda) {
 
 // Real roots of c3 t³ + c2 t² + c1 t + c0 (c3 != 0), polished by Newton steps.
 int solve_cubic(double c3, double c2, double c1, double c0, double roots[3]) {
-  const double a = c2 / c3, b = c1 / c3, c = c0 / c3;
-  const double q = (a * a - 3 * b) / 9;
-  const double r = (2 * a * a * a - 9 * a * b + 27 * c) / 54;
+  const double inv = 1 / c3;
+  const double a = c2 * inv, b = c1 * inv, c = c0 * inv;
+  const double q = (a * a - 3 * b) * (1.0 / 9);
+  const double r = (2 * a * a * a - 9 * a * b + 27 * c) * (1.0 / 54);
   const double q3 = q * q * q;
   int n = 0;
   if (r * r < q3) {
