@@ -14,15 +14,26 @@
 //     ratio touches at most two bins per ratio (≤ 32 probes per image pattern).
 // Levels: fov_max, fov_max/1.35, … down to fov_min (one level when they are equal).
 //
-// File (binary, little-endian, versioned): "STRTLDB\0", uint32 version (1), uint32 length
-// of a JSON header (format "startrail.pattern_database", parameters, counts), the header,
-// then stars (ra_deg, dec_deg at their catalog epoch, pmra·cosδ and pmdec in mas/yr, that
-// epoch, vmag: double; hip: int64) and patterns (4 × uint32
-// star indices, uint32 key, uint32 level), sorted by key. The key table is rebuilt on
-// loading.
+// File (binary, little-endian, versioned; version 2): "STRTLDB\0", uint32 version, uint32
+// length of a JSON header (format "startrail.pattern_database", parameters, counts, section
+// offsets), uint64 FNV-1a checksum of the header and the star section, the header, zero
+// padding to a multiple of 8, then the sections at the offsets the header states:
+//  - stars (ra_deg, dec_deg at their catalog epoch, pmra·cosδ and pmdec in mas/yr, that
+//    epoch, vmag: double; hip: int64), brightest first;
+//  - patterns (4 × uint32 star indices, uint32 key, uint32 level), sorted by key;
+//  - the key table itself (Slot: key, start, count; 2^k slots, linear probing).
+// Loading memory-maps the file read-only and uses patterns and table in place: nothing is
+// rebuilt, and only the pages a query touches are read (a solve touches a few hundred of the
+// 43 MB of a 20° database). The header and stars are checksummed and all sizes and offsets
+// checked against the file size; the patterns and the table are too big to scan at load, so
+// every probe checks its slot range and every pattern's star indices and level before
+// use (a corrupt entry is skipped, never dereferenced). Version 1 files (table rebuilt at
+// load) are refused with a message to rebuild them.
 #include <Eigen/Core>
 #include <cstdint>
 #include <filesystem>
+#include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -73,7 +84,8 @@ class PatternDatabase {
   const PatternDatabaseOptions& options() const { return options_; }
   double epoch_jyear() const { return epoch_; }
   const std::vector<PatternLevel>& levels() const { return levels_; }
-  const std::vector<Pattern>& patterns() const { return patterns_; }
+  // The patterns, sorted by key (in the memory-mapped file when loaded).
+  std::span<const Pattern> patterns() const { return {patterns_, npatterns_}; }
   // Catalog stars V < max_vmag, brightest first (as a StarCatalog, for cone searches).
   const StarCatalog& catalog() const { return catalog_; }
   const Eigen::Vector3d& unit(std::uint32_t star) const { return catalog_[star].unit; }
@@ -84,19 +96,23 @@ class PatternDatabase {
   // Packs quantised ratio bins into a key (6 bits each).
   static std::uint32_t pack_key(const int bins[5]);
   // Calls f(pattern_index) for every pattern stored under `key`.
-  // Patterns are kept sorted by key, so one table probe gives a contiguous range.
+  // Patterns are kept sorted by key, so one table probe gives a contiguous range. Entries
+  // of a corrupt file (range past the end, star index or level out of range, no empty
+  // slot) are skipped, so a damaged file can give no match but never a crash.
   template <class F>
   void for_each_with_key(std::uint32_t key, F&& f) const {
-    if (table_.empty()) return;
+    if (table_size_ == 0) return;
     std::size_t slot = slot_of(key);
-    while (true) {
+    for (std::size_t probes = 0; probes < table_size_; ++probes) {
       const Slot& s = table_[slot];
       if (s.count == 0) return;
       if (s.key == key) {
-        for (std::uint32_t p = s.start; p < s.start + s.count; ++p) f(p);
+        if (s.start > npatterns_ || s.count > npatterns_ - s.start) return;
+        for (std::uint32_t p = s.start; p < s.start + s.count; ++p)
+          if (valid(patterns_[p])) f(p);
         return;
       }
-      slot = (slot + 1) & (table_.size() - 1);
+      slot = (slot + 1) & (table_size_ - 1);
     }
   }
   std::string summary() const;
@@ -106,14 +122,25 @@ class PatternDatabase {
     std::uint32_t key = 0, start = 0, count = 0;  // count 0 = empty slot
   };
   std::size_t slot_of(std::uint32_t key) const;
-  void build_table();
+  bool valid(const Pattern& p) const {
+    return p.star[0] < nstars_ && p.star[1] < nstars_ && p.star[2] < nstars_ &&
+           p.star[3] < nstars_ && p.level < levels_.size();
+  }
+  // Sorts the owned patterns and builds the owned table (after build()).
+  void build_table(std::vector<Pattern> patterns);
 
   PatternDatabaseOptions options_;
   double epoch_ = 2000.0;
   std::vector<PatternLevel> levels_;
-  std::vector<Pattern> patterns_;
   StarCatalog catalog_;
-  std::vector<Slot> table_;  // unique keys; open addressing, linear probing, 2^k slots
+  std::size_t nstars_ = 0;  // catalog_.size(), for the per-use index checks
+  // Patterns and table: immutable, either owned (built) or in the mapped file (loaded);
+  // `storage_` keeps whichever alive and is shared by copies.
+  std::shared_ptr<const void> storage_;
+  const Pattern* patterns_ = nullptr;
+  std::size_t npatterns_ = 0;
+  const Slot* table_ = nullptr;  // unique keys; open addressing, linear probing, 2^k slots
+  std::size_t table_size_ = 0;
 };
 
 // Sorted edge ratios of four unit vectors: edges (angles) sorted ascending, ratios
