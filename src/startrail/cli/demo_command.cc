@@ -1,23 +1,32 @@
 // `startrail demo`: the whole pipeline so far on the built-in default scenario (the paper's
 // star sensor): simulate frames with truth → extract star points → track trajectories →
-// evaluate both against the truth, with a star-trail picture and a Markdown report.
+// fit the ellipsoid model → correct → evaluate every stage against the truth, with a
+// star-trail picture and a Markdown report.
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <memory>
 #include <nlohmann/json.hpp>
 
 #include "startrail/cli/commands.h"
+#include "startrail/cli/option_checks.h"
 #include "startrail/core/atomic_output.h"
 #include "startrail/core/error.h"
+#include "startrail/core/output_plan.h"
 #include "startrail/core/star_point.h"
+#include "startrail/correct/corrected_point.h"
+#include "startrail/evaluate/correction_evaluation.h"
 #include "startrail/evaluate/point_matching.h"
 #include "startrail/evaluate/track_labels.h"
 #include "startrail/evaluate/truth.h"
+#include "startrail/experiment/correction_method.h"
+#include "startrail/experiment/experiment.h"
 #include "startrail/extract/frame_sequence.h"
 #include "startrail/image/image_io.h"
 #include "startrail/image/render_png.h"
+#include "startrail/report/report_builder.h"
 #include "startrail/simulate/dataset_writer.h"
 #include "startrail/simulate/frame_renderer.h"
 #include "startrail/simulate/scenario.h"
@@ -35,6 +44,7 @@ struct DemoArgs {
   std::uint64_t seed = 1;
   unsigned threads = 0;
   std::string method = "cog";
+  bool force = false;
 };
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
@@ -52,8 +62,9 @@ void run_demo(const DemoArgs& a) {
   config.imaging.frames = a.frames;
   config.seed = a.seed;
 
-  AtomicDirectory out(a.out);
-  const auto sim_dir = out.file("simulated");
+  OutputPlan plan;
+  const std::filesystem::path out = plan.add_folder("--out", a.out, a.force);
+  const auto sim_dir = out / "simulated";
 
   // 1. Simulate.
   auto t0 = std::chrono::steady_clock::now();
@@ -73,16 +84,16 @@ void run_demo(const DemoArgs& a) {
     if (!f.ok) throw Error(f.error);
     points.insert(points.end(), f.result.points.begin(), f.result.points.end());
   }
-  write_star_points(out.file("points.csv"), points);
+  write_star_points(out / "points.csv", points);
   double t_extract = seconds_since(t0);
 
   // 3. Track.
   t0 = std::chrono::steady_clock::now();
   TrackResult tracks = track_star_points(points);
-  write_trajectories(out.file("tracks.csv"), tracks.trajectories);
+  write_trajectories(out / "tracks.csv", tracks.trajectories);
   double t_track = seconds_since(t0);
   Image stack = max_stack(frames);
-  write_png_rgb(out.file("trail.png"), render_star_trail(tracks.trajectories, {}, &stack));
+  write_png_rgb(out / "trail.png", render_star_trail(tracks.trajectories, {}, &stack));
 
   // 4. Evaluate against the truth.
   std::vector<TruthStar> truth = read_truth_stars(sim_dir / "truth_stars.csv");
@@ -96,6 +107,52 @@ void run_demo(const DemoArgs& a) {
   TrackScore tm = score_tracks(label_trajectories(tracks.trajectories, truth, mopt),
                                label_points(points, truth, match), 5);
 
+  // 5. Fit the ellipsoid model on the trajectories of ≥ N points and correct every point
+  // (the paper's simulation settings: N = 100, ε = 2 px), each method in turn.
+  t0 = std::chrono::steady_clock::now();
+  const int samples = 100;
+  std::vector<Trajectory> fit_on;
+  for (const Trajectory& t : tracks.trajectories)
+    if (static_cast<int>(t.size()) >= std::min(samples, a.frames)) fit_on.push_back(t);
+  std::string correction_table;
+  nlohmann::json correction = nlohmann::json::object();
+  bool first_method = true;
+  for (const CorrectionMethod& cm : default_methods(samples, 2.0, a.seed)) {
+    const MethodOutcome o = cm.run(fit_on, tracks.trajectories);
+    const CorrectionEvaluation e = evaluate_correction(o.points, truth);
+    if (first_method) write_corrected_points(out / "corrected.csv", o.points);
+    first_method = false;
+    const CorrectionGroup* c = e.group("corrected");
+    const CorrectionGroup* all = e.group("all");
+    auto val = [](const CorrectionGroup* g, bool after) {
+      if (!g || g->before.n == 0) return nlohmann::json(nullptr);
+      return nlohmann::json(after ? g->after.rms_px : g->before.rms_px);
+    };
+    const double us = o.points.empty() ? 0 : 1e6 * o.seconds_correct / double(o.points.size());
+    correction[cm.name] = {
+        {"description", cm.description},
+        {"error", o.error},
+        {"fit_trajectories", o.fit_trajectories},
+        {"fraction_corrected", e.fraction_corrected()},
+        {"corrected_points", c ? c->points : 0},
+        {"rms_before_px", val(c, false)},
+        {"rms_after_px", val(c, true)},
+        {"rms_all_before_px", val(all, false)},
+        {"rms_all_after_px", val(all, true)},
+        {"paper_metric_before_px2", c && c->before.n > 1
+                                        ? nlohmann::json(c->before.paper_metric_px2)
+                                        : nlohmann::json(nullptr)},
+        {"paper_metric_after_px2",
+         c && c->after.n > 1 ? nlohmann::json(c->after.paper_metric_px2) : nlohmann::json(nullptr)},
+        {"seconds_fit", o.seconds_fit},
+        {"us_per_point", us}};
+    correction_table += fmt::format("### {} ({})\n\n", cm.name, cm.description);
+    if (!o.error.empty()) correction_table += fmt::format("not fitted: {}\n\n", o.error);
+    correction_table +=
+        fmt::format("fitted on {} trajectories in {:.2f} ms, {:.2f} µs per point\n\n```\n{}```\n\n",
+                    o.fit_trajectories, 1e3 * o.seconds_fit, us, e.to_text());
+  }
+
   std::string report = fmt::format(
       "# startrail demo: preset '{}', {} frames, seed {}\n\n"
       "| stage | result |\n|---|---|\n"
@@ -105,46 +162,55 @@ void run_demo(const DemoArgs& a) {
       "{:.4f} px vs exposure-averaged truth ({:.4f} px vs mid-exposure), {:.2f} s |\n"
       "| track | {} trajectories, mean length {:.1f}, purity {:.4f}, completeness {:.4f}, "
       "{} of {} stars fragmented, {:.3f} s |\n\n"
-      "## Centroids against truth\n\n```\n{}```\n",
+      "## Centroids against truth\n\n```\n{}```\n\n"
+      "## Correction: before / after against the truth (position at the frame time)\n\n{}",
       a.preset, a.frames, a.seed, sim.frames, sim.stars_mean, sim.stars_min, sim.stars_max,
       sim.rate_deg_s_mean, sim.smear_px_mean, t_sim, a.method, points.size(), match.completeness(),
       match.false_per_frame(), match.rms_avg_px, match.rms_mid_px, t_extract,
       tracks.trajectories.size(), tracks.stats.mean_length, tm.purity, tm.completeness,
-      tm.fragmented_stars, tm.eligible_stars, t_track, match.to_text());
-  nlohmann::json metrics = {
-      {"format", "startrail.demo-metrics"},
-      {"version", 1},
-      {"preset", a.preset},
-      {"frames", a.frames},
-      {"seed", a.seed},
-      {"method", a.method},
-      {"stars_per_frame_mean", sim.stars_mean},
-      {"rate_deg_s_mean", sim.rate_deg_s_mean},
-      {"smear_px_mean", sim.smear_px_mean},
-      {"points", points.size()},
-      {"truth_stars", match.truth_stars},
-      {"detection_completeness", match.completeness()},
-      {"false_detections_per_frame", match.false_per_frame()},
-      {"centroid_rms_px", match.rms_avg_px},
-      {"centroid_rms_mid_px", match.rms_mid_px},
-      {"trajectories", tracks.trajectories.size()},
-      {"tracking_purity", tm.purity},
-      {"tracking_completeness", tm.completeness},
-      {"tracked_stars", tm.eligible_stars},
-      {"fragmented_stars", tm.fragmented_stars},
-      {"seconds", {{"simulate", t_sim}, {"extract", t_extract}, {"track", t_track}}}};
+      tm.fragmented_stars, tm.eligible_stars, t_track, match.to_text(), correction_table);
+  const double t_correct = seconds_since(t0);
+  nlohmann::json metrics = {{"format", "startrail.demo-metrics"},
+                            {"version", 1},
+                            {"preset", a.preset},
+                            {"frames", a.frames},
+                            {"seed", a.seed},
+                            {"method", a.method},
+                            {"stars_per_frame_mean", sim.stars_mean},
+                            {"rate_deg_s_mean", sim.rate_deg_s_mean},
+                            {"smear_px_mean", sim.smear_px_mean},
+                            {"points", points.size()},
+                            {"truth_stars", match.truth_stars},
+                            {"detection_completeness", match.completeness()},
+                            {"false_detections_per_frame", match.false_per_frame()},
+                            {"centroid_rms_px", match.rms_avg_px},
+                            {"centroid_rms_mid_px", match.rms_mid_px},
+                            {"trajectories", tracks.trajectories.size()},
+                            {"tracking_purity", tm.purity},
+                            {"tracking_completeness", tm.completeness},
+                            {"tracked_stars", tm.eligible_stars},
+                            {"fragmented_stars", tm.fragmented_stars},
+                            {"correction", correction},
+                            {"seconds",
+                             {{"simulate", t_sim},
+                              {"extract", t_extract},
+                              {"track", t_track},
+                              {"fit_correct_evaluate", t_correct}}}};
   {
-    AtomicFile f(out.file("report.md"));
+    AtomicFile f(out / "report.md");
     f.stream() << report;
     f.commit();
-    AtomicFile m(out.file("metrics.json"));
+    AtomicFile m(out / "metrics.json");
     m.stream() << metrics.dump(2) << "\n";
     m.commit();
   }
-  out.commit();
+  // report.html: plots of whatever the folder holds (commands in it name --out, not the
+  // temporary folder).
+  report::write_report(out, out / "report.html", a.out);
+  plan.commit();
   std::fputs(report.c_str(), stdout);
   std::fputs(fmt::format("\nwrote {}/: simulated/ (frames + truth), points.csv, tracks.csv, "
-                         "trail.png, report.md, metrics.json\n",
+                         "trail.png, corrected.csv, report.md, metrics.json\n",
                          a.out)
                  .c_str(),
              stdout);
@@ -157,13 +223,21 @@ void add_demo_command(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "demo",
       "Run the pipeline on the default scenario (the paper's sensor): simulate → extract → "
-      "track → evaluate against truth");
-  cmd->add_option("--out", a->out, "output folder (replaced as a whole at the end)")
+      "track → fit → correct → evaluate against truth");
+  cmd->add_option("--out", a->out,
+                  "output folder, replaced as a whole at the end; an existing folder only if "
+                  "it is empty or startrail wrote it (else --force)")
       ->capture_default_str();
+  cmd->add_flag("--force", a->force,
+                "let --out replace an existing non-empty folder that startrail did not write");
   cmd->add_option("--preset", a->preset, "scenario preset")->capture_default_str();
-  cmd->add_option("--frames", a->frames, "number of frames to simulate")->capture_default_str();
+  cmd->add_option("--frames", a->frames, "number of frames to simulate")
+      ->capture_default_str()
+      ->check(whole_in_range(2, 100000, "frames"));
   cmd->add_option("--seed", a->seed, "random seed")->capture_default_str();
-  cmd->add_option("--threads", a->threads, "threads (0 = all cores)")->capture_default_str();
+  cmd->add_option("--threads", a->threads, "threads (0 = all cores)")
+      ->capture_default_str()
+      ->check(whole_in_range(0, 1024));
   cmd->add_option("--method", a->method, "centroid method: cog, iwcog, gauss, streak")
       ->capture_default_str();
   cmd->callback([a] { run_demo(*a); });
