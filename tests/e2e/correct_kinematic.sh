@@ -20,9 +20,9 @@ fi
   > "$dir/sim.txt" 2>&1 || { cat "$dir/sim.txt"; fail "simulate failed"; }
 "$bin" track "$dir/sim/points.csv" --out "$dir/tracks.csv" > /dev/null || fail "track failed"
 
-"$bin" correct-kinematic "$dir/tracks.csv" --camera "$dir/sim/scenario.json" \
+"$bin" correct --method kinematic "$dir/tracks.csv" --camera "$dir/sim/scenario.json" \
   --out "$dir/corrected.csv" --rates "$dir/rates.csv" > "$dir/stdout.txt" 2> "$dir/stderr.txt" \
-  || { cat "$dir/stderr.txt"; fail "correct-kinematic exited non-zero"; }
+  || { cat "$dir/stderr.txt"; fail "correct --method kinematic exited non-zero"; }
 grep -q "kinematic fit:" "$dir/stdout.txt" || fail "no summary printed"
 head -1 "$dir/corrected.csv" | grep -q "x_corr,y_corr,sigma_corr,status$" || fail "corrected.csv columns"
 head -1 "$dir/rates.csv" | grep -q "^frame,time_s,wx,wy,wz,sigma_wx" || fail "rates.csv columns"
@@ -65,19 +65,19 @@ python3 - "$dir" <<'PY'
 import json, sys
 d = sys.argv[1]
 s = json.load(open(f"{d}/sim/scenario.json"))
-json.dump({"format": "startrail.camera", "version": 1,
-           "camera": dict(s["camera"], width=320, height=240),
-           "exposure_s": 0.1, "line_time_s": 0}, open(f"{d}/small_camera.json", "w"))
+cam = dict(s["camera"], width=320, height=240)
+cam.update({"format": "startrail.camera", "version": 1})
+json.dump(cam, open(f"{d}/small_camera.json", "w"))
 PY
-"$bin" correct-kinematic "$dir/tracks.csv" --camera "$dir/small_camera.json" \
-  --out "$dir/bad.csv" --rates "$dir/bad_rates.csv" 2> "$dir/err1.txt" > /dev/null
+"$bin" correct --method kinematic "$dir/tracks.csv" --camera "$dir/small_camera.json" \
+  --exposure 0.1 --out "$dir/bad.csv" --rates "$dir/bad_rates.csv" 2> "$dir/err1.txt" > /dev/null
 [ $? -eq 1 ] || fail "camera size mismatch: exit status not 1"
 grep -q "does not match the data's image size" "$dir/err1.txt" || { cat "$dir/err1.txt"; fail "size mismatch message"; }
 [ ! -e "$dir/bad.csv" ] && [ ! -e "$dir/bad_rates.csv" ] || fail "output written for bad input"
 
 # One trajectory only: exit 1, clear message.
 awk -F, 'NR == 1 || $1 == 1' "$dir/tracks.csv" > "$dir/one.csv"
-"$bin" correct-kinematic "$dir/one.csv" --camera "$dir/sim/scenario.json" --out "$dir/bad.csv" \
+"$bin" correct --method kinematic "$dir/one.csv" --camera "$dir/sim/scenario.json" --out "$dir/bad.csv" \
   2> "$dir/err2.txt" > /dev/null
 [ $? -eq 1 ] || fail "one trajectory: exit status not 1"
 grep -q "needs at least 2" "$dir/err2.txt" || { cat "$dir/err2.txt"; fail "one-trajectory message"; }
@@ -85,13 +85,13 @@ grep -q "needs at least 2" "$dir/err2.txt" || { cat "$dir/err2.txt"; fail "one-t
 
 # A camera file that is neither format: exit 1 naming the file.
 echo '{"format": "something"}' > "$dir/odd.json"
-"$bin" correct-kinematic "$dir/tracks.csv" --camera "$dir/odd.json" --out "$dir/bad.csv" \
+"$bin" correct --method kinematic "$dir/tracks.csv" --camera "$dir/odd.json" --out "$dir/bad.csv" \
   2> "$dir/err3.txt" > /dev/null
 [ $? -eq 1 ] || fail "odd camera: exit status not 1"
 grep -q "odd.json" "$dir/err3.txt" || { cat "$dir/err3.txt"; fail "odd camera message"; }
 
 # Usage error (no --camera): non-zero, no output.
-if "$bin" correct-kinematic "$dir/tracks.csv" --out "$dir/bad.csv" > /dev/null 2>&1; then
+if "$bin" correct --method kinematic "$dir/tracks.csv" --out "$dir/bad.csv" > /dev/null 2>&1; then
   fail "missing --camera accepted"
 fi
 [ ! -e "$dir/bad.csv" ] || fail "output written without --camera"

@@ -21,6 +21,5 @@ void add_attitude_command(CLI::App& app);
 void add_solve_command(CLI::App& app);
 // Adds `evaluate attitude`; call after add_evaluate_command.
 void add_evaluate_attitude_command(CLI::App& app);
-void add_correct_kinematic_command(CLI::App& app);  // until `correct --method kinematic`
 
 }  // namespace startrail::cli

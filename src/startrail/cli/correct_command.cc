@@ -14,6 +14,8 @@
 #include <string_view>
 
 #include "startrail/cli/commands.h"
+#include "startrail/cli/correct_kinematic.h"
+#include "startrail/core/atomic_output.h"
 #include "startrail/core/error.h"
 #include "startrail/correct/corrected_point.h"
 #include "startrail/correct/ellipsoid_model.h"
@@ -30,11 +32,13 @@ struct CorrectArgs {
   int width = 0, height = 0;  // 0: do not check against the model's image size
   bool quiet = false;
   EllipsoidCorrectOptions ellipsoid;
+  KinematicCliOptions kinematic;
 };
 
 struct CorrectionRun {
   std::vector<CorrectedPoint> points;  // every input point, in input order
   std::string report;                  // printed unless --quiet
+  std::string rates_csv;               // kinematic --rates (written with --out, atomically)
 };
 
 struct CorrectionMethod {
@@ -73,10 +77,20 @@ CorrectionRun run_ellipsoid(const std::vector<Trajectory>& tracks, const Correct
   return r;
 }
 
-constexpr std::array<CorrectionMethod, 1> kCorrectionMethods{{
+CorrectionRun run_kinematic_method(const std::vector<Trajectory>& tracks, const CorrectArgs& a) {
+  KinematicCliRun k = run_kinematic(tracks, a.tracks, a.kinematic, a.width, a.height);
+  return {std::move(k.points), std::move(k.report), std::move(k.rates_csv)};
+}
+
+constexpr std::array<CorrectionMethod, 2> kCorrectionMethods{{
     {"ellipsoid",
      "the paper's ellipsoid model: level-set conic intersections within epsilon (needs --model)",
      &run_ellipsoid},
+    {"kinematic",
+     "one rigid rotation R(t) of the sensor and one direction per star fitted to all "
+     "trajectories with the frame times (exposure average, rolling shutter); points at "
+     "mid-exposure with σ, rates per frame (needs --camera)",
+     &run_kinematic_method},
 }};
 
 const CorrectionMethod& find_method(const std::string& name) {
@@ -93,7 +107,15 @@ void run_correct(const CorrectArgs& a) {
   const std::vector<Trajectory> tracks = read_trajectories(a.tracks);
   if (tracks.empty()) throw Error(fmt::format("{}: no trajectories (header only)", a.tracks));
   const CorrectionRun r = method.run(tracks, a);
-  write_corrected_points(a.out, r.points);
+  if (!a.kinematic.rates.empty() && a.method == "kinematic") {  // both files or neither
+    AtomicFile rates(a.kinematic.rates), out(a.out);
+    rates.stream() << r.rates_csv;
+    write_corrected_points(out.path(), r.points);
+    rates.commit();
+    out.commit();
+  } else {
+    write_corrected_points(a.out, r.points);
+  }
   if (a.quiet) return;
   std::printf("%s", r.report.c_str());
   std::printf("wrote %s\n", a.out.c_str());
@@ -130,6 +152,7 @@ void add_correct_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--height", args->height, "Image height of the tracks, px")
       ->capture_default_str();
+  add_kinematic_options(*cmd, args->kinematic);
   cmd->add_flag("--quiet,-q", args->quiet, "Print nothing");
   cmd->callback([args] { run_correct(*args); });
 }

@@ -1,35 +1,44 @@
 #pragma once
-// The kinematic correction's command-line glue, for `startrail correct --method kinematic`
-// (and, until that command exists, `startrail correct-kinematic`).
+// `startrail correct --method kinematic`: the kinematic model's options and run, called by
+// correct_command.cc (correct/kinematic_model.h does the work).
 #include <CLI/CLI.hpp>
 #include <string>
+#include <vector>
 
+#include "startrail/correct/corrected_point.h"
 #include "startrail/correct/kinematic_model.h"
+#include "startrail/track/trajectory.h"
 
 namespace startrail::cli {
 
-struct CorrectKinematicArgs {
-  std::string tracks;  // trajectories CSV (track/trajectory.h)
+struct KinematicCliOptions {
   std::string camera;  // scenario.json (startrail.scenario) or camera.json (startrail.camera)
-  std::string out;     // corrected points CSV (correct/corrected_point.h)
-  std::string rates;   // optional per-frame rates CSV
-  double exposure_s = -1, line_time_s = -1;  // < 0: from the camera file
+  std::string rates;   // optional per-frame rates CSV to write
+  double exposure_s = -1, line_time_s = -1;  // < 0: from the scenario file
   std::string refine;                        // comma list of f, pp, k1
   std::string loss = "huber";
-  bool quiet = false;
   KinematicOptions options;
 };
 
-// Adds the kinematic-specific options (all but tracks/--camera/--out) to a command.
-void add_correct_kinematic_options(CLI::App& cmd, CorrectKinematicArgs& args);
-// Reads, fits, writes both outputs together (or none); prints the summary unless quiet.
-void run_correct_kinematic(const CorrectKinematicArgs& args);
+// Adds --camera, --rates, --exposure, --line-time, --min-order, --max-order, --loss,
+// --loss-scale, --outlier-sigmas, --sigma, --misfit-chi2, --min-points, --fit-window,
+// --fit-overlap, --refine.
+void add_kinematic_options(CLI::App& cmd, KinematicCliOptions& o);
 
-// Camera and timing from a scenario.json or a camera.json:
-//   {"format": "startrail.camera", "version": 1,
-//    "camera": {focal_length_mm, pixel_pitch_mm, width, height, cx, cy, k1, k2, k3, p1, p2},
-//    "exposure_s": 0.1, "line_time_s": 0}
-// (the "camera" object as in scenario.json). Error naming the file for anything else.
-void load_camera_and_timing(const std::string& path, CameraModel& camera, KinematicTiming& timing);
+struct KinematicCliRun {
+  std::vector<CorrectedPoint> points;  // input order
+  std::string rates_csv;               // contents of --rates (empty without it)
+  std::string report;                  // printed unless --quiet
+};
+
+// Camera and timing from the camera file (+ --exposure/--line-time), checked against the
+// image size (width/height > 0), then the fit. Error naming the file for bad input.
+KinematicCliRun run_kinematic(const std::vector<Trajectory>& tracks, const std::string& tracks_path,
+                              const KinematicCliOptions& o, int width, int height);
+
+// Per-frame CSV: frame,time_s,wx,wy,wz,sigma_wx,sigma_wy,sigma_wz (sensor frame, rad/s),
+// q0,q1,q2,q3 (relative attitude v(t) = q * v(t_first), Hamilton scalar-first),
+// points,outliers,chi2_per_dof,misfit (0/1).
+std::string rates_csv(const std::vector<KinematicFrame>& frames);
 
 }  // namespace startrail::cli
