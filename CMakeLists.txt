@@ -12,6 +12,7 @@ endif()
 option(STARTRAIL_WERROR "Treat compiler warnings as errors" OFF)
 option(STARTRAIL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(STARTRAIL_BENCH "Build the Google Benchmark programs in bench/" ON)
+option(STARTRAIL_FUZZ "Build the libFuzzer targets in fuzz/ (clang++ only; ./run fuzz)" OFF)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(CLI11 REQUIRED)
@@ -34,6 +35,11 @@ if(STARTRAIL_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
+if(STARTRAIL_FUZZ)  # coverage for libFuzzer in every library, plus ASan + UBSan
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 # Where tests find the shared real frames (they skip, saying so, when it is absent).
 set(STARTRAIL_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH "The project's shared/ folder")
@@ -46,3 +52,6 @@ if(STARTRAIL_BENCH)
   add_subdirectory(bench)
 endif()
 add_subdirectory(tests/e2e)
+if(STARTRAIL_FUZZ)
+  add_subdirectory(fuzz)
+endif()

@@ -1,0 +1,35 @@
+#pragma once
+// Shared by the libFuzzer targets: the input as a per-process temporary file (for readers
+// that take only a path), and the one exception type that is an expected outcome.
+#include <unistd.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+namespace startrail::fuzz {
+
+// A file in the temporary folder named after the target and this process, rewritten with
+// each input (libFuzzer's -jobs/-workers run several processes side by side).
+inline std::filesystem::path write_temp_input(const char* target, const std::uint8_t* data,
+                                              std::size_t size) {
+  static const std::filesystem::path path =
+      std::filesystem::temp_directory_path() /
+      (std::string("startrail_fuzz_") + target + "_" + std::to_string(::getpid()));
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
+  return path;
+}
+
+}  // namespace startrail::fuzz
+
+// Every target: startrail::Error (bad input, reported to the user) is the expected way to
+// refuse an input and is caught; any other exception escapes and libFuzzer reports it as a
+// crash, as it does sanitizer reports, allocations above -malloc_limit_mb and timeouts.
+#define STARTRAIL_FUZZ_EXPECTED_ERRORS(body) \
+  try {                                      \
+    body;                                    \
+  } catch (const startrail::Error&) {        \
+  }
