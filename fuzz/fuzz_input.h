@@ -18,7 +18,11 @@ inline std::filesystem::path write_temp_input(const char* target, const std::uin
   static const std::filesystem::path path =
       std::filesystem::temp_directory_path() /
       (std::string("startrail_fuzz_") + target + "_" + std::to_string(::getpid()));
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  // Removed first: truncating a file makes ext4 flush it on close (auto_da_alloc), which
+  // cost ~4 ms per input (260 executions/s instead of thousands).
+  std::error_code ec;
+  std::filesystem::remove(path, ec);
+  std::ofstream out(path, std::ios::binary);
   out.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
   return path;
 }
