@@ -1,19 +1,30 @@
-# libFuzzer targets for the readers (opt-in: -DSTARTRAIL_FUZZ=ON with clang, e.g.
-#   CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DSTARTRAIL_FUZZ=ON).
-# Every library is then built with -fsanitize=fuzzer-no-link,address,undefined (top-level
-# CMakeLists.txt). Each target runs as a test for a bounded few seconds from its corpus in
-# fuzz/corpus/<target>/; new inputs it finds go to the build folder, not the repository.
-set(STARTRAIL_FUZZ_SECONDS 5 CACHE STRING "Seconds each fuzz target runs in ctest")
-file(GLOB fuzz_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/fuzz_*.cc")
-foreach(src ${fuzz_sources})
-  get_filename_component(name ${src} NAME_WE)
-  add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE startrail_simulate startrail_catalog startrail_image
-    startrail_core)
-  target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
-  set(found ${CMAKE_CURRENT_BINARY_DIR}/${name}.found)
-  add_test(NAME ${name}
-    COMMAND ${CMAKE_COMMAND} -E env ASAN_OPTIONS=detect_leaks=1
-      bash -c "mkdir -p '${found}' && exec $<TARGET_FILE:${name}> -max_total_time=${STARTRAIL_FUZZ_SECONDS} -rss_limit_mb=2048 -timeout=10 -print_final_stats=1 '${found}' '${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name}'")
-  set_tests_properties(${name} PROPERTIES TIMEOUT 120 LABELS fuzz)
+# libFuzzer targets, one per reader (opt-in: -DSTARTRAIL_FUZZ=ON with clang++; see ./run fuzz).
+# The whole project is then compiled with coverage instrumentation and ASan + UBSan
+# (top-level CMakeLists.txt); only the libraries these targets link are built.
+set(STARTRAIL_FUZZ_TARGETS fits png tiff jpeg pnm csv scenario ellipsoid_model stellarium
+    catalog_text)
+set(fuzz_libs_fits startrail_image)
+set(fuzz_libs_png startrail_image)
+set(fuzz_libs_tiff startrail_image)
+set(fuzz_libs_jpeg startrail_image)
+set(fuzz_libs_pnm startrail_image)
+set(fuzz_libs_csv startrail_core startrail_track)
+set(fuzz_libs_scenario startrail_simulate)
+set(fuzz_libs_ellipsoid_model startrail_correct)
+set(fuzz_libs_stellarium startrail_catalog)
+set(fuzz_libs_catalog_text startrail_catalog)
+
+add_custom_target(fuzz_all)
+foreach(t ${STARTRAIL_FUZZ_TARGETS})
+  add_executable(fuzz_${t} fuzz_${t}.cc)
+  target_include_directories(fuzz_${t} PRIVATE ${PROJECT_SOURCE_DIR})
+  target_link_libraries(fuzz_${t} PRIVATE ${fuzz_libs_${t}})
+  target_link_options(fuzz_${t} PRIVATE -fsanitize=fuzzer)
+  set_target_properties(fuzz_${t} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/fuzz)
+  add_dependencies(fuzz_all fuzz_${t})
 endforeach()
+
+# Regenerates fuzz/corpus/ (committed; run by hand after a format change).
+add_executable(fuzz_make_corpus make_corpus.cc)
+target_link_libraries(fuzz_make_corpus PRIVATE startrail_simulate startrail_correct)
+set_target_properties(fuzz_make_corpus PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/fuzz)
