@@ -8,10 +8,12 @@ bin=$1 scratch=$2
 rm -rf "$scratch" && mkdir -p "$scratch"
 "$bin" experiment paper --seeds 2 --frames 25 --min-fit-points 20 --quiet \
   --out "$scratch/exp" > "$scratch/stdout.txt"
-for f in table1.csv table2.csv summary.json report.md; do
+for f in table1.csv table2.csv summary.json report.md report.html; do
   [ -s "$scratch/exp/$f" ] || { echo "missing $f"; exit 1; }
 done
 grep -q "RMS before" "$scratch/stdout.txt"
+# report.html (written before the folder is committed): the experiments section has its plot.
+grep -q '<section id="experiments" class="shown">' "$scratch/exp/report.html"
 python3 - "$scratch/exp" <<'PY'
 import csv, json, sys
 d = sys.argv[1]

@@ -9,6 +9,7 @@
 #include "startrail/cli/commands.h"
 #include "startrail/core/error.h"
 #include "startrail/experiment/experiment.h"
+#include "startrail/report/report_builder.h"
 
 namespace startrail::cli {
 namespace {
@@ -55,6 +56,14 @@ ExperimentOptions options_of(const ExperimentArgs& a) {
   return o;
 }
 
+// report.html of the staging folder, named as --out in its commands; written before the
+// folder is committed, so a failed report leaves no output at all.
+BeforeCommit report_writer(const std::string& out) {
+  return [out](const std::filesystem::path& staging) {
+    report::write_report(staging, staging / "report.html", out);
+  };
+}
+
 }  // namespace
 
 void add_experiment_command(CLI::App& app) {
@@ -74,11 +83,13 @@ void add_experiment_command(CLI::App& app) {
       ->capture_default_str();
   paper->callback([pa] {
     const ExperimentResult r = run_paper_experiment(options_of(*pa));
-    write_experiment(r, pa->out);
+    write_experiment(r, pa->out, report_writer(pa->out));
     std::fputs(r.to_text().c_str(), stdout);
-    std::fputs(fmt::format("wrote {}/: table1.csv, table2.csv, summary.json, report.md\n", pa->out)
-                   .c_str(),
-               stdout);
+    std::fputs(
+        fmt::format("wrote {}/: table1.csv, table2.csv, summary.json, report.md, report.html\n",
+                    pa->out)
+            .c_str(),
+        stdout);
   });
 
   auto ta = std::make_shared<ExperimentArgs>();
@@ -89,10 +100,10 @@ void add_experiment_command(CLI::App& app) {
   add_common(transfer, *ta, "experiment-transfer");
   transfer->callback([ta] {
     const ExperimentResult r = run_transfer_experiment(options_of(*ta));
-    write_experiment(r, ta->out);
+    write_experiment(r, ta->out, report_writer(ta->out));
     std::fputs(r.to_text().c_str(), stdout);
     std::fputs(fmt::format("wrote {}/: table3.csv, table4.csv, table5.csv, summary.json, "
-                           "report.md\n",
+                           "report.md, report.html\n",
                            ta->out)
                    .c_str(),
                stdout);
@@ -115,9 +126,10 @@ void add_experiment_command(CLI::App& app) {
     for (int j : so.fit_trajectories)
       if (j < 0) throw Error("--fit-trajectories: numbers must be >= 0");
     const SweepResult r = run_sweep(so);
-    write_sweep(r, sa->out);
+    write_sweep(r, sa->out, report_writer(sa->out));
     std::fputs(r.to_text().c_str(), stdout);
-    std::fputs(fmt::format("wrote {}/: sweep.csv, summary.json, report.md\n", sa->out).c_str(),
+    std::fputs(fmt::format("wrote {}/: sweep.csv, summary.json, report.md, report.html\n", sa->out)
+                   .c_str(),
                stdout);
   });
 }

@@ -407,7 +407,8 @@ void write_stats_table(const ExperimentResult& r, const std::filesystem::path& p
 
 }  // namespace
 
-void write_experiment(const ExperimentResult& r, const std::filesystem::path& dir) {
+void write_experiment(const ExperimentResult& r, const std::filesystem::path& dir,
+                      const BeforeCommit& before_commit) {
   AtomicDirectory out(dir);
   if (r.experiment == "transfer" && r.datasets.size() == 2) {
     write_point_table(r, r.datasets[0], out.file("table3.csv"));
@@ -426,6 +427,7 @@ void write_experiment(const ExperimentResult& r, const std::filesystem::path& di
                << r.to_text() << "```\n";
     m.commit();
   }
+  if (before_commit) before_commit(out.path());
   out.commit();
 }
 
@@ -547,7 +549,8 @@ std::string SweepResult::to_text() const {
   return s;
 }
 
-void write_sweep(const SweepResult& r, const std::filesystem::path& dir) {
+void write_sweep(const SweepResult& r, const std::filesystem::path& dir,
+                 const BeforeCommit& before_commit) {
   AtomicDirectory out(dir);
   {
     AtomicFile f(out.file("sweep.csv"));
@@ -579,6 +582,7 @@ void write_sweep(const SweepResult& r, const std::filesystem::path& dir) {
     md.stream() << "# startrail experiment sweep\n\n```\n" << r.to_text() << "```\n";
     md.commit();
   }
+  if (before_commit) before_commit(out.path());
   out.commit();
 }
 

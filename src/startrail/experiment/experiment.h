@@ -122,7 +122,12 @@ ExperimentResult run_transfer_experiment(const ExperimentOptions& options);  // 
 // data set, method, status group); transfer → table3.csv (paper-0702 by its own model),
 // table4.csv (paper-0712 by the 0702 model), table5.csv (statistics, with the paper's
 // σx, σy of the after − before differences); both → summary.json, report.md.
-void write_experiment(const ExperimentResult& result, const std::filesystem::path& dir);
+// before_commit (optional) is called with the staging folder once every file is in it and
+// before the folder replaces `dir`, so a further output (the CLI's report.html, made from
+// the files) is committed with them or not at all.
+using BeforeCommit = std::function<void(const std::filesystem::path& staging)>;
+void write_experiment(const ExperimentResult& result, const std::filesystem::path& dir,
+                      const BeforeCommit& before_commit = {});
 
 struct SweepLevel {
   std::string label;  // e.g. "image_power 5 dB (paper)"
@@ -148,6 +153,7 @@ struct SweepResult {
 // data sets are simulated once and reused for every number of trajectories.
 SweepResult run_sweep(const SweepOptions& options);
 // sweep.csv (one row per level × J × method) + summary.json + report.md into `dir`.
-void write_sweep(const SweepResult& result, const std::filesystem::path& dir);
+void write_sweep(const SweepResult& result, const std::filesystem::path& dir,
+                 const BeforeCommit& before_commit = {});
 
 }  // namespace startrail

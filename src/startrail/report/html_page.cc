@@ -30,6 +30,10 @@ section p.intro { margin: 0 0 12px; color: var(--muted); }
   align-items: start; }
 .figures { display: grid; grid-template-columns: repeat(auto-fit, minmax(min(100%, 420px), 1fr));
   gap: 12px; }
+.body.wide { grid-template-columns: minmax(0, 1fr); }
+.body.wide .figures { grid-template-columns: repeat(auto-fill, minmax(min(100%, 340px), 1fr)); }
+.body.wide .side { display: grid; grid-template-columns: repeat(auto-fit, minmax(min(100%, 420px), 1fr));
+  gap: 12px; align-items: start; }
 figure { margin: 0; }
 figure svg { width: 100%; height: auto; display: block; border: 1px solid #eee; }
 figcaption { font-size: 0.85rem; color: var(--muted); margin-top: 4px; }
@@ -101,7 +105,8 @@ std::string render_html(const Page& page) {
       }
       out += ".</p>\n";
     }
-    out += "<div class=\"body\">\n<div class=\"figures\">\n";
+    out += s.wide_figures ? "<div class=\"body wide\">\n<div class=\"figures\">\n"
+                          : "<div class=\"body\">\n<div class=\"figures\">\n";
     for (const Figure& f : s.figures) {
       out += "<figure>\n" + f.svg;
       if (!f.caption.empty()) out += "<figcaption>" + html_escape(f.caption) + "</figcaption>";

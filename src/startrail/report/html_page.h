@@ -29,6 +29,9 @@ struct Section {
   // them. Empty = the section is complete.
   std::vector<std::string> missing;
   std::string problem;
+  // Many figures of one kind (the six coefficient surfaces): the figures take the whole
+  // width, two or three per row on a laptop, with the tables below them.
+  bool wide_figures = false;
   bool shown() const { return missing.empty() && problem.empty() && !figures.empty(); }
 };
 

@@ -492,7 +492,7 @@ struct ErrorSample {
   double ex = 0, ey = 0;      // measured − truth
   double cx = NAN, cy = NAN;  // corrected − truth (NaN: no corrected value)
   double vmag = 0, time_s = 0;
-  int trajectory = 0;
+  int trajectory = 0, frame = 0;
   bool corrected = false;
 };
 
@@ -509,6 +509,7 @@ std::vector<ErrorSample> match_errors(const std::vector<StarPoint>& pts,
     e.x = pts[i].x;
     e.y = pts[i].y;
     e.time_s = pts[i].time_s;
+    e.frame = pts[i].frame;
     if (ti >= 0) {
       const TruthStar& t = truth[static_cast<std::size_t>(ti)];
       e.ex = pts[i].x - t.x_mid;
@@ -637,6 +638,97 @@ Table error_table(const std::string& caption, const std::vector<ErrorSample>& es
   return t;
 }
 
+// Two or more correction methods (e.g. corrected.csv or corrected_ellipsoid.csv from the
+// ellipsoid model and corrected_kinematic.csv) side by side: each method's own corrected
+// points, and the points that every method corrected, so that a method that corrects only
+// the easy points does not look better than it is.
+Section methods_compared_section(
+    const Inputs& in,
+    const std::vector<std::pair<std::string, std::vector<ErrorSample>>>& by_method) {
+  Section s;
+  s.id = "methods-compared";
+  s.title = "Correction methods side by side";
+  s.intro =
+      "Error after correction of every method against the same mid-exposure truth; 'common' "
+      "counts only the star points (trajectory, frame) that every method corrected.";
+  s.commands = {report_cmd(in)};
+  using Key = std::pair<int, int>;  // trajectory, frame
+  std::map<Key, std::size_t> corrected_by;
+  for (const auto& [method, es] : by_method) {
+    for (const ErrorSample& e : es) {
+      if (e.corrected && std::isfinite(e.cx)) ++corrected_by[{e.trajectory, e.frame}];
+    }
+  }
+  Table t;
+  t.caption = "|error| after correction (px)";
+  t.header = {"method", "corrected", "RMS", "median", "95th pct", "RMS common"};
+  std::vector<double> before;  // measured error of the common points (same for all methods)
+  PlotOptions ho;
+  ho.id = "methods-compared-hist";
+  ho.title = "Error distance after correction, common points";
+  ho.x_label = "|error| (px)";
+  ho.y_label = "star points";
+  ho.height = 340;
+  std::vector<std::vector<double>> common_after;
+  for (const auto& [method, es] : by_method) {
+    std::vector<double> all, common;
+    std::size_t n = 0;
+    for (const ErrorSample& e : es) {
+      if (!e.corrected || !std::isfinite(e.cx)) continue;
+      ++n;
+      const double d = std::hypot(e.cx, e.cy);
+      all.push_back(d);
+      if (corrected_by[{e.trajectory, e.frame}] == by_method.size()) {
+        common.push_back(d);
+        if (&es == &by_method.front().second) before.push_back(std::hypot(e.ex, e.ey));
+      }
+    }
+    t.rows.push_back({method, std::to_string(n), num(rms(all)), num(quantile(all, 0.5)),
+                      num(quantile(all, 0.95)), num(rms(common))});
+    common_after.push_back(std::move(common));
+  }
+  t.rows.push_back(
+      {"before (measured)", std::to_string(before.size()), "", "", "", num(rms(before))});
+  s.tables.push_back(t);
+  if (before.empty()) {
+    s.problem = "no star point was corrected by every method";
+    return s;
+  }
+  double top = quantile(before, 0.99);
+  for (const auto& c : common_after) top = std::max(top, quantile(c, 0.99));
+  if (!(top > 0)) top = 1;
+  SvgPlot hist(ho);
+  hist.histogram(before, 0, top, 30, style(1), "before");
+  for (std::size_t i = 0; i < by_method.size(); ++i) {
+    hist.histogram(common_after[i], 0, top, 30, style(i == 0 ? 0 : i + 1), by_method[i].first);
+  }
+  s.figures.push_back(
+      {hist.render(), fmt::format("{} star points corrected by every method; values above the "
+                                  "99th percentile are counted in the last bin.",
+                                  before.size())});
+  PlotOptions mo;
+  mo.id = "methods-compared-mag";
+  mo.title = "Error after correction vs magnitude, common points";
+  mo.x_label = "V magnitude (mag)";
+  mo.y_label = "|error| (px)";
+  mo.height = 340;
+  mo.y_min = 0;
+  SvgPlot m(mo);
+  static const Marker kMarks[] = {Marker::kDot, Marker::kX, Marker::kCross, Marker::kSquare};
+  for (std::size_t i = 0; i < by_method.size(); ++i) {
+    std::vector<double> mag, err;
+    for (const ErrorSample& e : by_method[i].second) {
+      if (!e.corrected || !std::isfinite(e.cx)) continue;
+      if (corrected_by[{e.trajectory, e.frame}] != by_method.size()) continue;
+      mag.push_back(e.vmag);
+      err.push_back(std::hypot(e.cx, e.cy));
+    }
+    m.scatter(mag, err, style(i == 0 ? 0 : i + 1, kMarks[i % 4], 3), by_method[i].first);
+  }
+  s.figures.push_back({m.render(), ""});
+  return s;
+}
+
 std::vector<Section> error_sections(const Inputs& in) {
   std::vector<Section> out;
   Section base;
@@ -669,6 +761,7 @@ std::vector<Section> error_sections(const Inputs& in) {
     out.push_back(s);
     return out;
   }
+  std::vector<std::pair<std::string, std::vector<ErrorSample>>> by_method;
   for (const auto& [method, loaded] : in.corrected) {
     Section s = base;
     const std::string file = method == "corrected.csv" ? method : "corrected_" + method + ".csv";
@@ -709,7 +802,9 @@ std::vector<Section> error_sections(const Inputs& in) {
     for (const auto& [k, v] : status) st.rows.push_back({k, std::to_string(v)});
     s.tables.push_back(st);
     out.push_back(s);
+    by_method.emplace_back(method, std::move(es));
   }
+  if (by_method.size() >= 2) out.push_back(methods_compared_section(in, by_method));
   return out;
 }
 
@@ -780,6 +875,7 @@ Section model_section(const Inputs& in) {
   Section s;
   s.id = "model";
   s.title = "Ellipsoid model: the six coefficient surfaces";
+  s.wide_figures = true;
   s.intro =
       "Each trajectory coefficient κ ∈ {a, b, c, a′, b′, c′} as a quadratic surface over the "
       "image, κ(x, y) = k·x² + m·y² + n·x·y + p·x + q·y + l, with the trajectories' "
@@ -883,8 +979,9 @@ Section rate_section(const Inputs& in) {
   s.id = "rate";
   s.title = "Angular rate vs truth";
   s.intro =
-      "The sensor-frame angular velocity of the kinematic model (rates.csv) against the "
-      "simulator's truth (truth_frames.csv).";
+      "The sensor-frame angular velocity of the kinematic model (rates.csv: wx, wy, wz with "
+      "their σ, rad/s) against the simulator's truth (truth_frames.csv: wx, wy, wz); frames "
+      "the model flags as misfit are drawn as crosses and left out of the statistics.";
   s.commands = {cmd_in(in,
                        "startrail correct tracks.csv --method kinematic --camera "
                        "simulated/scenario.json --out corrected_kinematic.csv --rates "
@@ -898,19 +995,40 @@ Section rate_section(const Inputs& in) {
     const CsvTable& r = *in.rates.value;
     const std::size_t f = r.column("frame"), ts = r.column("time_s"), wx = r.column("wx"),
                       wy = r.column("wy"), wz = r.column("wz");
-    std::vector<double> t, est[3], tru[3], err[3];
+    // Optional columns of the kinematic model's file: the rate's σ and the misfit flag.
+    const bool with_sigma =
+        r.has_column("sigma_wx") && r.has_column("sigma_wy") && r.has_column("sigma_wz");
+    const std::size_t sx = with_sigma ? r.column("sigma_wx") : 0,
+                      sy = with_sigma ? r.column("sigma_wy") : 0,
+                      sz = with_sigma ? r.column("sigma_wz") : 0;
+    const bool with_misfit = r.has_column("misfit");
+    const std::size_t mf = with_misfit ? r.column("misfit") : 0;
+    std::vector<double> t, est[3], tru[3], err[3], norm[3], sig[3], tm, estm[3];
+    std::size_t misfits = 0;
     for (std::size_t i = 0; i < r.rows(); ++i) {
       const auto it = truth.find(r.integer(i, f));
       if (it == truth.end()) continue;
-      t.push_back(r.number(i, ts));
       const double e[3] = {r.number(i, wx), r.number(i, wy), r.number(i, wz)};
+      if (with_misfit && r.integer(i, mf) != 0) {
+        ++misfits;
+        tm.push_back(r.number(i, ts));
+        for (int k = 0; k < 3; ++k) estm[k].push_back(e[k] * kRadToDeg);
+        continue;
+      }
+      t.push_back(r.number(i, ts));
+      const double sg[3] = {with_sigma ? r.number(i, sx) : NAN, with_sigma ? r.number(i, sy) : NAN,
+                            with_sigma ? r.number(i, sz) : NAN};
       for (int k = 0; k < 3; ++k) {
         est[k].push_back(e[k] * kRadToDeg);
         tru[k].push_back(it->second.w[k] * kRadToDeg);
         err[k].push_back((e[k] - it->second.w[k]) * kRadToArcsec);
+        if (sg[k] > 0) {
+          sig[k].push_back(sg[k] * kRadToArcsec);
+          norm[k].push_back((e[k] - it->second.w[k]) / sg[k]);
+        }
       }
     }
-    if (t.empty()) throw Error("rates.csv: no frame in common with truth_frames.csv");
+    if (t.empty() && tm.empty()) throw Error("rates.csv: no frame in common with truth_frames.csv");
     PlotOptions o;
     o.id = "rate";
     o.title = "Angular rate components";
@@ -925,8 +1043,9 @@ Section rate_section(const Inputs& in) {
     SvgPlot pe(eo);
     static const char* kAxis[3] = {"x", "y", "z"};
     Table tab;
-    tab.caption = "Rate error (″/s)";
-    tab.header = {"axis", "mean", "RMS"};
+    tab.caption = fmt::format("Rate error (″/s), {} frames{}", t.size(),
+                              misfits ? fmt::format(", {} misfit frames left out", misfits) : "");
+    tab.header = {"axis", "mean", "RMS", "median σ", "RMS (error / σ)"};
     for (int k = 0; k < 3; ++k) {
       Style es = style(static_cast<std::size_t>(k));
       Style ts2 = es;
@@ -935,11 +1054,27 @@ Section rate_section(const Inputs& in) {
       p.line(t, tru[k], ts2, fmt::format("true ω{}", kAxis[k]));
       p.scatter(t, est[k], style(static_cast<std::size_t>(k), Marker::kDot, 2),
                 fmt::format("estimated ω{}", kAxis[k]));
-      pe.line(t, err[k], es, fmt::format("ω{}", kAxis[k]));
-      tab.rows.push_back({kAxis[k], num(mean(err[k]), 3), num(rms(err[k]), 3)});
+      if (!tm.empty()) {
+        p.scatter(tm, estm[k], style(static_cast<std::size_t>(k), Marker::kX, 4),
+                  fmt::format("misfit ω{}", kAxis[k]));
+      }
+      if (sig[k].size() == t.size() && !t.empty()) {
+        // ±σ of the estimate around its error: an error inside its bar is as good as the
+        // model says it is.
+        Style eb = es;
+        eb.width = 0.8;
+        pe.error_bars(t, err[k], sig[k], eb, fmt::format("ω{} ± σ", kAxis[k]));
+      } else {
+        pe.line(t, err[k], es, fmt::format("ω{}", kAxis[k]));
+      }
+      tab.rows.push_back({kAxis[k], num(mean(err[k]), 3), num(rms(err[k]), 3),
+                          num(quantile(sig[k], 0.5), 3), num(rms(norm[k]), 2)});
     }
     s.figures.push_back({p.render(), "Dashed: truth; dots: estimated."});
-    s.figures.push_back({pe.render(), ""});
+    s.figures.push_back(
+        {pe.render(), with_sigma ? "Bars: ±1σ of the estimate (rates.csv sigma_w*); an RMS of "
+                                   "error / σ near 1 means the σ are honest."
+                                 : ""});
     s.tables.push_back(tab);
   } catch (const Error& e) {
     s.problem = e.what();

@@ -208,6 +208,50 @@ TEST_F(ReportFolder, EverySectionAppearsWithItsNumbersWhenAllFilesArePresent) {
   EXPECT_EQ(r.html.find("nan"), std::string::npos);
 }
 
+TEST_F(ReportFolder, KinematicRatesWithSigmaAndMethodsSideBySide) {
+  write_all();
+  // The kinematic model's rates file: σ = 1e-6 rad/s per axis (the x error is 1σ), frame 9
+  // flagged misfit (left out).
+  std::string rates =
+      "frame,time_s,wx,wy,wz,sigma_wx,sigma_wy,sigma_wz,q0,q1,q2,q3,points,outliers,"
+      "chi2_per_dof,misfit\n";
+  for (int f = 0; f < 10; ++f) {
+    rates += fmt::format("{},{},{},0.002,0.003,1e-6,1e-6,1e-6,1,0,0,0,2,0,1.0,{}\n", f, f,
+                         f == 9 ? 0.01 : 0.001 + 1e-6, f == 9 ? 1 : 0);
+  }
+  write_text(dir_ / "rates.csv", rates);
+  // corrected_kinematic.csv: x off by 0.2 px for every point, star 2 in frame 0 not fitted.
+  std::vector<CorrectedPoint> kin = read_corrected_points(dir_ / "corrected_ellipsoid.csv");
+  for (CorrectedPoint& c : kin) {
+    const int star = c.trajectory - 1;
+    c.x_corr = true_x(star, c.point.frame) + 0.2;
+    c.y_corr = true_y(star, c.point.frame);
+    if (star == 1 && c.point.frame == 0) c.status = CorrectionStatus::kNotFitted;
+  }
+  write_corrected_points(dir_ / "corrected_kinematic.csv", kin);
+  const ReportResult r = build_report(dir_);
+  const Section* w = find(r, "rate");
+  ASSERT_TRUE(w->shown()) << w->problem;
+  EXPECT_EQ(cell(*w, 0, "x", 2), "0.206") << "the misfit frame is left out";
+  EXPECT_EQ(cell(*w, 0, "x", 3), "0.206") << "median σ = 1e-6 rad/s";
+  EXPECT_EQ(cell(*w, 0, "x", 4), "1.00") << "error / σ";
+  EXPECT_EQ(cell(*w, 0, "y", 4), "0.00");
+  EXPECT_NE(w->tables.at(0).caption.find("9 frames, 1 misfit"), std::string::npos)
+      << w->tables.at(0).caption;
+  const Section* c = find(r, "methods-compared");
+  ASSERT_NE(c, nullptr);
+  ASSERT_TRUE(c->shown()) << c->problem;
+  EXPECT_EQ(cell(*c, 0, "ellipsoid", 1), "20");
+  EXPECT_EQ(cell(*c, 0, "kinematic", 1), "19");
+  EXPECT_EQ(cell(*c, 0, "kinematic", 2), "0.2000");
+  EXPECT_EQ(cell(*c, 0, "ellipsoid", 5), "0.1000") << "RMS on the 19 common points";
+  EXPECT_EQ(cell(*c, 0, "before (measured)", 1), "19");
+  for (const Figure& f : c->figures) EXPECT_EQ(check_svg(f.svg), "");
+  EXPECT_NE(find(r, "errors-kinematic"), nullptr);
+  EXPECT_TRUE(find(r, "model")->wide_figures);
+  EXPECT_NE(r.html.find("<div class=\"body wide\">"), std::string::npos);
+}
+
 TEST_F(ReportFolder, ReadsTheSweepSummaryAndTheFitsModelFile) {
   write_all();
   // `experiment sweep`: cells per level × J, statistics per method.
