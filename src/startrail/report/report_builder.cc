@@ -1182,15 +1182,16 @@ Section experiments_section(const Inputs& in) {
     double x;
     std::string level, series, metric;
     double mean, sd;
+    std::string group;  // SNR reference (sweep: image_power, mean_peak): one plot per group
   };
   std::vector<Rec> recs;
   std::string x_name = "level";
   auto stats = [&](const nlohmann::json& obj, double x, const std::string& level,
-                   const std::string& series) {
+                   const std::string& series, const std::string& group = std::string()) {
     for (const auto& [k, v] : obj.items()) {
       if (v.is_object() && v.contains("mean") && v["mean"].is_number()) {
         const double sd = v.contains("std") && v["std"].is_number() ? v["std"].get<double>() : 0;
-        recs.push_back({x, level, series, k, v["mean"].get<double>(), sd});
+        recs.push_back({x, level, series, k, v["mean"].get<double>(), sd, group});
       }
     }
   };
@@ -1214,7 +1215,8 @@ Section experiments_section(const Inputs& in) {
       const int jmax = c.value("fit_trajectories_max", 0);
       if (c.contains("methods") && c["methods"].is_object()) {
         for (const auto& [m, st] : c["methods"].items()) {
-          stats(st, x, level, jmax > 0 ? fmt::format("{}, J ≤ {}", m, jmax) : m);
+          stats(st, x, level, jmax > 0 ? fmt::format("{}, J ≤ {}", m, jmax) : m,
+                c.value("snr_reference", std::string()));
         }
       }
     }
@@ -1250,39 +1252,48 @@ Section experiments_section(const Inputs& in) {
   std::set<double> xs;
   for (const Rec& r : recs) xs.insert(r.x);
   if (xs.size() > 1) {
-    // One plot per headline metric, a series per method (and J).
-    for (const char* metric :
-         {"rms_before_px", "rms_after_px", "rms_all_after_px", "fraction_corrected"}) {
-      std::map<std::string, std::vector<const Rec*>> by_series;
-      std::vector<std::string> order;
-      for (const Rec& r : recs) {
-        if (r.metric != metric) continue;
-        if (!by_series.count(r.series)) order.push_back(r.series);
-        by_series[r.series].push_back(&r);
-      }
-      if (by_series.empty()) continue;
-      PlotOptions o;
-      o.id = std::string("experiments-") + metric;
-      o.title = metric;
-      o.x_label = x_name == "snr_db" ? "SNR (dB)" : x_name;
-      o.y_label =
-          std::string(metric).find("_px") != std::string::npos ? "RMS error (px)" : "fraction";
-      o.height = 380;
-      SvgPlot p(o);
-      std::size_t k = 0;
-      for (const std::string& name : order) {
-        std::vector<double> x, y, e;
-        for (const Rec* r : by_series[name])
-          x.push_back(r->x), y.push_back(r->mean), e.push_back(r->sd);
-        Style st = style(k++, Marker::kDot, 4);
-        // Series at the same level side by side, so their bars do not hide each other.
-        const double shift =
-            0.15 * (static_cast<double>(k) - 0.5 * static_cast<double>(order.size() + 1));
-        for (double& v : x) v += shift;
-        p.error_bars(x, y, e, st, name.empty() ? metric : name);
-      }
-      s.figures.push_back({p.render(), "Series at one level are drawn slightly apart."});
+    // One plot per SNR reference and headline metric (an SNR in dB means a different noise
+    // under each reference), a series per method (and J).
+    std::vector<std::string> groups;
+    for (const Rec& r : recs) {
+      if (std::find(groups.begin(), groups.end(), r.group) == groups.end())
+        groups.push_back(r.group);
     }
+    const double step = 0.012 * (*xs.rbegin() - *xs.begin());
+    for (const std::string& group : groups)
+      for (const char* metric :
+           {"rms_before_px", "rms_after_px", "rms_all_after_px", "fraction_corrected"}) {
+        std::map<std::string, std::vector<const Rec*>> by_series;
+        std::vector<std::string> order;
+        for (const Rec& r : recs) {
+          if (r.metric != metric || r.group != group) continue;
+          if (!by_series.count(r.series)) order.push_back(r.series);
+          by_series[r.series].push_back(&r);
+        }
+        if (by_series.empty()) continue;
+        PlotOptions o;
+        o.id = std::string("experiments-") + (group.empty() ? "" : group + "-") + metric;
+        o.title = group.empty() ? std::string(metric) : fmt::format("{} ({} SNR)", metric, group);
+        o.x_label =
+            x_name == "snr_db" ? (group.empty() ? "SNR (dB)" : group + " SNR (dB)") : x_name;
+        o.y_label =
+            std::string(metric).find("_px") != std::string::npos ? "RMS error (px)" : "fraction";
+        o.height = 380;
+        SvgPlot p(o);
+        std::size_t k = 0;
+        for (const std::string& name : order) {
+          std::vector<double> x, y, e;
+          for (const Rec* r : by_series[name])
+            x.push_back(r->x), y.push_back(r->mean), e.push_back(r->sd);
+          Style st = style(k++, Marker::kDot, 4);
+          // Series at the same level side by side, so their bars do not hide each other.
+          const double shift =
+              step * (static_cast<double>(k) - 0.5 * static_cast<double>(order.size() + 1));
+          for (double& v : x) v += shift;
+          p.error_bars(x, y, e, st, name.empty() ? metric : name);
+        }
+        s.figures.push_back({p.render(), "Series at one level are drawn slightly apart."});
+      }
   } else {
     PlotOptions o;
     o.id = "experiments-metrics";
