@@ -29,5 +29,15 @@ grep -q "shown:   Star map of one frame" "$scratch/report_stdout.txt"
 # Bad input: not a folder → usage error, nothing written.
 if "$bin" report "$scratch/nosuch" --out "$scratch/bad.html" 2> /dev/null; then exit 1; fi
 [ ! -e "$scratch/bad.html" ]
+# The kinematic model beside the ellipsoid one: its rates against the truth, both corrections
+# side by side (`correct --method kinematic` once it exists, `correct-kinematic` until then).
+kin=(correct "$scratch/demo/tracks.csv" --method kinematic)
+"$bin" correct --help | grep -q -- --rates || kin=(correct-kinematic "$scratch/demo/tracks.csv")
+"$bin" "${kin[@]}" --camera "$scratch/demo/simulated/scenario.json" --quiet \
+  --out "$scratch/demo/corrected_kinematic.csv" --rates "$scratch/demo/rates.csv"
+"$bin" report "$scratch/demo" --quiet
+for id in rate errors-kinematic methods-compared; do
+  grep -q "<section id=\"$id\" class=\"shown\">" "$html" || { echo "section $id not shown"; exit 1; }
+done
 # As a person sees it.
 python3 "$here/report_browser_check.py" "$html" --shots "$scratch/shots"
