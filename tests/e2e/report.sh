@@ -17,8 +17,9 @@ if grep -o 'https\?://[^"]*' "$html" | grep -v '^http://www.w3.org/2000/svg$' | 
   echo "report names an external URL"; exit 1
 fi
 if grep -qi "nan" <(grep -o '<svg.*</svg>' "$html"); then echo "NaN in a plot"; exit 1; fi
-# Sections of today's demo have plots; later stages' sections name their missing files.
-for id in star-map trajectories errors-measured residuals; do
+# Sections of the demo (which corrects with the ellipsoid model) have plots; the others name
+# their missing files.
+for id in star-map trajectories errors-corrected residuals; do
   grep -q "<section id=\"$id\" class=\"shown\">" "$html" || { echo "section $id not shown"; exit 1; }
 done
 grep -q "Not shown: missing <code>model.json</code>" "$html"
