@@ -17,8 +17,9 @@ if grep -o 'https\?://[^"]*' "$html" | grep -v '^http://www.w3.org/2000/svg$' | 
   echo "report names an external URL"; exit 1
 fi
 if grep -qi "nan" <(grep -o '<svg.*</svg>' "$html"); then echo "NaN in a plot"; exit 1; fi
-# Sections of today's demo have plots; later stages' sections name their missing files.
-for id in star-map trajectories errors-measured residuals; do
+# Sections of the demo (which corrects with the ellipsoid model) have plots; the others name
+# their missing files.
+for id in star-map trajectories errors-corrected residuals; do
   grep -q "<section id=\"$id\" class=\"shown\">" "$html" || { echo "section $id not shown"; exit 1; }
 done
 grep -q "Not shown: missing <code>model.json</code>" "$html"
@@ -29,5 +30,15 @@ grep -q "shown:   Star map of one frame" "$scratch/report_stdout.txt"
 # Bad input: not a folder → usage error, nothing written.
 if "$bin" report "$scratch/nosuch" --out "$scratch/bad.html" 2> /dev/null; then exit 1; fi
 [ ! -e "$scratch/bad.html" ]
+# The kinematic model beside the ellipsoid one: its rates against the truth, both corrections
+# side by side (`correct --method kinematic` once it exists, `correct-kinematic` until then).
+kin=(correct "$scratch/demo/tracks.csv" --method kinematic)
+"$bin" correct --help | grep -q -- --rates || kin=(correct-kinematic "$scratch/demo/tracks.csv")
+"$bin" "${kin[@]}" --camera "$scratch/demo/simulated/scenario.json" --quiet \
+  --out "$scratch/demo/corrected_kinematic.csv" --rates "$scratch/demo/rates.csv"
+"$bin" report "$scratch/demo" --quiet
+for id in rate errors-kinematic methods-compared; do
+  grep -q "<section id=\"$id\" class=\"shown\">" "$html" || { echo "section $id not shown"; exit 1; }
+done
 # As a person sees it.
 python3 "$here/report_browser_check.py" "$html" --shots "$scratch/shots"
