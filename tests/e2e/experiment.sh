@@ -25,7 +25,7 @@ for k in ("rms_before_px", "rms_after_px", "fraction_corrected"):
 assert 0 <= s["fraction_corrected"]["mean"] <= 1
 rows = list(csv.DictReader(open(f"{d}/table2.csv")))
 assert {r["seed"] for r in rows} == {"1", "2"}, rows[:2]
-assert {r["method"] for r in rows} == {"ellipsoid", "ellipsoid-w31"}
+assert {r["method"] for r in rows} == {"ellipsoid", "ellipsoid-w31", "kinematic"}
 head = open(f"{d}/table1.csv").readline().strip().split(",")
 for c in ("x_true", "y_true", "x_before", "y_before", "x_after_ellipsoid", "us_per_point_ellipsoid"):
     assert c in head, (c, head)

@@ -117,10 +117,11 @@ void run_demo(const DemoArgs& a) {
   std::string correction_table;
   nlohmann::json correction = nlohmann::json::object();
   bool first_method = true;
-  for (const CorrectionMethod& cm : default_methods(samples, 2.0, a.seed)) {
+  for (const CorrectionMethod& cm : default_methods(samples, 2.0, a.seed, config)) {
     const MethodOutcome o = cm.run(fit_on, tracks.trajectories);
     const CorrectionEvaluation e = evaluate_correction(o.points, truth);
     if (first_method) write_corrected_points(out / "corrected.csv", o.points);
+    if (cm.name == "kinematic") write_corrected_points(out / "corrected_kinematic.csv", o.points);
     first_method = false;
     const CorrectionGroup* c = e.group("corrected");
     const CorrectionGroup* all = e.group("all");

@@ -55,4 +55,32 @@ CorrectionMethod ellipsoid_method(std::string name, EllipsoidFitOptions fit,
   return m;
 }
 
+CorrectionMethod kinematic_method(std::string name, CameraModel camera, KinematicTiming timing,
+                                  KinematicOptions options) {
+  CorrectionMethod m;
+  m.name = std::move(name);
+  m.description = fmt::format(
+      "kinematic model (rigid rotation, exposure {} s, line time {} s), fitted on the corrected "
+      "trajectories themselves",
+      timing.exposure_s, timing.line_time_s);
+  m.run = [camera, timing, options](const std::vector<Trajectory>& /*fit_on*/,
+                                    const std::vector<Trajectory>& to_correct) {
+    MethodOutcome o;
+    const auto t0 = std::chrono::steady_clock::now();
+    try {
+      KinematicResult r = correct_kinematic(to_correct, camera, timing, options);
+      o.seconds_fit = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      int used = 0;
+      for (const Trajectory& t : to_correct) used += t.size() >= 2 ? 1 : 0;
+      o.fit_trajectories = used;
+      o.points = std::move(r.points);
+    } catch (const Error& e) {
+      o.error = e.what();
+      o.points = uncorrected_points(to_correct, CorrectionStatus::kNotFitted);
+    }
+    return o;
+  };
+  return m;
+}
+
 }  // namespace startrail

@@ -10,6 +10,8 @@
 
 #include "startrail/correct/corrected_point.h"
 #include "startrail/correct/ellipsoid_model.h"
+#include "startrail/correct/kinematic_model.h"
+#include "startrail/geometry/camera.h"
 #include "startrail/track/trajectory.h"
 
 namespace startrail {
@@ -42,5 +44,12 @@ std::vector<CorrectedPoint> uncorrected_points(const std::vector<Trajectory>& tr
 // MethodOutcome::error, not exceptions.
 CorrectionMethod ellipsoid_method(std::string name, EllipsoidFitOptions fit,
                                   EllipsoidCorrectOptions correct);
+
+// The kinematic (rigid-rotation) model (correct/kinematic_model.h) of a sensor's camera and
+// timing. It fits the trajectories it corrects themselves (it needs no other data set, no
+// catalog), so `fit_on` is not used; fit_trajectories is the number of trajectories it used.
+// Fitting errors become MethodOutcome::error, not exceptions.
+CorrectionMethod kinematic_method(std::string name, CameraModel camera, KinematicTiming timing,
+                                  KinematicOptions options = {});
 
 }  // namespace startrail

@@ -123,6 +123,16 @@ std::vector<CorrectionMethod> default_methods(int samples, double epsilon_px, st
           ellipsoid_method("ellipsoid-w31", fit, windowed)};
 }
 
+std::vector<CorrectionMethod> default_methods(int samples, double epsilon_px, std::uint64_t seed,
+                                              const ScenarioConfig& sensor) {
+  std::vector<CorrectionMethod> methods = default_methods(samples, epsilon_px, seed);
+  KinematicTiming timing;
+  timing.exposure_s = sensor.imaging.exposure_s;
+  timing.line_time_s = sensor.imaging.line_time_s;
+  methods.push_back(kinematic_method("kinematic", sensor.camera, timing));
+  return methods;
+}
+
 nlohmann::json StatisticOverSeeds::to_json() const {
   return {{"mean", num(mean)}, {"std", num(std)}, {"seeds", seeds}};
 }
@@ -281,7 +291,9 @@ ExperimentResult run_experiment(const std::string& experiment, const std::string
   for (int k = 0; k < o.seeds; ++k) {
     const std::uint64_t seed = o.first_seed + static_cast<std::uint64_t>(k);
     const std::vector<CorrectionMethod> methods =
-        o.methods.empty() ? default_methods(samples, epsilon_px, seed) : o.methods;
+        o.methods.empty()
+            ? default_methods(samples, epsilon_px, seed, scenario_for(fit_preset, seed, o))
+            : o.methods;
     if (r.methods.empty())
       for (const CorrectionMethod& m : methods) r.methods.push_back(m.name);
     std::map<std::string, std::shared_ptr<const ChainResult>> chains;

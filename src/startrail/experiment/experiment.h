@@ -51,6 +51,10 @@ struct ExperimentOptions {
 // trajectory, the paper's Table 1) and `ellipsoid-w31` (κ_A from a 31-point window around each
 // point, Tables 3–4).
 std::vector<CorrectionMethod> default_methods(int samples, double epsilon_px, std::uint64_t seed);
+// The same, followed by the kinematic model ("kinematic") for the camera and timing of
+// `sensor`: both models side by side on the same data.
+std::vector<CorrectionMethod> default_methods(int samples, double epsilon_px, std::uint64_t seed,
+                                              const ScenarioConfig& sensor);
 
 struct StatisticOverSeeds {
   double mean = 0, std = 0;  // sample std (n − 1); 0 for one seed; NaN when no seed has it
