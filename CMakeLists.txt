@@ -33,6 +33,9 @@ if(STARTRAIL_WERROR)
 endif()
 if(STARTRAIL_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  # GCC's -Wmaybe-uninitialized gives false positives under the sanitizers' instrumentation
+  # (seen in Eigen's fixed-size assignments at -O1); the Release build keeps the warning.
+  add_compile_options(-Wno-maybe-uninitialized)
   add_link_options(-fsanitize=address,undefined)
 endif()
 if(STARTRAIL_FUZZ)  # coverage for libFuzzer in every library, plus ASan + UBSan
