@@ -131,6 +131,10 @@ expect 1 "extract --out = input in folder" -- extract inner --out inner/f5.pgm
 expect 1 "track --out = input" -- track points.csv --out points.csv
 expect 1 "track --out = hard link to input" -- track points.csv --out points_hardlink.csv
 expect 1 "track --trail = input" ! t.csv -- track points.csv --out t.csv --trail points.csv
+expect 1 "fit --out = input" -- fit points.csv --out points.csv
+expect 1 "correct --out = input" -- correct points.csv --model points.csv --out points.csv
+expect 1 "correct --rates = input" ! k.csv -- correct points.csv --method kinematic --camera points.csv --out k.csv --rates points.csv
+expect 1 "attitude --out = input" -- attitude points.csv --camera points.csv --out points.csv
 expect 1 "extract --out = --times" -- extract inner --out times.csv --times times.csv
 
 # 4. A folder startrail did not make is not replaced without --force; its own is.

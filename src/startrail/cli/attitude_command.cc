@@ -16,6 +16,7 @@
 #include "startrail/cli/commands.h"
 #include "startrail/core/atomic_output.h"
 #include "startrail/core/error.h"
+#include "startrail/core/output_plan.h"
 #include "startrail/correct/corrected_point.h"
 #include "startrail/geometry/time.h"
 #include "startrail/simulate/aberration.h"
@@ -90,7 +91,9 @@ void add_attitude_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--quiet", a->quiet, "no summary on stdout");
   cmd->callback([a] {
-    if (a->out == a->points) throw Error("--out must not be the input file");
+    OutputPlan plan;  // never an input (same file by any name), checked before any work
+    for (const std::string& in : {a->points, a->camera, a->database}) plan.add_input(in);
+    const std::filesystem::path out = plan.add_file("--out", a->out);
     const std::string fmt_name = json_format_of(a->camera);
     CameraModel camera;
     std::optional<ScenarioConfig> scenario;
@@ -139,7 +142,8 @@ void add_attitude_command(CLI::App& app) {
       aberration = "annual + orbital (true attitude)";
     }
     auto sol = solve_sequence(points, camera, db, o);
-    write_attitude_csv(a->out, sol);
+    write_attitude_csv(out, sol);
+    plan.commit();
     if (a->quiet) return;
     int solved = 0, tracked = 0;
     double ms = 0;

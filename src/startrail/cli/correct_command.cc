@@ -17,6 +17,7 @@
 #include "startrail/cli/correct_kinematic.h"
 #include "startrail/core/atomic_output.h"
 #include "startrail/core/error.h"
+#include "startrail/core/output_plan.h"
 #include "startrail/correct/corrected_point.h"
 #include "startrail/correct/ellipsoid_model.h"
 #include "startrail/track/trajectory.h"
@@ -104,18 +105,23 @@ const CorrectionMethod& find_method(const std::string& name) {
 
 void run_correct(const CorrectArgs& a) {
   const CorrectionMethod& method = find_method(a.method);
+  // Every output checked before any work; both appear together or neither (output_plan.h).
+  OutputPlan plan;
+  for (const std::string& in : {a.tracks, a.model, a.kinematic.camera}) plan.add_input(in);
+  const std::filesystem::path out = plan.add_file("--out", a.out);
+  std::filesystem::path rates;
+  if (!a.kinematic.rates.empty() && a.method == "kinematic")
+    rates = plan.add_file("--rates", a.kinematic.rates);
   const std::vector<Trajectory> tracks = read_trajectories(a.tracks);
   if (tracks.empty()) throw Error(fmt::format("{}: no trajectories (header only)", a.tracks));
   const CorrectionRun r = method.run(tracks, a);
-  if (!a.kinematic.rates.empty() && a.method == "kinematic") {  // both files or neither
-    AtomicFile rates(a.kinematic.rates), out(a.out);
-    rates.stream() << r.rates_csv;
-    write_corrected_points(out.path(), r.points);
-    rates.commit();
-    out.commit();
-  } else {
-    write_corrected_points(a.out, r.points);
+  write_corrected_points(out, r.points);
+  if (!rates.empty()) {
+    AtomicFile f(rates);
+    f.stream() << r.rates_csv;
+    f.commit();
   }
+  plan.commit();
   if (a.quiet) return;
   std::printf("%s", r.report.c_str());
   std::printf("wrote %s\n", a.out.c_str());

@@ -10,6 +10,7 @@
 #include "startrail/catalog/star_catalog.h"
 #include "startrail/cli/commands.h"
 #include "startrail/core/error.h"
+#include "startrail/core/output_plan.h"
 
 namespace startrail::cli {
 
@@ -42,6 +43,8 @@ void add_database_command(CLI::App& app) {
   cmd->callback([a] {
     if (!(a->fov > 0)) throw Error("--fov-deg must be positive");
     if (!(a->fov_range >= 0 && a->fov_range < 0.9)) throw Error("--fov-range must be in [0, 0.9)");
+    OutputPlan plan;  // the output checked before the catalog is read (core/output_plan.h)
+    const std::filesystem::path out = plan.add_file("--out", a->out);
     const auto t0 = std::chrono::steady_clock::now();
     CatalogOptions co;
     co.dir = a->catalog_dir;
@@ -55,7 +58,8 @@ void add_database_command(CLI::App& app) {
     o.pattern_stars_per_fov = a->per_fov;
     o.ratio_tolerance = a->tolerance;
     PatternDatabase db = PatternDatabase::build(cat, o);
-    db.save(a->out);
+    db.save(out);
+    plan.commit();
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::fputs(db.summary().c_str(), stdout);
     std::printf("wrote %s in %.2f s\n", a->out.c_str(), s);

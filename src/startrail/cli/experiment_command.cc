@@ -8,11 +8,20 @@
 
 #include "startrail/cli/commands.h"
 #include "startrail/core/error.h"
+#include "startrail/core/output_plan.h"
 #include "startrail/experiment/experiment.h"
 #include "startrail/report/report_builder.h"
 
 namespace startrail::cli {
 namespace {
+
+// Refuses an --out folder that the experiment could not replace (a foreign non-empty folder,
+// a file, an unwritable parent) before seeds are run, not after (core/output_plan.h); the
+// folder itself is written by write_experiment / write_sweep at the end.
+void check_out_folder(const std::string& out) {
+  OutputPlan check;
+  check.add_folder("--out", out);
+}
 
 struct ExperimentArgs {
   int seeds = 20;
@@ -82,6 +91,7 @@ void add_experiment_command(CLI::App& app) {
                    "fit on at most this many (longest) trajectories (0 = all)")
       ->capture_default_str();
   paper->callback([pa] {
+    check_out_folder(pa->out);
     const ExperimentResult r = run_paper_experiment(options_of(*pa));
     write_experiment(r, pa->out, report_writer(pa->out));
     std::fputs(r.to_text().c_str(), stdout);
@@ -99,6 +109,7 @@ void add_experiment_command(CLI::App& app) {
       "15 px), correct paper-0702 and paper-0712");
   add_common(transfer, *ta, "experiment-transfer");
   transfer->callback([ta] {
+    check_out_folder(ta->out);
     const ExperimentResult r = run_transfer_experiment(options_of(*ta));
     write_experiment(r, ta->out, report_writer(ta->out));
     std::fputs(r.to_text().c_str(), stdout);
@@ -120,6 +131,7 @@ void add_experiment_command(CLI::App& app) {
                    "numbers of fitted trajectories, 0 = all (default 6 10 20 0)")
       ->expected(1, 16);
   sweep->callback([sa] {
+    check_out_folder(sa->out);
     SweepOptions so;
     so.base = options_of(*sa);
     so.fit_trajectories = sa->fit_trajectories;

@@ -8,6 +8,7 @@
 
 #include "startrail/cli/commands.h"
 #include "startrail/core/error.h"
+#include "startrail/core/output_plan.h"
 #include "startrail/correct/ellipsoid_model.h"
 #include "startrail/track/trajectory.h"
 
@@ -23,6 +24,11 @@ struct FitArgs {
 };
 
 void run_fit(const FitArgs& a) {
+  // The output is checked before any work (core/output_plan.h): never an input, a device, …
+  OutputPlan plan;
+  plan.add_input(a.tracks);
+  plan.add_input(a.update);
+  const std::filesystem::path out = plan.add_file("--out", a.out);
   const std::vector<Trajectory> tracks = read_trajectories(a.tracks);
   if (tracks.empty()) throw Error(fmt::format("{}: no trajectories (header only)", a.tracks));
   EllipsoidFitSummary summary;
@@ -37,7 +43,8 @@ void run_fit(const FitArgs& a) {
   } catch (const Error& e) {
     throw Error(fmt::format("{}: {}", a.tracks, e.what()));
   }
-  model.save(a.out);
+  model.save(out);
+  plan.commit();
   if (a.quiet) return;
   std::printf("%s", summary.to_text().c_str());
   if (!a.update.empty())
