@@ -331,8 +331,9 @@ Section star_map_section(const Inputs& in, const ReportOptions& options) {
   s.title = "Star map of one frame";
   s.intro =
       "The frame with the most detections, display-stretched (median sky black, asinh), with "
-      "the detections as rings coloured by their flags and the true star positions (V ≤ 6 "
-      "simulated stars, most below the noise at SNR 5 dB) as open crosses.";
+      "the detections as rings coloured by their flags and the true star positions (the "
+      "simulated stars of truth_stars.csv, down to the scenario's magnitude limit) as open "
+      "crosses.";
   s.commands = {cmd_in(in, "startrail extract simulated --out points.csv --overlay overlays/"),
                 report_cmd(in)};
   if (in.frames.empty()) s.missing.push_back("simulated/frame_*.fits");
