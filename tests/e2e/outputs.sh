@@ -142,6 +142,8 @@ expect 1 "overlay foreign" ! p.csv -- extract inner --out p.csv --overlay foreig
 msg "overlay foreign" "--force"
 expect 1 "simulate foreign" -- simulate --frames 1 --out foreign
 expect 1 "demo foreign" -- demo --frames 2 --out foreign
+expect 1 "experiment foreign" -- experiment paper --seeds 1 --frames 25 --out foreign
+msg "experiment foreign" "--force"
 expect 0 "overlay new" -- extract inner --out p.csv --overlay ov --quiet
 [ -f ov/.startrail-output ] && [ -f ov/frame_00000.png ] || bad "overlay folder not marked"
 expect 0 "overlay own again" -- extract inner --out p.csv --overlay ov --quiet
@@ -150,6 +152,10 @@ expect 0 "overlay empty folder" -- extract inner --out p.csv --overlay empty --q
 cp -r foreign forced
 expect 0 "overlay --force" -- extract inner --out p.csv --overlay forced --force --quiet
 [ -e forced/keep.txt ] && bad "--force did not replace the folder"
+cp -r foreign forced-exp
+expect 0 "experiment --force" -- experiment paper --seeds 1 --frames 25 --min-fit-points 20 \
+  --out forced-exp --force --quiet
+[ -e forced-exp/keep.txt ] && bad "experiment --force did not replace the folder"
 rm -f p.csv
 
 # 5. All outputs or none; unwritable outputs noticed before the work.

@@ -18,9 +18,9 @@ namespace {
 // Refuses an --out folder that the experiment could not replace (a foreign non-empty folder,
 // a file, an unwritable parent) before seeds are run, not after (core/output_plan.h); the
 // folder itself is written by write_experiment / write_sweep at the end.
-void check_out_folder(const std::string& out) {
+void check_out_folder(const std::string& out, bool force) {
   OutputPlan check;
-  check.add_folder("--out", out);
+  check.add_folder("--out", out, force);
 }
 
 struct ExperimentArgs {
@@ -32,6 +32,7 @@ struct ExperimentArgs {
   unsigned threads = 0;
   std::string out;
   bool quiet = false;
+  bool force = false;
   std::vector<int> fit_trajectories;  // sweep
 };
 
@@ -46,8 +47,12 @@ void add_common(CLI::App* cmd, ExperimentArgs& a, const std::string& default_out
                   "fit on trajectories of at least this many points (0 = N)")
       ->capture_default_str();
   cmd->add_option("--threads", a.threads, "threads (0 = all cores)")->capture_default_str();
-  cmd->add_option("--out", a.out, "output folder (replaced as a whole at the end)")
+  cmd->add_option("--out", a.out,
+                  "output folder, replaced as a whole at the end; an existing folder only if "
+                  "it is empty or startrail wrote it (else --force)")
       ->capture_default_str();
+  cmd->add_flag("--force", a.force,
+                "let --out replace an existing non-empty folder that startrail did not write");
   cmd->add_flag("--quiet", a.quiet, "no progress lines");
 }
 
@@ -91,9 +96,9 @@ void add_experiment_command(CLI::App& app) {
                    "fit on at most this many (longest) trajectories (0 = all)")
       ->capture_default_str();
   paper->callback([pa] {
-    check_out_folder(pa->out);
+    check_out_folder(pa->out, pa->force);
     const ExperimentResult r = run_paper_experiment(options_of(*pa));
-    write_experiment(r, pa->out, report_writer(pa->out));
+    write_experiment(r, pa->out, report_writer(pa->out), pa->force);
     std::fputs(r.to_text().c_str(), stdout);
     std::fputs(
         fmt::format("wrote {}/: table1.csv, table2.csv, summary.json, report.md, report.html\n",
@@ -109,9 +114,9 @@ void add_experiment_command(CLI::App& app) {
       "15 px), correct paper-0702 and paper-0712");
   add_common(transfer, *ta, "experiment-transfer");
   transfer->callback([ta] {
-    check_out_folder(ta->out);
+    check_out_folder(ta->out, ta->force);
     const ExperimentResult r = run_transfer_experiment(options_of(*ta));
-    write_experiment(r, ta->out, report_writer(ta->out));
+    write_experiment(r, ta->out, report_writer(ta->out), ta->force);
     std::fputs(r.to_text().c_str(), stdout);
     std::fputs(fmt::format("wrote {}/: table3.csv, table4.csv, table5.csv, summary.json, "
                            "report.md, report.html\n",
@@ -131,14 +136,14 @@ void add_experiment_command(CLI::App& app) {
                    "numbers of fitted trajectories, 0 = all (default 6 10 20 0)")
       ->expected(1, 16);
   sweep->callback([sa] {
-    check_out_folder(sa->out);
+    check_out_folder(sa->out, sa->force);
     SweepOptions so;
     so.base = options_of(*sa);
     so.fit_trajectories = sa->fit_trajectories;
     for (int j : so.fit_trajectories)
       if (j < 0) throw Error("--fit-trajectories: numbers must be >= 0");
     const SweepResult r = run_sweep(so);
-    write_sweep(r, sa->out, report_writer(sa->out));
+    write_sweep(r, sa->out, report_writer(sa->out), sa->force);
     std::fputs(r.to_text().c_str(), stdout);
     std::fputs(fmt::format("wrote {}/: sweep.csv, summary.json, report.md, report.html\n", sa->out)
                    .c_str(),

@@ -420,8 +420,8 @@ void write_stats_table(const ExperimentResult& r, const std::filesystem::path& p
 }  // namespace
 
 void write_experiment(const ExperimentResult& r, const std::filesystem::path& dir,
-                      const BeforeCommit& before_commit) {
-  AtomicDirectory out(dir);
+                      const BeforeCommit& before_commit, bool force) {
+  AtomicDirectory out(dir, {.force = force, .what = "--out"});
   if (r.experiment == "transfer" && r.datasets.size() == 2) {
     write_point_table(r, r.datasets[0], out.file("table3.csv"));
     write_point_table(r, r.datasets[1], out.file("table4.csv"));
@@ -562,8 +562,8 @@ std::string SweepResult::to_text() const {
 }
 
 void write_sweep(const SweepResult& r, const std::filesystem::path& dir,
-                 const BeforeCommit& before_commit) {
-  AtomicDirectory out(dir);
+                 const BeforeCommit& before_commit, bool force) {
+  AtomicDirectory out(dir, {.force = force, .what = "--out"});
   {
     AtomicFile f(out.file("sweep.csv"));
     auto& o = f.stream();

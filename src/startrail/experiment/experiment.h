@@ -128,10 +128,11 @@ ExperimentResult run_transfer_experiment(const ExperimentOptions& options);  // 
 // σx, σy of the after − before differences); both → summary.json, report.md.
 // before_commit (optional) is called with the staging folder once every file is in it and
 // before the folder replaces `dir`, so a further output (the CLI's report.html, made from
-// the files) is committed with them or not at all.
+// the files) is committed with them or not at all. force: replace a non-empty `dir` that
+// startrail did not write (--force; core/atomic_output.h).
 using BeforeCommit = std::function<void(const std::filesystem::path& staging)>;
 void write_experiment(const ExperimentResult& result, const std::filesystem::path& dir,
-                      const BeforeCommit& before_commit = {});
+                      const BeforeCommit& before_commit = {}, bool force = false);
 
 struct SweepLevel {
   std::string label;  // e.g. "image_power 5 dB (paper)"
@@ -158,6 +159,6 @@ struct SweepResult {
 SweepResult run_sweep(const SweepOptions& options);
 // sweep.csv (one row per level × J × method) + summary.json + report.md into `dir`.
 void write_sweep(const SweepResult& result, const std::filesystem::path& dir,
-                 const BeforeCommit& before_commit = {});
+                 const BeforeCommit& before_commit = {}, bool force = false);
 
 }  // namespace startrail

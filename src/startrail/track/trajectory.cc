@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <tuple>
+#include <utility>
 
 #include "startrail/core/atomic_output.h"
 #include "startrail/core/csv.h"
@@ -21,6 +23,9 @@ std::vector<Trajectory> read_trajectories(const std::filesystem::path& path) {
     std::size_t line;
   };
   std::map<long long, std::vector<Row>> by_id;
+  // One star point belongs to at most one trajectory: the same point (frame and position)
+  // under two ids would be corrected and counted twice downstream.
+  std::map<std::tuple<int, double, double>, std::pair<long long, std::size_t>> owner;
   for (std::size_t r = 0; r < t.rows(); ++r) {
     const std::size_t line = t.line_of(r);
     const long long id = t.integer(r, c_id);
@@ -28,6 +33,12 @@ std::vector<Trajectory> read_trajectories(const std::filesystem::path& path) {
       throw Error(fmt::format("{}:{}: column 'trajectory': expected an id >= 1, got {}", t.source(),
                               line, id));
     const StarPoint p = columns.read(t, r);
+    const auto [it, fresh] = owner.emplace(std::make_tuple(p.frame, p.x, p.y), std::pair{id, line});
+    if (!fresh && it->second.first != id)
+      throw Error(fmt::format(
+          "{}:{}: the point of frame {} at x = {}, y = {} is already in trajectory {} (line {}); "
+          "a star point belongs to one trajectory",
+          t.source(), line, p.frame, p.x, p.y, it->second.first, it->second.second));
     by_id[id].push_back({p, line});
   }
   std::vector<Trajectory> out;

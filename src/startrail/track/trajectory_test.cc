@@ -92,6 +92,10 @@ TEST(TrajectoryCsv, BadInputNamesFileAndLine) {
             std::string::npos);
   EXPECT_NE(message("trajectory,frame,time_s,x,y\n1,0,0.5,1,2\n1,1,0.1,1,2\n").find("time_s"),
             std::string::npos);
+  // The same point under two trajectory ids (line 3 repeats line 2).
+  const std::string twice = message("trajectory,frame,time_s,x,y\n1,0,0,1,2\n2,0,0,1,2\n");
+  EXPECT_NE(twice.find("b.csv:3"), std::string::npos) << twice;
+  EXPECT_NE(twice.find("trajectory 1 (line 2)"), std::string::npos) << twice;
   EXPECT_NE(message("trajectory,frame,time_s,x,y\n0,0,0,1,2\n").find("trajectory"),
             std::string::npos);
   EXPECT_NE(message("trajectory,frame,x,y\n1,0,1,2\n").find("time_s"), std::string::npos);
