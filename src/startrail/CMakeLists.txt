@@ -43,7 +43,7 @@ startrail_area(track DEPS startrail_core startrail_image)
 startrail_area(evaluate DEPS startrail_track startrail_correct)
 startrail_area(correct DEPS startrail_track)
 startrail_area(report DEPS startrail_evaluate startrail_correct startrail_geometry startrail_image)
-startrail_area(experiment DEPS startrail_simulate startrail_extract startrail_track startrail_correct startrail_evaluate)
+startrail_area(experiment DEPS startrail_simulate startrail_extract startrail_track startrail_correct startrail_evaluate startrail_attitude)
 startrail_area(attitude DEPS startrail_catalog)  # identification + estimation
 
 file(GLOB cli_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc")

@@ -29,8 +29,28 @@ assert {r["method"] for r in rows} == {"ellipsoid", "ellipsoid-w31", "kinematic"
 head = open(f"{d}/table1.csv").readline().strip().split(",")
 for c in ("x_true", "y_true", "x_before", "y_before", "x_after_ellipsoid", "us_per_point_ellipsoid"):
     assert c in head, (c, head)
+# Tables 6-7: attitude before / after per method, the true positions give the true attitude.
+a = s["attitude"]
+assert a["enabled"] and a["database_builds"] == 1, a.get("database_builds")
+assert a["variants"] == ["uncorrected", "ellipsoid", "ellipsoid-w31", "kinematic",
+                         "true-positions"], a["variants"]
+for v in a["variants"]:
+    st = a["by_dataset"]["paper"][v]
+    assert st["fraction_solved"]["mean"] == 1, (v, st["fraction_solved"])
+    assert set(st["cross_rms_arcsec"]) >= {"mean", "std", "seeds"}
+assert a["by_dataset"]["paper"]["true-positions"]["total_rms_arcsec"]["mean"] < 0.01
+t6 = list(csv.DictReader(open(f"{d}/table6.csv")))
+assert len(t6) == 2 * 25, len(t6)
+assert all(float(r["err_from_true_points_arcsec"]) < 0.01 for r in t6)
+for c in ("q0_true", "q0_before", "roll_after_kinematic_arcsec", "cross_after_ellipsoid_arcsec"):
+    assert c in t6[0], c
+t7 = list(csv.DictReader(open(f"{d}/table7.csv")))
+assert [r["method"] for r in t7] == ["ellipsoid", "ellipsoid-w31", "kinematic", "true-positions"]
+for c in ("q0_before_mean", "q0_after_mean", "q_reduction_percent", "roll_rms_change_arcsec_mean"):
+    assert c in t7[0], c
 print("experiment ok:", s["rms_before_px"], s["rms_after_px"])
 PY
+grep -q "attitude before vs after correction" "$scratch/exp/report.md"
 # evaluate corrected on the demo's corrected file.
 "$bin" demo --out "$scratch/demo" --frames 12 --seed 3 > /dev/null
 "$bin" evaluate corrected "$scratch/demo/corrected.csv" --truth "$scratch/demo/simulated/truth_stars.csv" \

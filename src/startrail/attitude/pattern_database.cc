@@ -158,6 +158,20 @@ std::size_t PatternDatabase::nearest_level(double fov_deg) const {
   return best;
 }
 
+PatternDatabase build_database_for_camera(const CameraModel& camera, double max_vmag,
+                                          double epoch_jyear,
+                                          const std::filesystem::path& catalog_dir,
+                                          PatternDatabaseOptions options) {
+  camera.validate();
+  CatalogOptions c;
+  c.dir = catalog_dir;
+  c.max_vmag = max_vmag;
+  c.epoch_jyear = epoch_jyear;
+  options.fov_min_deg = options.fov_max_deg = camera.fov_x_deg();
+  options.max_vmag = max_vmag;
+  return PatternDatabase::build(StarCatalog::load(c), options);
+}
+
 PatternDatabase PatternDatabase::build(const StarCatalog& catalog,
                                        const PatternDatabaseOptions& options) {
   check_options(options);

@@ -38,6 +38,7 @@
 #include <vector>
 
 #include "startrail/catalog/star_catalog.h"
+#include "startrail/geometry/camera.h"
 
 namespace startrail {
 
@@ -142,6 +143,17 @@ class PatternDatabase {
   const Slot* table_ = nullptr;  // unique keys; open addressing, linear probing, 2^k slots
   std::size_t table_size_ = 0;
 };
+
+// The database for one camera when none was saved: a single level at the camera's horizontal
+// field, stars V < max_vmag of the Stellarium catalog in `catalog_dir` (empty:
+// $STARTRAIL_CATALOG_DIR or the default folder) at the Julian epoch `epoch_jyear`, the other
+// options as `options` (their fields of view and max_vmag are replaced). What `startrail
+// attitude` and `solve` build in memory, and what the experiments build once per camera.
+// Throws Error for a missing catalog or an invalid camera.
+PatternDatabase build_database_for_camera(const CameraModel& camera, double max_vmag,
+                                          double epoch_jyear,
+                                          const std::filesystem::path& catalog_dir = {},
+                                          PatternDatabaseOptions options = {});
 
 // Sorted edge ratios of four unit vectors: edges (angles) sorted ascending, ratios
 // edge[k]/edge[5] for k = 0..4; returns the largest edge (radians).

@@ -8,7 +8,6 @@
 #include <string>
 
 #include "startrail/attitude/pattern_database.h"
-#include "startrail/catalog/star_catalog.h"
 #include "startrail/geometry/camera.h"
 
 namespace startrail::cli {
@@ -25,10 +24,7 @@ inline PatternDatabase database_for(const std::string& path, const CameraModel& 
                  "note: no --database given; building one in memory for a %.2f deg field "
                  "(V < %.1f, J%.2f; `startrail database` saves it for reuse)\n",
                  camera.fov_x_deg(), max_vmag, epoch_jyear);
-  PatternDatabaseOptions o;
-  o.fov_min_deg = o.fov_max_deg = camera.fov_x_deg();
-  o.max_vmag = max_vmag;
-  return PatternDatabase::build(StarCatalog::load_default(max_vmag, epoch_jyear), o);
+  return build_database_for_camera(camera, max_vmag, epoch_jyear);
 }
 
 }  // namespace startrail::cli

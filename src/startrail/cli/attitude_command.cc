@@ -18,9 +18,7 @@
 #include "startrail/core/error.h"
 #include "startrail/core/output_plan.h"
 #include "startrail/correct/corrected_point.h"
-#include "startrail/geometry/time.h"
-#include "startrail/simulate/aberration.h"
-#include "startrail/simulate/attitude_profile.h"
+#include "startrail/simulate/observer_velocity.h"
 #include "startrail/simulate/scenario.h"
 
 namespace startrail::cli {
@@ -131,14 +129,7 @@ void add_attitude_command(CLI::App& app) {
     o.tracking = !a->no_tracking;
     std::string aberration = "none (mean catalog places)";
     if (scenario && scenario->imaging.aberration && !a->no_aberration) {
-      auto profile = std::make_shared<AttitudeProfile>(
-          scenario->attitude, KeplerOrbit(scenario->orbit, scenario->orbit_options),
-          scenario->start_jd());
-      const double jd0 = scenario->start_jd();
-      o.observer_velocity_km_s = [profile, jd0](double t) {
-        return observer_velocity_km_s(jd0 + t / kSecondsPerDay,
-                                      profile->orbit_state(t).velocity_km_s);
-      };
+      o.observer_velocity_km_s = scenario_observer_velocity(*scenario);
       aberration = "annual + orbital (true attitude)";
     }
     auto sol = solve_sequence(points, camera, db, o);

@@ -32,6 +32,7 @@ struct ExperimentArgs {
   unsigned threads = 0;
   std::string out;
   bool quiet = false;
+  bool no_attitude = false;           // paper, transfer
   std::vector<int> fit_trajectories;  // sweep
 };
 
@@ -61,8 +62,21 @@ ExperimentOptions options_of(const ExperimentArgs& a) {
   o.min_fit_points = a.min_fit_points;
   o.max_fit_trajectories = a.max_fit_trajectories;
   o.chain.threads = a.threads;
+  o.attitude.enabled = !a.no_attitude;
   if (!a.quiet) o.progress = [](const std::string& s) { std::fprintf(stderr, "%s\n", s.c_str()); };
   return o;
+}
+
+// paper and transfer: the attitude before vs after correction (the paper's Tables 6–7).
+void add_attitude_flag(CLI::App* cmd, ExperimentArgs& a) {
+  cmd->add_flag("--no-attitude", a.no_attitude,
+                "skip the attitude before vs after correction (table6.csv, table7.csv: star "
+                "identification once per data set, the attitude re-estimated from the same "
+                "stars for the uncorrected, each method's corrected and the true positions)");
+}
+
+std::string attitude_files(const ExperimentArgs& a) {
+  return a.no_attitude ? "" : "table6.csv, table7.csv, ";
 }
 
 // report.html of the staging folder, named as --out in its commands; written before the
@@ -86,6 +100,7 @@ void add_experiment_command(CLI::App& app) {
   auto* paper = cmd->add_subcommand(
       "paper", "The paper's simulation (Tables 1-2): preset paper, N = 100, epsilon = 2 px");
   add_common(paper, *pa, "experiment-paper");
+  add_attitude_flag(paper, *pa);
   paper
       ->add_option("--max-fit-trajectories", pa->max_fit_trajectories,
                    "fit on at most this many (longest) trajectories (0 = all)")
@@ -96,8 +111,8 @@ void add_experiment_command(CLI::App& app) {
     write_experiment(r, pa->out, report_writer(pa->out));
     std::fputs(r.to_text().c_str(), stdout);
     std::fputs(
-        fmt::format("wrote {}/: table1.csv, table2.csv, summary.json, report.md, report.html\n",
-                    pa->out)
+        fmt::format("wrote {}/: table1.csv, table2.csv, {}summary.json, report.md, report.html\n",
+                    pa->out, attitude_files(*pa))
             .c_str(),
         stdout);
   });
@@ -108,14 +123,15 @@ void add_experiment_command(CLI::App& app) {
       "The paper's real-data experiment (Tables 3-5): fit on paper-0702 (N = 120, epsilon = "
       "15 px), correct paper-0702 and paper-0712");
   add_common(transfer, *ta, "experiment-transfer");
+  add_attitude_flag(transfer, *ta);
   transfer->callback([ta] {
     check_out_folder(ta->out);
     const ExperimentResult r = run_transfer_experiment(options_of(*ta));
     write_experiment(r, ta->out, report_writer(ta->out));
     std::fputs(r.to_text().c_str(), stdout);
-    std::fputs(fmt::format("wrote {}/: table3.csv, table4.csv, table5.csv, summary.json, "
+    std::fputs(fmt::format("wrote {}/: table3.csv, table4.csv, table5.csv, {}summary.json, "
                            "report.md, report.html\n",
-                           ta->out)
+                           ta->out, attitude_files(*ta))
                    .c_str(),
                stdout);
   });

@@ -15,11 +15,12 @@ ChainResult run_chain(const ScenarioConfig& config, const ChainOptions& options)
   const std::size_t frames = static_cast<std::size_t>(config.imaging.frames);
   std::vector<std::vector<StarPoint>> points(frames);
   std::vector<std::vector<StarTruth>> truth(frames);
+  r.frames.resize(frames);
   parallel_for(
       frames,
       [&](std::size_t i) {
         const int frame = static_cast<int>(i);
-        FrameTruth ft;
+        FrameTruth& ft = r.frames[i];
         const Image img = renderer.render(frame, &truth[i], &ft);
         ExtractResult e = extract_star_points(img, options.extract);
         for (StarPoint& p : e.points) {

@@ -8,6 +8,7 @@
 #include "startrail/core/star_point.h"
 #include "startrail/evaluate/truth.h"
 #include "startrail/extract/extractor.h"
+#include "startrail/simulate/frame_renderer.h"
 #include "startrail/simulate/scenario.h"
 #include "startrail/track/tracker.h"
 #include "startrail/track/trajectory.h"
@@ -22,8 +23,9 @@ struct ChainOptions {
 
 struct ChainResult {
   ScenarioConfig config;
-  std::vector<TruthStar> truth;   // every listed star image of every frame
-  std::vector<StarPoint> points;  // extracted, frame order
+  std::vector<TruthStar> truth;    // every listed star image of every frame
+  std::vector<FrameTruth> frames;  // per frame: time, true attitude and rate (frame order)
+  std::vector<StarPoint> points;   // extracted, frame order
   std::vector<Trajectory> trajectories;
   double stars_per_frame = 0;
   double seconds_simulate_extract = 0;  // rendering + extraction, wall

@@ -3,12 +3,14 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <map>
 
 #include "startrail/core/atomic_output.h"
 #include "startrail/core/error.h"
+#include "startrail/geometry/rotation.h"
 
 namespace startrail {
 namespace {
@@ -63,6 +65,9 @@ void check_options(const ExperimentOptions& o) {
             fmt::format("experiment: method name '{}': use letters, digits, - and _", m.name));
       }
     }
+    if (o.attitude.enabled && (m.name == kUncorrectedVariant || m.name == kTruePositionsVariant))
+      throw Error(
+          fmt::format("experiment: method name '{}' is reserved for the attitude rows", m.name));
   }
 }
 
@@ -71,7 +76,8 @@ SeedRun evaluate_seed(
     std::uint64_t seed,
     const std::vector<std::pair<std::string, std::shared_ptr<const ChainResult>>>& datasets,
     const ChainResult& fit_chain, const std::vector<CorrectionMethod>& methods, int min_fit_points,
-    int max_fit, const CorrectionEvaluationOptions& eo) {
+    int max_fit, const CorrectionEvaluationOptions& eo, AttitudeDatabaseCache* attitude_cache,
+    const AttitudeComparisonOptions& attitude_options) {
   SeedRun s;
   s.seed = seed;
   const std::vector<Trajectory> fit_on =
@@ -96,6 +102,15 @@ SeedRun evaluate_seed(
       r.evaluation = evaluate_correction(out.points, chain->truth, eo);
       r.points = std::move(out.points);
       d.methods.push_back(std::move(r));
+    }
+    if (attitude_cache) {
+      std::vector<PositionVariant> variants;
+      for (const MethodOnDataset& m : d.methods) variants.push_back({m.method, &m.points});
+      const PatternDatabase& db = attitude_cache->for_scenario(chain->config);
+      auto a = std::make_shared<const DatasetAttitude>(
+          compare_attitude(*chain, variants, db, attitude_options));
+      s.seconds_attitude += a->seconds_identify + a->seconds_estimate;
+      d.attitude = std::move(a);
     }
     s.datasets.push_back(std::move(d));
   }
@@ -215,6 +230,103 @@ std::vector<std::pair<std::string, StatisticOverSeeds>> ExperimentResult::statis
   return out;
 }
 
+namespace {
+
+// Medians over the solved frames of |total|, |cross|, |roll| error angles, arcsec (NaN if none):
+// robust to the few frames that a gross point error dominates.
+std::array<double, 3> median_errors(const DatasetAttitude& a, const AttitudeVariant& v) {
+  std::map<int, Eigen::Quaterniond> truth;
+  for (const TruthAttitude& t : a.truth) truth[t.frame] = t.q;
+  std::array<std::vector<double>, 3> e;
+  for (const AttitudeRecord& r : v.frames) {
+    auto t = truth.find(r.frame);
+    if (!r.solved || t == truth.end()) continue;
+    const AttitudeError err = attitude_error(r.q, t->second);
+    e[0].push_back(err.total_arcsec);
+    e[1].push_back(err.cross_boresight_arcsec);
+    e[2].push_back(std::abs(err.roll_arcsec));
+  }
+  std::array<double, 3> m = {kNaN, kNaN, kNaN};
+  for (int k = 0; k < 3; ++k) {
+    std::vector<double>& x = e[static_cast<std::size_t>(k)];
+    if (x.empty()) continue;
+    std::sort(x.begin(), x.end());
+    const std::size_t n = x.size();
+    m[static_cast<std::size_t>(k)] = n % 2 ? x[n / 2] : 0.5 * (x[n / 2 - 1] + x[n / 2]);
+  }
+  return m;
+}
+
+// Per-seed attitude values of one variant on one data set (NaN where undefined).
+std::vector<std::pair<std::string, double>> attitude_values(const DatasetAttitude& a,
+                                                            const AttitudeVariant& v) {
+  const AttitudeEvaluation& e = v.evaluation;
+  const std::array<double, 3> med = median_errors(a, v);
+  const bool any = e.solved > 0;
+  auto def = [any](double x) { return any ? x : kNaN; };
+  const double mean_q = (e.mean_abs_q[0] + e.mean_abs_q[1] + e.mean_abs_q[2] + e.mean_abs_q[3]) / 4;
+  std::vector<std::pair<std::string, double>> out = {
+      {"fraction_solved", e.fraction_solved},
+      {"matched_per_frame",
+       v.frames.empty() ? kNaN
+                        : static_cast<double>(v.stars) / static_cast<double>(v.frames.size())},
+      {"fraction_stars_moved",
+       v.stars ? static_cast<double>(v.stars_moved) / static_cast<double>(v.stars) : kNaN},
+      {"mean_abs_q0", def(e.mean_abs_q[0])},
+      {"mean_abs_q1", def(e.mean_abs_q[1])},
+      {"mean_abs_q2", def(e.mean_abs_q[2])},
+      {"mean_abs_q3", def(e.mean_abs_q[3])},
+      {"mean_abs_q", def(mean_q)},
+      {"total_mean_arcsec", def(e.total.mean)},
+      {"total_rms_arcsec", def(e.total.rms)},
+      {"total_p95_arcsec", def(e.total.p95)},
+      {"total_median_arcsec", med[0]},
+      {"cross_mean_arcsec", def(e.cross.mean)},
+      {"cross_rms_arcsec", def(e.cross.rms)},
+      {"cross_p95_arcsec", def(e.cross.p95)},
+      {"cross_median_arcsec", med[1]},
+      {"roll_mean_arcsec", def(e.roll.mean)},
+      {"roll_rms_arcsec", def(e.roll.rms)},
+      {"roll_p95_arcsec", def(e.roll.p95)},
+      {"roll_median_arcsec", med[2]},
+      {"predicted_cross_rms_arcsec", def(e.predicted_cross_rms)},
+      {"predicted_roll_rms_arcsec", def(e.predicted_roll_rms)},
+      {"wrong_over_1deg", static_cast<double>(e.worse_than_1_deg)},
+      {"fraction_frames_improved", v.fraction_frames_improved},
+  };
+  const AttitudeVariant* before = a.variant(kUncorrectedVariant);
+  const bool paired = before && before->evaluation.solved > 0 && any;
+  const AttitudeEvaluation* b = before ? &before->evaluation : nullptr;
+  const double before_q =
+      b ? (b->mean_abs_q[0] + b->mean_abs_q[1] + b->mean_abs_q[2] + b->mean_abs_q[3]) / 4 : kNaN;
+  out.emplace_back("total_rms_change_arcsec", paired ? e.total.rms - b->total.rms : kNaN);
+  out.emplace_back("cross_rms_change_arcsec", paired ? e.cross.rms - b->cross.rms : kNaN);
+  out.emplace_back("roll_rms_change_arcsec", paired ? e.roll.rms - b->roll.rms : kNaN);
+  out.emplace_back("mean_abs_q_change", paired ? mean_q - before_q : kNaN);
+  return out;
+}
+
+}  // namespace
+
+std::vector<std::pair<std::string, StatisticOverSeeds>> ExperimentResult::attitude_statistics(
+    const std::string& dataset, const std::string& variant) const {
+  std::vector<std::string> order;
+  std::map<std::string, std::vector<double>> values;
+  for (const SeedRun& s : seeds)
+    for (const DatasetRun& d : s.datasets) {
+      if (d.name != dataset || !d.attitude) continue;
+      const AttitudeVariant* v = d.attitude->variant(variant);
+      if (!v) continue;
+      for (const auto& [k, x] : attitude_values(*d.attitude, *v)) {
+        if (!values.count(k)) order.push_back(k);
+        values[k].push_back(x);
+      }
+    }
+  std::vector<std::pair<std::string, StatisticOverSeeds>> out;
+  for (const std::string& k : order) out.emplace_back(k, over_seeds(values[k]));
+  return out;
+}
+
 nlohmann::json ExperimentResult::summary_json() const {
   nlohmann::json j = {{"format", "startrail.experiment-summary"},
                       {"version", 1},
@@ -247,6 +359,31 @@ nlohmann::json ExperimentResult::summary_json() const {
         if (!m.error.empty())
           errors.push_back(fmt::format("seed {} {} {}: {}", s.seed, d.name, m.method, m.error));
   j["method_errors"] = errors;
+  nlohmann::json att = {{"enabled", attitude}};
+  if (attitude) {
+    att["variants"] = attitude_variants;
+    att["rule"] =
+        "stars identified once per data set and seed from the extracted points; every variant "
+        "re-estimates each identified frame from the same matched stars and weights (extracted "
+        "centroid sigma), the camera's focal length; uncorrected = extracted centroids; a "
+        "method = its x_corr,y_corr where it corrected the point, the measured position "
+        "elsewhere; true-positions = the simulator's mid-exposure positions of the same stars";
+    att["database_seconds"] = seconds_attitude_database;
+    att["database_builds"] = attitude_database_builds;
+    std::vector<double> per_seed;
+    for (const SeedRun& s : seeds) per_seed.push_back(s.seconds_attitude);
+    att["seconds_per_seed"] = over_seeds(per_seed).to_json();
+    if (!datasets.empty()) att["main"] = {{"dataset", datasets.back()}};
+    nlohmann::json by = nlohmann::json::object();
+    for (const std::string& d : datasets)
+      for (const std::string& v : attitude_variants) {
+        nlohmann::json st = nlohmann::json::object();
+        for (const auto& [k, x] : attitude_statistics(d, v)) st[k] = x.to_json();
+        by[d][v] = st;
+      }
+    att["by_dataset"] = by;
+  }
+  j["attitude"] = att;
   return j;
 }
 
@@ -273,6 +410,53 @@ std::string ExperimentResult::to_text() const {
                        pm(st["paper_metric_after_px2"], 5));
     }
   }
+  if (!attitude) return s + "attitude: not compared (--no-attitude)\n";
+  std::vector<double> per_seed;
+  for (const SeedRun& sr : seeds) per_seed.push_back(sr.seconds_attitude);
+  const StatisticOverSeeds att_s = over_seeds(per_seed);
+  s += fmt::format(
+      "\nattitude before vs after correction (the paper's Tables 6-7): mean ± std over seeds; "
+      "stars identified once per data set, every row re-estimated from the SAME matched stars "
+      "and weights, so only the point positions differ; a method moves only the points it "
+      "corrected (the others stay as measured); arcsec; change = this row − uncorrected, "
+      "paired per seed; md = median over frames; better = fraction of frames with a smaller "
+      "error than uncorrected; database built {} time(s) in {:.2f} s, {:.2f} ± {:.2f} s per "
+      "seed\n",
+      attitude_database_builds, seconds_attitude_database, att_s.mean, att_s.std);
+  s += fmt::format(
+      "{:<11} {:<15} {:>6} {:>6} {:>20} {:>15} {:>15} {:>15} {:>8} {:>8} {:>16} {:>16} {:>6}\n",
+      "data set", "points", "solved", "moved", "mean|dq| (Table 7)", "total RMS", "cross RMS",
+      "roll RMS", "cross md", "roll md", "cross change", "roll change", "better");
+  for (const std::string& d : datasets) {
+    for (const std::string& v : attitude_variants) {
+      std::map<std::string, StatisticOverSeeds> st;
+      for (auto& [k, x] : attitude_statistics(d, v)) st[k] = x;
+      auto pm = [](const StatisticOverSeeds& x, int digits) {
+        return fmt::format("{:.{}f} ± {:.{}f}", x.mean, digits, x.std, digits);
+      };
+      const bool is_before = v == kUncorrectedVariant;
+      s += fmt::format(
+          "{:<11} {:<15} {:>6.4f} {:>6.3f} {:>20} {:>15} {:>15} {:>15} {:>8.3f} {:>8.3f} {:>16} "
+          "{:>16} {:>6}\n",
+          d, v, st["fraction_solved"].mean, st["fraction_stars_moved"].mean,
+          fmt::format("{:.2e} ± {:.1e}", st["mean_abs_q"].mean, st["mean_abs_q"].std),
+          pm(st["total_rms_arcsec"], 3), pm(st["cross_rms_arcsec"], 3),
+          pm(st["roll_rms_arcsec"], 3), st["cross_median_arcsec"].mean,
+          st["roll_median_arcsec"].mean,
+          is_before ? std::string("-") : pm(st["cross_rms_change_arcsec"], 3),
+          is_before ? std::string("-") : pm(st["roll_rms_change_arcsec"], 3),
+          is_before ? std::string("-")
+                    : fmt::format("{:.3f}", st["fraction_frames_improved"].mean));
+    }
+    std::map<std::string, StatisticOverSeeds> b;
+    for (auto& [k, x] : attitude_statistics(d, kUncorrectedVariant)) b[k] = x;
+    s += fmt::format(
+        "{:<11} uncorrected: predicted by the covariance cross {:.3f}, roll {:.3f} arcsec RMS "
+        "(measured / predicted {:.2f}, {:.2f})\n",
+        d, b["predicted_cross_rms_arcsec"].mean, b["predicted_roll_rms_arcsec"].mean,
+        b["cross_rms_arcsec"].mean / b["predicted_cross_rms_arcsec"].mean,
+        b["roll_rms_arcsec"].mean / b["predicted_roll_rms_arcsec"].mean);
+  }
   return s;
 }
 
@@ -288,14 +472,23 @@ ExperimentResult run_experiment(const std::string& experiment, const std::string
   r.samples = samples;
   r.epsilon_px = epsilon_px;
   const int min_points = o.min_fit_points > 0 ? o.min_fit_points : samples;
+  std::unique_ptr<AttitudeDatabaseCache> attitude_cache;
+  if (o.attitude.enabled) attitude_cache = std::make_unique<AttitudeDatabaseCache>(o.attitude);
+  r.attitude = o.attitude.enabled;
   for (int k = 0; k < o.seeds; ++k) {
     const std::uint64_t seed = o.first_seed + static_cast<std::uint64_t>(k);
     const std::vector<CorrectionMethod> methods =
         o.methods.empty()
             ? default_methods(samples, epsilon_px, seed, scenario_for(fit_preset, seed, o))
             : o.methods;
-    if (r.methods.empty())
+    if (r.methods.empty()) {
       for (const CorrectionMethod& m : methods) r.methods.push_back(m.name);
+      if (r.attitude) {
+        r.attitude_variants.push_back(kUncorrectedVariant);
+        for (const CorrectionMethod& m : methods) r.attitude_variants.push_back(m.name);
+        r.attitude_variants.push_back(kTruePositionsVariant);
+      }
+    }
     std::map<std::string, std::shared_ptr<const ChainResult>> chains;
     auto chain_of = [&](const std::string& preset) {
       auto& c = chains[preset];
@@ -308,7 +501,8 @@ ExperimentResult run_experiment(const std::string& experiment, const std::string
     std::vector<std::pair<std::string, std::shared_ptr<const ChainResult>>> datasets;
     for (const std::string& p : correct_presets) datasets.emplace_back(p, chain_of(p));
     r.seeds.push_back(evaluate_seed(seed, datasets, *fit_chain, methods, min_points,
-                                    o.max_fit_trajectories, o.evaluation));
+                                    o.max_fit_trajectories, o.evaluation, attitude_cache.get(),
+                                    o.attitude));
     if (o.progress) {
       const MethodOnDataset& m = r.seeds.back().datasets.back().methods.front();
       const CorrectionGroup* g = m.evaluation.group("corrected");
@@ -317,7 +511,22 @@ ExperimentResult run_experiment(const std::string& experiment, const std::string
           fit_chain->trajectories.size(), r.seeds.back().fit_trajectories, g ? g->points : 0,
           g ? g->before.rms_px : kNaN, g ? g->after.rms_px : kNaN,
           m.error.empty() ? std::string() : fmt::format(" ({})", m.error)));
+      const DatasetRun& d = r.seeds.back().datasets.back();
+      if (d.attitude) {
+        std::string line =
+            fmt::format("seed {}: attitude {} ({} of {} frames identified, {:.2f} s):", seed,
+                        d.name, d.attitude->frames_identified, d.attitude->truth.size(),
+                        r.seeds.back().seconds_attitude);
+        for (const AttitudeVariant& v : d.attitude->variants)
+          line += fmt::format(" {} {:.3f}/{:.3f}", v.name, v.evaluation.cross.rms,
+                              v.evaluation.roll.rms);
+        o.progress(line + " arcsec RMS cross/roll");
+      }
     }
+  }
+  if (attitude_cache) {
+    r.seconds_attitude_database = attitude_cache->seconds_build();
+    r.attitude_database_builds = attitude_cache->builds();
   }
   r.seconds = seconds_since(t0);
   return r;
@@ -417,6 +626,105 @@ void write_stats_table(const ExperimentResult& r, const std::filesystem::path& p
   f.commit();
 }
 
+// Column prefix of an attitude variant in table6.csv.
+std::string attitude_column(const std::string& variant) {
+  if (variant == kUncorrectedVariant) return "before";
+  if (variant == kTruePositionsVariant) return "from_true_points";
+  return "after_" + variant;
+}
+
+// The paper's Table 6: true and estimated quaternions per identified frame.
+void write_attitude_frames(const ExperimentResult& r, const std::filesystem::path& path) {
+  AtomicFile f(path);
+  auto& out = f.stream();
+  out << "seed,dataset,frame,time_s,matched,q0_true,q1_true,q2_true,q3_true";
+  for (const std::string& v : r.attitude_variants) {
+    const std::string c = attitude_column(v);
+    out << ",q0_" << c << ",q1_" << c << ",q2_" << c << ",q3_" << c << ",err_" << c
+        << "_arcsec,cross_" << c << "_arcsec,roll_" << c << "_arcsec";
+  }
+  out << "\n";
+  for (const SeedRun& s : r.seeds) {
+    for (const DatasetRun& d : s.datasets) {
+      if (!d.attitude || d.attitude->variants.empty()) continue;
+      const DatasetAttitude& a = *d.attitude;
+      std::map<int, Eigen::Quaterniond> truth;
+      for (const TruthAttitude& t : a.truth) truth[t.frame] = t.q;
+      std::vector<const AttitudeVariant*> vs;
+      for (const std::string& v : r.attitude_variants) vs.push_back(a.variant(v));
+      const AttitudeVariant& first = a.variants.front();
+      for (std::size_t i = 0; i < first.frames.size(); ++i) {
+        const AttitudeRecord& f0 = first.frames[i];
+        auto t = truth.find(f0.frame);
+        if (t == truth.end()) continue;
+        const Eigen::Quaterniond& qt = t->second;
+        out << s.seed << ',' << d.name << ',' << f0.frame << ',' << csv_num(f0.time_s) << ','
+            << f0.matched
+            << fmt::format(",{:.9f},{:.9f},{:.9f},{:.9f}", qt.w(), qt.x(), qt.y(), qt.z());
+        for (const AttitudeVariant* v : vs) {
+          if (!v || i >= v->frames.size() || !v->frames[i].solved) {
+            out << ",,,,,,,";
+            continue;
+          }
+          Eigen::Quaterniond q = v->frames[i].q;
+          if (q.coeffs().dot(qt.coeffs()) < 0) q.coeffs() *= -1;  // the truth's sign
+          const AttitudeError e = attitude_error(q, qt);
+          out << fmt::format(",{:.9f},{:.9f},{:.9f},{:.9f},{:.5f},{:.5f},{:.5f}", q.w(), q.x(),
+                             q.y(), q.z(), e.total_arcsec, e.cross_boresight_arcsec, e.roll_arcsec);
+        }
+        out << "\n";
+      }
+    }
+  }
+  f.commit();
+}
+
+// The paper's Table 7 over seeds: mean |Δq| per component before / after, per method.
+void write_attitude_summary(const ExperimentResult& r, const std::filesystem::path& path) {
+  AtomicFile f(path);
+  auto& out = f.stream();
+  const char* comps[] = {"q0", "q1", "q2", "q3", "q"};
+  const char* angles[] = {"total_rms", "cross_rms", "roll_rms"};
+  out << "dataset,method,seeds,fraction_solved";
+  for (const char* c : comps)
+    out << ',' << c << "_before_mean," << c << "_before_std," << c << "_after_mean," << c
+        << "_after_std";
+  out << ",q_reduction_percent";
+  for (const char* a : angles)
+    out << ',' << a << "_before_arcsec_mean," << a << "_before_arcsec_std," << a
+        << "_after_arcsec_mean," << a << "_after_arcsec_std," << a << "_change_arcsec_mean," << a
+        << "_change_arcsec_std";
+  out << "\n";
+  for (const std::string& d : r.datasets) {
+    std::map<std::string, StatisticOverSeeds> b;
+    for (auto& [k, x] : r.attitude_statistics(d, kUncorrectedVariant)) b[k] = x;
+    for (const std::string& v : r.attitude_variants) {
+      if (v == kUncorrectedVariant) continue;
+      std::map<std::string, StatisticOverSeeds> a;
+      for (auto& [k, x] : r.attitude_statistics(d, v)) a[k] = x;
+      out << d << ',' << v << ',' << a["mean_abs_q"].seeds << ','
+          << csv_num(a["fraction_solved"].mean);
+      for (const char* c : comps) {
+        const std::string k = std::string("mean_abs_") + c;
+        out << ',' << csv_num(b[k].mean) << ',' << csv_num(b[k].std) << ',' << csv_num(a[k].mean)
+            << ',' << csv_num(a[k].std);
+      }
+      out << ','
+          << csv_num(100 * (b["mean_abs_q"].mean - a["mean_abs_q"].mean) / b["mean_abs_q"].mean);
+      for (const char* an : angles) {
+        const std::string k = std::string(an).substr(0, std::string(an).find('_'));
+        const StatisticOverSeeds& bb = b[k + "_rms_arcsec"];
+        const StatisticOverSeeds& aa = a[k + "_rms_arcsec"];
+        const StatisticOverSeeds& ch = a[k + "_rms_change_arcsec"];
+        out << ',' << csv_num(bb.mean) << ',' << csv_num(bb.std) << ',' << csv_num(aa.mean) << ','
+            << csv_num(aa.std) << ',' << csv_num(ch.mean) << ',' << csv_num(ch.std);
+      }
+      out << "\n";
+    }
+  }
+  f.commit();
+}
+
 }  // namespace
 
 void write_experiment(const ExperimentResult& r, const std::filesystem::path& dir,
@@ -429,6 +737,10 @@ void write_experiment(const ExperimentResult& r, const std::filesystem::path& di
   } else {
     write_point_table(r, r.datasets.back(), out.file("table1.csv"));
     write_stats_table(r, out.file("table2.csv"));
+  }
+  if (r.attitude) {
+    write_attitude_frames(r, out.file("table6.csv"));
+    write_attitude_summary(r, out.file("table7.csv"));
   }
   {
     AtomicFile j(out.file("summary.json"));
@@ -491,7 +803,7 @@ SweepResult run_sweep(const SweepOptions& so) {
           for (const CorrectionMethod& m : methods) c.methods.push_back(m.name);
         c.frames = chain->config.imaging.frames;
         c.seeds.push_back(evaluate_seed(seed, {{"paper", chain}}, *chain, methods, min_points,
-                                        r.fit_trajectories[j], o.evaluation));
+                                        r.fit_trajectories[j], o.evaluation, nullptr, o.attitude));
         // The tables of a sweep keep statistics only: drop the per-point copies.
         for (DatasetRun& d : c.seeds.back().datasets)
           for (MethodOnDataset& m : d.methods) {

@@ -13,6 +13,13 @@
 // Each (data set, method, seed) is evaluated with evaluate/correction_evaluation.h; the
 // summaries are mean and sample standard deviation over the seeds (seeds whose statistic is
 // undefined — no corrected point — are left out of that statistic and counted).
+//
+// paper and transfer also compare the ATTITUDE before and after correction (the paper's
+// Tables 6–7), unless ExperimentOptions::attitude.enabled is false: per data set and seed the
+// stars are identified once and the attitude of every frame re-estimated from the same matched
+// stars with the uncorrected points, each method's corrected points and the true positions
+// (experiment/attitude_comparison.h, which states the rules), then graded against the true
+// attitude. The sweep does not (its cells share data sets; attitude off).
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -22,6 +29,7 @@
 #include <vector>
 
 #include "startrail/evaluate/correction_evaluation.h"
+#include "startrail/experiment/attitude_comparison.h"
 #include "startrail/experiment/chain.h"
 #include "startrail/experiment/correction_method.h"
 #include "startrail/simulate/scenario.h"
@@ -43,6 +51,9 @@ struct ExperimentOptions {
   std::function<void(ScenarioConfig&)> configure;
   CorrectionEvaluationOptions evaluation;
   ChainOptions chain;
+  // Attitude before vs after correction (paper and transfer; enabled by default). The
+  // database is built once per camera for the whole run.
+  AttitudeComparisonOptions attitude;
   // Called after each seed with a one-line progress message (may be empty).
   std::function<void(const std::string&)> progress;
 };
@@ -78,12 +89,15 @@ struct DatasetRun {
   std::shared_ptr<const ChainResult> chain;  // shared by the cells of a sweep
   int trajectories_long = 0;                 // trajectories with ≥ min_fit_points points
   std::vector<MethodOnDataset> methods;
+  // Attitude before / after per method (null when the attitude is off).
+  std::shared_ptr<const DatasetAttitude> attitude;
 };
 
 struct SeedRun {
   std::uint64_t seed = 0;
   int fit_trajectories = 0;  // trajectories offered to the fit
   std::vector<DatasetRun> datasets;
+  double seconds_attitude = 0;  // identification + re-estimation of all its data sets, wall
 };
 
 struct ExperimentResult {
@@ -96,6 +110,12 @@ struct ExperimentResult {
   int frames = 0;
   std::vector<SeedRun> seeds;
   double seconds = 0;
+  // Attitude: whether it was compared, its variants (kUncorrectedVariant, the methods,
+  // kTruePositionsVariant), and the one-off database build (wall, count).
+  bool attitude = false;
+  std::vector<std::string> attitude_variants;
+  double seconds_attitude_database = 0;
+  int attitude_database_builds = 0;
 
   // Over seeds, for (data set, method): key → statistic. Keys: rms_before_px,
   // rms_after_px (status corrected), fraction_corrected, rms_all_before_px,
@@ -105,9 +125,27 @@ struct ExperimentResult {
   // fit_trajectories, us_per_point.
   std::vector<std::pair<std::string, StatisticOverSeeds>> statistics(
       const std::string& dataset, const std::string& method) const;
+  // Attitude over seeds, for (data set, variant): key → statistic. Keys (per seed first, then
+  // mean ± sample std over the seeds): fraction_solved (frames solved / frames), matched_per_frame,
+  // fraction_stars_moved (matched stars at a position other than the measured one),
+  // mean_abs_q0 … mean_abs_q3 (the paper's Table 7 metric: mean |q̂_k − q_k| over the solved
+  // frames, q̂ sign-aligned), mean_abs_q (their mean, the paper's "combined"), total_, cross_,
+  // roll_ × mean_, rms_, p95_, median_ + arcsec (error angle; cross = between the boresights,
+  // roll = twist about it, |.|; the median is robust to the few frames a gross point error —
+  // a blend — dominates), predicted_cross_rms_arcsec, predicted_roll_rms_arcsec (RMS of the
+  // covariance's σ), wrong_over_1deg (frames), fraction_frames_improved (frames whose error is
+  // below the uncorrected one's; NaN for it), and, paired per seed (this variant − uncorrected):
+  // total_rms_change_arcsec, cross_rms_change_arcsec, roll_rms_change_arcsec,
+  // mean_abs_q_change. Empty when the attitude was not compared.
+  std::vector<std::pair<std::string, StatisticOverSeeds>> attitude_statistics(
+      const std::string& dataset, const std::string& variant) const;
   // summary.json: format startrail.experiment-summary v1; top-level rms_before_px,
   // rms_after_px, fraction_corrected of the main data set (the last) and first method, and
-  // every statistic per data set and method.
+  // every statistic per data set and method. Key "attitude": {enabled; when enabled also
+  // variants, rule (how the positions of each variant are chosen), database_seconds,
+  // database_builds, seconds_per_seed {mean, std, seeds} (identification + re-estimation of a
+  // seed's data sets), main {dataset}, by_dataset {data set: {variant: {key: {mean, std,
+  // seeds}}}} with the keys of attitude_statistics()}.
   nlohmann::json summary_json() const;
   std::string to_text() const;  // the before/after table over seeds
 };
@@ -125,7 +163,16 @@ ExperimentResult run_transfer_experiment(const ExperimentOptions& options);  // 
 // points: true / before / after per method, µs per point), table2.csv (statistics per seed,
 // data set, method, status group); transfer → table3.csv (paper-0702 by its own model),
 // table4.csv (paper-0712 by the 0702 model), table5.csv (statistics, with the paper's
-// σx, σy of the after − before differences); both → summary.json, report.md.
+// σx, σy of the after − before differences); both → summary.json, report.md, and with the
+// attitude: table6.csv (the paper's Table 6, one row per seed, data set and identified frame:
+// seed,dataset,frame,time_s,matched, q0_true…q3_true, then for each variant V in before,
+// after_<method>…, from_true_points: q0_V…q3_V, err_V_arcsec, cross_V_arcsec, roll_V_arcsec
+// (roll signed)) and table7.csv (the paper's Table 7 over seeds, one row per data set and
+// method, plus one for true-positions: dataset,method,seeds,fraction_solved, then for C in
+// q0…q3, q (the mean of the four): C_before_mean, C_before_std, C_after_mean, C_after_std,
+// q_reduction_percent (of the combined means, as the paper's 52.3 %), then total_rms_,
+// cross_rms_, roll_rms_ × before/after × mean/std in arcsec, and *_change_* (after − before,
+// paired per seed) mean/std).
 // before_commit (optional) is called with the staging folder once every file is in it and
 // before the folder replaces `dir`, so a further output (the CLI's report.html, made from
 // the files) is committed with them or not at all.

@@ -1,0 +1,112 @@
+#pragma once
+// Attitude before vs after correction on one simulated data set — the paper's Tables 6–7 —
+// for every correction method side by side on the same data:
+//  1. identification, once per data set: solve_sequence (attitude/star_identifier.h: tracking
+//     from frame to frame, lost-in-space when tracking fails) on every extracted point of the
+//     data set, against a pattern database built once per camera (AttitudeDatabaseCache);
+//  2. re-estimation of every identified frame from the SAME matched stars, once per variant of
+//     their positions: QUEST with its Shuster covariance (attitude/estimation.h), each star
+//     weighted by its extracted centroid σ (the same weights in every variant), the camera's
+//     focal length (known in simulation; not refined from the points), catalog directions
+//     aberrated exactly as the simulator does. Only the point positions differ between the
+//     variants, so a difference is the correction's effect and nothing else:
+//       uncorrected     the extracted centroids (the paper's "before")
+//       <method>        that method's x_corr, y_corr for the points it corrected (status
+//                       `corrected`); every other matched point — not corrected by it, or on no
+//                       trajectory — keeps its measured position. One rule for every method.
+//       true-positions  the simulator's mid-exposure positions of the same stars (matched by
+//                       HIP number): the floor of catalog, aberration, camera model and
+//                       estimator (≈ 0.01″), so a method's error is all from its positions
+//  3. every variant graded against the simulator's true attitude of every frame
+//     (attitude/attitude_metrics.h): the paper's metric (mean |Δq| per quaternion component,
+//     its Table 7), the error angle total / cross-boresight / roll (arcsec: mean, RMS, p95),
+//     and the fraction of frames solved. A frame that was not identified is unsolved in every
+//     variant, so fraction_solved is the identification's, the same in every row.
+#include <map>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "startrail/attitude/attitude_metrics.h"
+#include "startrail/attitude/pattern_database.h"
+#include "startrail/attitude/star_identifier.h"
+#include "startrail/correct/corrected_point.h"
+#include "startrail/experiment/chain.h"
+
+namespace startrail {
+
+inline constexpr const char* kUncorrectedVariant = "uncorrected";
+inline constexpr const char* kTruePositionsVariant = "true-positions";
+
+struct AttitudeComparisonOptions {
+  bool enabled = true;    // false: the experiments skip the attitude (`--no-attitude`)
+  double max_vmag = 6.5;  // catalog limit of the database (as `startrail attitude --mag`)
+  // Pattern stars per field of the database (PatternDatabaseOptions; fewer: faster build,
+  // for tests).
+  int pattern_stars_per_fov = PatternDatabaseOptions{}.pattern_stars_per_fov;
+  // Identification options; observer_velocity_km_s is replaced by the scenario's (when it
+  // renders aberration), as `startrail attitude --camera scenario.json` does.
+  SolveOptions solve;
+};
+
+// Pattern databases of an experiment run: built once per camera field, catalog folder and
+// magnitude limit (the first time a scenario needs it), then reused; a scenario at another
+// epoch gets a copy with its star directions re-propagated (PatternDatabase::set_epoch), which
+// shares the patterns.
+class AttitudeDatabaseCache {
+ public:
+  explicit AttitudeDatabaseCache(const AttitudeComparisonOptions& options) : options_(options) {}
+  // Throws Error for a missing catalog.
+  const PatternDatabase& for_scenario(const ScenarioConfig& config);
+  int builds() const { return builds_; }
+  double seconds_build() const { return seconds_build_; }  // wall time of the builds
+
+ private:
+  AttitudeComparisonOptions options_;
+  std::map<std::string, PatternDatabase> built_;     // by camera field and catalog folder
+  std::map<std::string, PatternDatabase> at_epoch_;  // … and epoch
+  int builds_ = 0;
+  double seconds_build_ = 0;
+};
+
+// A set of point positions to solve the attitude from: a method's corrected points.
+struct PositionVariant {
+  std::string name;
+  const std::vector<CorrectedPoint>* points = nullptr;
+};
+
+struct AttitudeVariant {
+  std::string name;  // kUncorrectedVariant, a method's name, kTruePositionsVariant
+  // One per identified frame, in frame order (the same frames in every variant); solved is
+  // false only if the re-estimation failed (degenerate geometry).
+  std::vector<AttitudeRecord> frames;
+  AttitudeEvaluation evaluation;  // against DatasetAttitude::truth
+  int stars = 0;                  // matched stars used, all frames
+  int stars_moved = 0;            // of them, at a position other than the measured one
+  // Solved frames whose error angle is below the uncorrected one's (paired, frame by frame);
+  // NaN for the uncorrected variant itself.
+  double fraction_frames_improved = 0;
+};
+
+struct DatasetAttitude {
+  std::vector<TruthAttitude> truth;           // every frame of the data set
+  std::vector<FrameSolution> identification;  // every frame with points, frame order
+  std::vector<AttitudeVariant> variants;      // uncorrected, the methods in order, true-positions
+  int frames_identified = 0;
+  int corrected_unmatched = 0;  // corrected points not found among the extracted (0 expected)
+  int true_missing = 0;         // matched stars without a truth entry (dropped, 0 expected)
+  double seconds_identify = 0, seconds_estimate = 0;            // wall
+  const AttitudeVariant* variant(std::string_view name) const;  // nullptr if absent
+};
+
+// The comparison of the header on one data set. `methods` are the variants' corrected points
+// (CorrectedPoint::point as extracted, i.e. equal to points of chain.points); their names must
+// differ from kUncorrectedVariant and kTruePositionsVariant. Throws Error for a database that
+// does not fit the camera.
+DatasetAttitude compare_attitude(const ChainResult& chain,
+                                 const std::vector<PositionVariant>& methods,
+                                 const PatternDatabase& database,
+                                 const AttitudeComparisonOptions& options = {});
+
+}  // namespace startrail
