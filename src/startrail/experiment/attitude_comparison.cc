@@ -85,15 +85,24 @@ DatasetAttitude compare_attitude(const ChainResult& chain,
   ObserverVelocity velocity;
   if (chain.config.imaging.aberration) velocity = scenario_observer_velocity(chain.config);
   so.observer_velocity_km_s = velocity;
-  out.identification = solve_sequence(chain.points, camera, database, so);
+  std::vector<std::size_t> used;  // indices into chain.points of the points solved from
+  std::vector<StarPoint> input;
+  for (std::size_t i = 0; i < chain.points.size(); ++i) {
+    if (options.drop_edge_points && (chain.points[i].flags & kFlagEdge)) {
+      ++out.points_dropped_edge;
+      continue;
+    }
+    used.push_back(i);
+    input.push_back(chain.points[i]);
+  }
+  out.identification = solve_sequence(input, camera, database, so);
   out.seconds_identify = seconds_since(t0);
 
   // solve_sequence groups the points by frame in the order given: a match's `point` indexes
   // that frame's list. The same grouping maps it back to chain.points.
   t0 = std::chrono::steady_clock::now();
   std::map<int, std::vector<std::size_t>> frame_points;
-  for (std::size_t i = 0; i < chain.points.size(); ++i)
-    frame_points[chain.points[i].frame].push_back(i);
+  for (std::size_t i : used) frame_points[chain.points[i].frame].push_back(i);
   std::map<std::pair<int, long long>, long long> truth_of;  // (frame, hip) → truth; -1 twice
   for (std::size_t i = 0; i < chain.truth.size(); ++i) {
     const TruthStar& t = chain.truth[i];
@@ -163,8 +172,12 @@ DatasetAttitude compare_attitude(const ChainResult& chain,
   for (const Positions& pv : variants) {
     AttitudeVariant av;
     av.name = pv.name;
+    double err2 = 0, common2 = 0, sigma2 = 0;
+    int err_n = 0, common_n = 0;
     for (const IdentifiedFrame& f : frames) {
       pairs.clear();
+      Eigen::Vector2d err_sum = Eigen::Vector2d::Zero();
+      int err_frame = 0;
       for (const MatchedStar& st : f.stars) {
         Eigen::Vector2d px;
         if (pv.px.empty()) {
@@ -179,7 +192,20 @@ DatasetAttitude compare_attitude(const ChainResult& chain,
         }
         ++av.stars;
         if (px != measured[st.point]) ++av.stars_moved;
+        if (st.truth >= 0) {
+          const TruthStar& t = chain.truth[static_cast<std::size_t>(st.truth)];
+          const Eigen::Vector2d e = px - Eigen::Vector2d(t.x_mid, t.y_mid);
+          err2 += e.squaredNorm();
+          err_sum += e;
+          ++err_n;
+          ++err_frame;
+        }
+        sigma2 += st.sigma_rad * st.sigma_rad * focal_px * focal_px;
         pairs.push_back({camera.pixel_to_direction(px), st.inertial, st.sigma_rad});
+      }
+      if (err_frame > 0) {
+        common2 += (err_sum / err_frame).squaredNorm();
+        ++common_n;
       }
       const AttitudeEstimate est = quest(pairs);
       AttitudeRecord r;
@@ -201,6 +227,10 @@ DatasetAttitude compare_attitude(const ChainResult& chain,
       }
       av.frames.push_back(r);
     }
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    av.star_error_rms_px = err_n ? std::sqrt(err2 / err_n) : nan;
+    av.star_error_common_rms_px = common_n ? std::sqrt(common2 / common_n) : nan;
+    av.star_sigma_rms_px = av.stars ? std::sqrt(sigma2 / av.stars) : nan;
     av.evaluation = evaluate_attitude(av.frames, out.truth);
     out.variants.push_back(std::move(av));
   }

@@ -2,8 +2,9 @@
 // Attitude before vs after correction on one simulated data set — the paper's Tables 6–7 —
 // for every correction method side by side on the same data:
 //  1. identification, once per data set: solve_sequence (attitude/star_identifier.h: tracking
-//     from frame to frame, lost-in-space when tracking fails) on every extracted point of the
-//     data set, against a pattern database built once per camera (AttitudeDatabaseCache);
+//     from frame to frame, lost-in-space when tracking fails) on the extracted points of the
+//     data set (those touching the image border left out, see drop_edge_points), against a
+//     pattern database built once per camera (AttitudeDatabaseCache);
 //  2. re-estimation of every identified frame from the SAME matched stars, once per variant of
 //     their positions: QUEST with its Shuster covariance (attitude/estimation.h), each star
 //     weighted by its extracted centroid σ (the same weights in every variant), the camera's
@@ -45,6 +46,11 @@ struct AttitudeComparisonOptions {
   // Pattern stars per field of the database (PatternDatabaseOptions; fewer: faster build,
   // for tests).
   int pattern_stars_per_fov = PatternDatabaseOptions{}.pattern_stars_per_fov;
+  // Leave out of the attitude (identification and every variant alike) the points flagged
+  // kFlagEdge: a star image cut by the image border has its centroid pulled inwards by up to
+  // ≈ 0.9 px in the paper preset (30 × the typical error), and those few stars dominated the
+  // RMS attitude error of every row. A star sensor discards them too.
+  bool drop_edge_points = true;
   // Identification options; observer_velocity_km_s is replaced by the scenario's (when it
   // renders aberration), as `startrail attitude --camera scenario.json` does.
   SolveOptions solve;
@@ -84,6 +90,12 @@ struct AttitudeVariant {
   AttitudeEvaluation evaluation;  // against DatasetAttitude::truth
   int stars = 0;                  // matched stars used, all frames
   int stars_moved = 0;            // of them, at a position other than the measured one
+  // Position errors of the matched stars against their true (mid-exposure) positions, px:
+  // RMS distance over all stars, and RMS over frames of the length of the frame's mean error
+  // vector (the common shift of a frame's stars, which turns the boresight and does not
+  // average down with more stars); the RMS of the σ the stars are weighted with (the
+  // covariance's input). NaN where no star has a truth entry.
+  double star_error_rms_px = 0, star_error_common_rms_px = 0, star_sigma_rms_px = 0;
   // Solved frames whose error angle is below the uncorrected one's (paired, frame by frame);
   // NaN for the uncorrected variant itself.
   double fraction_frames_improved = 0;
@@ -94,6 +106,7 @@ struct DatasetAttitude {
   std::vector<FrameSolution> identification;  // every frame with points, frame order
   std::vector<AttitudeVariant> variants;      // uncorrected, the methods in order, true-positions
   int frames_identified = 0;
+  int points_dropped_edge = 0;  // extracted points left out (drop_edge_points)
   int corrected_unmatched = 0;  // corrected points not found among the extracted (0 expected)
   int true_missing = 0;         // matched stars without a truth entry (dropped, 0 expected)
   double seconds_identify = 0, seconds_estimate = 0;            // wall

@@ -102,6 +102,11 @@ TEST(AttitudeComparison, TruePositionsGiveTheTrueAttitudeAndAShiftTurnsTheBoresi
   const double expected = shift_px * c.camera.pixel_scale_arcsec();
   EXPECT_NEAR(s.evaluation.cross.mean, expected, 0.05 * expected);  // pinhole: 1 % less off-centre
   EXPECT_LT(s.evaluation.roll.rms, 0.2 * expected);
+  // The position errors against the truth: the shift is the common part of every frame.
+  EXPECT_NEAR(s.star_error_common_rms_px, shift_px, 0.05);
+  EXPECT_LT(before.star_error_common_rms_px, 0.05);
+  EXPECT_GT(before.star_error_rms_px, 0.0);
+  EXPECT_EQ(a.variant(kTruePositionsVariant)->star_error_rms_px, 0.0);
 
   // Reserved names are refused.
   EXPECT_THROW(compare_attitude(chain, {{kUncorrectedVariant, &shift}}, *db, o), Error);

@@ -293,6 +293,9 @@ std::vector<std::pair<std::string, double>> attitude_values(const DatasetAttitud
       {"predicted_roll_rms_arcsec", def(e.predicted_roll_rms)},
       {"wrong_over_1deg", static_cast<double>(e.worse_than_1_deg)},
       {"fraction_frames_improved", v.fraction_frames_improved},
+      {"star_error_rms_px", v.star_error_rms_px},
+      {"star_error_common_rms_px", v.star_error_common_rms_px},
+      {"star_sigma_rms_px", v.star_sigma_rms_px},
   };
   const AttitudeVariant* before = a.variant(kUncorrectedVariant);
   const bool paired = before && before->evaluation.solved > 0 && any;
@@ -452,10 +455,22 @@ std::string ExperimentResult::to_text() const {
     for (auto& [k, x] : attitude_statistics(d, kUncorrectedVariant)) b[k] = x;
     s += fmt::format(
         "{:<11} uncorrected: predicted by the covariance cross {:.3f}, roll {:.3f} arcsec RMS "
-        "(measured / predicted {:.2f}, {:.2f})\n",
+        "(measured / predicted {:.2f}, {:.2f}; the weights' sigma RMS {:.4f} px, the matched "
+        "stars' error RMS {:.4f} px)\n",
         d, b["predicted_cross_rms_arcsec"].mean, b["predicted_roll_rms_arcsec"].mean,
         b["cross_rms_arcsec"].mean / b["predicted_cross_rms_arcsec"].mean,
-        b["roll_rms_arcsec"].mean / b["predicted_roll_rms_arcsec"].mean);
+        b["roll_rms_arcsec"].mean / b["predicted_roll_rms_arcsec"].mean,
+        b["star_sigma_rms_px"].mean, b["star_error_rms_px"].mean);
+    s += fmt::format("{:<11} matched stars' position error, px (RMS; common shift per frame RMS):",
+                     d);
+    for (const std::string& v : attitude_variants) {
+      std::map<std::string, StatisticOverSeeds> st;
+      for (auto& [k, x] : attitude_statistics(d, v)) st[k] = x;
+      s += fmt::format(" {} {:.4f}; {:.4f}", v, st["star_error_rms_px"].mean,
+                       st["star_error_common_rms_px"].mean);
+      if (v != attitude_variants.back()) s += " |";
+    }
+    s += "\n";
   }
   return s;
 }

@@ -134,7 +134,9 @@ struct ExperimentResult {
   // roll = twist about it, |.|; the median is robust to the few frames a gross point error —
   // a blend — dominates), predicted_cross_rms_arcsec, predicted_roll_rms_arcsec (RMS of the
   // covariance's σ), wrong_over_1deg (frames), fraction_frames_improved (frames whose error is
-  // below the uncorrected one's; NaN for it), and, paired per seed (this variant − uncorrected):
+  // below the uncorrected one's; NaN for it), star_error_rms_px, star_error_common_rms_px,
+  // star_sigma_rms_px (the matched stars' position errors and weights, attitude_comparison.h),
+  // and, paired per seed (this variant − uncorrected):
   // total_rms_change_arcsec, cross_rms_change_arcsec, roll_rms_change_arcsec,
   // mean_abs_q_change. Empty when the attitude was not compared.
   std::vector<std::pair<std::string, StatisticOverSeeds>> attitude_statistics(
