@@ -6,7 +6,8 @@ bin=$1 scratch=$2
 [ -d /usr/share/stellarium/stars/default ] || { echo "SKIP: stellarium-data not installed"; exit 77; }
 rm -rf "$scratch" && mkdir -p "$scratch"
 "$bin" demo --out "$scratch/demo" --frames 12 --seed 3 > "$scratch/stdout.txt"
-for f in points.csv tracks.csv corrected.csv trail.png report.md metrics.json simulated/truth_stars.csv \
+for f in points.csv tracks.csv corrected.csv attitude.csv attitude_kinematic.csv trail.png report.md \
+  metrics.json simulated/truth_stars.csv \
   simulated/truth_frames.csv simulated/scenario.json simulated/frame_000011.fits; do
   [ -s "$scratch/demo/$f" ] || { echo "missing $f"; exit 1; }
 done
@@ -25,6 +26,12 @@ c = m["correction"]["ellipsoid"]               # the paper's model, fitted and a
 assert c["fit_trajectories"] >= 6 and not c["error"], c
 assert 0 <= c["fraction_corrected"] <= 1, c
 assert c["rms_all_before_px"] is not None and c["rms_all_after_px"] is not None, c
+a = m["attitude"]                             # before / after correction, same stars
+assert a["frames_identified"] == 12, a
+assert set(a["variants"]) == {"uncorrected", "ellipsoid", "ellipsoid-w31", "kinematic",
+                              "true-positions"}, a["variants"].keys()
+assert a["variants"]["true-positions"]["total_rms_arcsec"] < 0.01, a["variants"]["true-positions"]
+assert 0 < a["variants"]["uncorrected"]["cross_rms_arcsec"] < 5, a["variants"]["uncorrected"]
 print("demo metrics ok:", {k: m[k] for k in ("points", "centroid_rms_px", "trajectories", "tracking_purity")})
 PY
 # Same seed, same bytes.

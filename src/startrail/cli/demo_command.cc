@@ -10,6 +10,8 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 
+#include "startrail/attitude/attitude_file.h"
+#include "startrail/attitude/attitude_metrics.h"
 #include "startrail/cli/commands.h"
 #include "startrail/cli/option_checks.h"
 #include "startrail/core/atomic_output.h"
@@ -21,6 +23,7 @@
 #include "startrail/evaluate/point_matching.h"
 #include "startrail/evaluate/track_labels.h"
 #include "startrail/evaluate/truth.h"
+#include "startrail/experiment/attitude_comparison.h"
 #include "startrail/experiment/correction_method.h"
 #include "startrail/experiment/experiment.h"
 #include "startrail/extract/frame_sequence.h"
@@ -117,8 +120,10 @@ void run_demo(const DemoArgs& a) {
   std::string correction_table;
   nlohmann::json correction = nlohmann::json::object();
   bool first_method = true;
+  std::vector<std::pair<std::string, std::vector<CorrectedPoint>>> corrected;  // for the attitude
   for (const CorrectionMethod& cm : default_methods(samples, 2.0, a.seed, config)) {
     const MethodOutcome o = cm.run(fit_on, tracks.trajectories);
+    corrected.emplace_back(cm.name, o.points);
     const CorrectionEvaluation e = evaluate_correction(o.points, truth);
     if (first_method) write_corrected_points(out / "corrected.csv", o.points);
     if (cm.name == "kinematic") write_corrected_points(out / "corrected_kinematic.csv", o.points);
@@ -154,6 +159,44 @@ void run_demo(const DemoArgs& a) {
                     o.fit_trajectories, 1e3 * o.seconds_fit, us, e.to_text());
   }
 
+  // 6. Attitude before / after correction (experiment/attitude_comparison.h): the stars
+  // identified once, the attitude re-estimated from the same stars for the measured points,
+  // each method's corrected points and the true positions, graded against truth_frames.csv.
+  const auto t_att0 = std::chrono::steady_clock::now();
+  ChainResult chain;
+  chain.config = config;
+  chain.truth = truth;
+  chain.points = points;
+  chain.trajectories = tracks.trajectories;
+  for (const TruthAttitude& t : read_truth_attitudes(sim_dir / "truth_frames.csv")) {
+    FrameTruth f;
+    f.frame = t.frame;
+    f.attitude = t.q;
+    chain.frames.push_back(f);
+  }
+  const AttitudeComparisonOptions attitude_options;
+  AttitudeDatabaseCache databases(attitude_options);
+  std::vector<PositionVariant> variants;
+  for (const auto& [name, pts] : corrected) variants.push_back({name, &pts});
+  const DatasetAttitude attitude =
+      compare_attitude(chain, variants, databases.for_scenario(config), attitude_options);
+  nlohmann::json attitude_json = {{"frames", attitude.truth.size()},
+                                  {"frames_identified", attitude.frames_identified},
+                                  {"points_dropped_edge", attitude.points_dropped_edge},
+                                  {"database_seconds", databases.seconds_build()},
+                                  {"variants", nlohmann::json::object()}};
+  for (const AttitudeVariant& v : attitude.variants) {
+    nlohmann::json st = nlohmann::json::object();
+    for (const auto& [k, x] : attitude_values(attitude, v))
+      st[k] = std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr);
+    attitude_json["variants"][v.name] = st;
+    if (v.name == kTruePositionsVariant) continue;
+    write_attitude_csv(v.name == kUncorrectedVariant ? out / "attitude.csv"
+                                                     : out / ("attitude_" + v.name + ".csv"),
+                       variant_solutions(attitude, v));
+  }
+  attitude_json["seconds"] = seconds_since(t_att0);
+
   std::string report = fmt::format(
       "# startrail demo: preset '{}', {} frames, seed {}\n\n"
       "| stage | result |\n|---|---|\n"
@@ -164,13 +207,15 @@ void run_demo(const DemoArgs& a) {
       "| track | {} trajectories, mean length {:.1f}, purity {:.4f}, completeness {:.4f}, "
       "{} of {} stars fragmented, {:.3f} s |\n\n"
       "## Centroids against truth\n\n```\n{}```\n\n"
-      "## Correction: before / after against the truth (position at the frame time)\n\n{}",
+      "## Correction: before / after against the truth (position at the frame time)\n\n{}"
+      "## Attitude before / after correction (the paper's Tables 6-7)\n\n```\n{}```\n",
       a.preset, a.frames, a.seed, sim.frames, sim.stars_mean, sim.stars_min, sim.stars_max,
       sim.rate_deg_s_mean, sim.smear_px_mean, t_sim, a.method, points.size(), match.completeness(),
       match.false_per_frame(), match.rms_avg_px, match.rms_mid_px, t_extract,
       tracks.trajectories.size(), tracks.stats.mean_length, tm.purity, tm.completeness,
-      tm.fragmented_stars, tm.eligible_stars, t_track, match.to_text(), correction_table);
-  const double t_correct = seconds_since(t0);
+      tm.fragmented_stars, tm.eligible_stars, t_track, match.to_text(), correction_table,
+      attitude_table(attitude));
+  const double t_correct = seconds_since(t0) - attitude_json["seconds"].get<double>();
   nlohmann::json metrics = {{"format", "startrail.demo-metrics"},
                             {"version", 1},
                             {"preset", a.preset},
@@ -192,6 +237,7 @@ void run_demo(const DemoArgs& a) {
                             {"tracked_stars", tm.eligible_stars},
                             {"fragmented_stars", tm.fragmented_stars},
                             {"correction", correction},
+                            {"attitude", attitude_json},
                             {"seconds",
                              {{"simulate", t_sim},
                               {"extract", t_extract},
@@ -211,7 +257,7 @@ void run_demo(const DemoArgs& a) {
   plan.commit();
   std::fputs(report.c_str(), stdout);
   std::fputs(fmt::format("\nwrote {}/: simulated/ (frames + truth), points.csv, tracks.csv, "
-                         "trail.png, corrected.csv, report.md, metrics.json\n",
+                         "trail.png, corrected.csv, attitude*.csv, report.md, metrics.json\n",
                          a.out)
                  .c_str(),
              stdout);

@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -33,6 +35,33 @@ struct IdentifiedFrame {
   double time_s = 0;
   std::vector<MatchedStar> stars;
 };
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// Medians over the solved frames of |total|, |cross|, |roll| error angles, arcsec (NaN if none):
+// robust to the few frames that a gross point error dominates.
+std::array<double, 3> median_errors(const DatasetAttitude& a, const AttitudeVariant& v) {
+  std::map<int, Eigen::Quaterniond> truth;
+  for (const TruthAttitude& t : a.truth) truth[t.frame] = t.q;
+  std::array<std::vector<double>, 3> e;
+  for (const AttitudeRecord& r : v.frames) {
+    auto t = truth.find(r.frame);
+    if (!r.solved || t == truth.end()) continue;
+    const AttitudeError err = attitude_error(r.q, t->second);
+    e[0].push_back(err.total_arcsec);
+    e[1].push_back(err.cross_boresight_arcsec);
+    e[2].push_back(std::abs(err.roll_arcsec));
+  }
+  std::array<double, 3> m = {kNaN, kNaN, kNaN};
+  for (int k = 0; k < 3; ++k) {
+    std::vector<double>& x = e[static_cast<std::size_t>(k)];
+    if (x.empty()) continue;
+    std::sort(x.begin(), x.end());
+    const std::size_t n = x.size();
+    m[static_cast<std::size_t>(k)] = n % 2 ? x[n / 2] : 0.5 * (x[n / 2 - 1] + x[n / 2]);
+  }
+  return m;
+}
 
 }  // namespace
 
@@ -111,6 +140,7 @@ DatasetAttitude compare_attitude(const ChainResult& chain,
     if (!fresh) it->second = -1;  // two images of one HIP number: ambiguous
   }
   const double focal_px = camera.focal_px();
+  out.focal_px = focal_px;
   std::vector<IdentifiedFrame> frames;
   for (const FrameSolution& s : out.identification) {
     if (!s.solved) continue;
@@ -227,10 +257,9 @@ DatasetAttitude compare_attitude(const ChainResult& chain,
       }
       av.frames.push_back(r);
     }
-    const double nan = std::numeric_limits<double>::quiet_NaN();
-    av.star_error_rms_px = err_n ? std::sqrt(err2 / err_n) : nan;
-    av.star_error_common_rms_px = common_n ? std::sqrt(common2 / common_n) : nan;
-    av.star_sigma_rms_px = av.stars ? std::sqrt(sigma2 / av.stars) : nan;
+    av.star_error_rms_px = err_n ? std::sqrt(err2 / err_n) : kNaN;
+    av.star_error_common_rms_px = common_n ? std::sqrt(common2 / common_n) : kNaN;
+    av.star_sigma_rms_px = av.stars ? std::sqrt(sigma2 / av.stars) : kNaN;
     av.evaluation = evaluate_attitude(av.frames, out.truth);
     out.variants.push_back(std::move(av));
   }
@@ -259,6 +288,106 @@ DatasetAttitude compare_attitude(const ChainResult& chain,
   }
   out.seconds_estimate = seconds_since(t0);
   return out;
+}
+
+std::vector<std::pair<std::string, double>> attitude_values(const DatasetAttitude& a,
+                                                            const AttitudeVariant& v) {
+  const AttitudeEvaluation& e = v.evaluation;
+  const std::array<double, 3> med = median_errors(a, v);
+  const bool any = e.solved > 0;
+  auto def = [any](double x) { return any ? x : kNaN; };
+  const double mean_q = (e.mean_abs_q[0] + e.mean_abs_q[1] + e.mean_abs_q[2] + e.mean_abs_q[3]) / 4;
+  std::vector<std::pair<std::string, double>> out = {
+      {"fraction_solved", e.fraction_solved},
+      {"matched_per_frame",
+       v.frames.empty() ? kNaN
+                        : static_cast<double>(v.stars) / static_cast<double>(v.frames.size())},
+      {"fraction_stars_moved",
+       v.stars ? static_cast<double>(v.stars_moved) / static_cast<double>(v.stars) : kNaN},
+      {"mean_abs_q0", def(e.mean_abs_q[0])},
+      {"mean_abs_q1", def(e.mean_abs_q[1])},
+      {"mean_abs_q2", def(e.mean_abs_q[2])},
+      {"mean_abs_q3", def(e.mean_abs_q[3])},
+      {"mean_abs_q", def(mean_q)},
+      {"total_mean_arcsec", def(e.total.mean)},
+      {"total_rms_arcsec", def(e.total.rms)},
+      {"total_p95_arcsec", def(e.total.p95)},
+      {"total_median_arcsec", med[0]},
+      {"cross_mean_arcsec", def(e.cross.mean)},
+      {"cross_rms_arcsec", def(e.cross.rms)},
+      {"cross_p95_arcsec", def(e.cross.p95)},
+      {"cross_median_arcsec", med[1]},
+      {"roll_mean_arcsec", def(e.roll.mean)},
+      {"roll_rms_arcsec", def(e.roll.rms)},
+      {"roll_p95_arcsec", def(e.roll.p95)},
+      {"roll_median_arcsec", med[2]},
+      {"predicted_cross_rms_arcsec", def(e.predicted_cross_rms)},
+      {"predicted_roll_rms_arcsec", def(e.predicted_roll_rms)},
+      {"wrong_over_1deg", static_cast<double>(e.worse_than_1_deg)},
+      {"fraction_frames_improved", v.fraction_frames_improved},
+      {"star_error_rms_px", v.star_error_rms_px},
+      {"star_error_common_rms_px", v.star_error_common_rms_px},
+      {"star_sigma_rms_px", v.star_sigma_rms_px},
+  };
+  const AttitudeVariant* before = a.variant(kUncorrectedVariant);
+  const bool paired = before && before->evaluation.solved > 0 && any;
+  const AttitudeEvaluation* b = before ? &before->evaluation : nullptr;
+  const double before_q =
+      b ? (b->mean_abs_q[0] + b->mean_abs_q[1] + b->mean_abs_q[2] + b->mean_abs_q[3]) / 4 : kNaN;
+  out.emplace_back("total_rms_change_arcsec", paired ? e.total.rms - b->total.rms : kNaN);
+  out.emplace_back("cross_rms_change_arcsec", paired ? e.cross.rms - b->cross.rms : kNaN);
+  out.emplace_back("roll_rms_change_arcsec", paired ? e.roll.rms - b->roll.rms : kNaN);
+  out.emplace_back("mean_abs_q_change", paired ? mean_q - before_q : kNaN);
+  return out;
+}
+
+std::vector<FrameSolution> variant_solutions(const DatasetAttitude& a, const AttitudeVariant& v) {
+  std::map<int, const AttitudeRecord*> by_frame;
+  for (const AttitudeRecord& r : v.frames) by_frame[r.frame] = &r;
+  std::vector<FrameSolution> out;
+  for (const FrameSolution& id : a.identification) {
+    FrameSolution s = id;
+    s.matches.clear();
+    auto it = by_frame.find(id.frame);
+    if (id.solved && (it == by_frame.end() || !it->second->solved)) {
+      s.solved = false;
+      s.reason = "re-estimation failed (degenerate geometry)";
+    }
+    if (s.solved) {
+      const AttitudeRecord& r = *it->second;
+      s.q = r.q;
+      s.matched = r.matched;
+      s.residual_arcsec = r.residual_arcsec;
+      s.sigma_cross_arcsec = r.sigma_cross_arcsec;
+      s.sigma_roll_arcsec = r.sigma_roll_arcsec;
+      s.focal_px = a.focal_px;
+    }
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+std::string attitude_table(const DatasetAttitude& a) {
+  std::string s = fmt::format(
+      "{} of {} frames identified ({} edge points left out); every row re-estimated from the "
+      "same matched stars and weights, only the positions differ; arcsec\n",
+      a.frames_identified, a.truth.size(), a.points_dropped_edge);
+  s += fmt::format("{:<15} {:>6} {:>10} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}\n", "points",
+                   "moved", "mean|dq|", "total RMS", "cross RMS", "roll RMS", "cross md", "roll md",
+                   "star err", "better");
+  for (const AttitudeVariant& v : a.variants) {
+    std::map<std::string, double> x;
+    for (const auto& [k, val] : attitude_values(a, v)) x[k] = val;
+    s += fmt::format(
+        "{:<15} {:>6.3f} {:>10.2e} {:>9.3f} {:>9.3f} {:>9.3f} {:>9.3f} {:>9.3f} {:>9.4f} {:>9}\n",
+        v.name, x["fraction_stars_moved"], x["mean_abs_q"], x["total_rms_arcsec"],
+        x["cross_rms_arcsec"], x["roll_rms_arcsec"], x["cross_median_arcsec"],
+        x["roll_median_arcsec"], x["star_error_rms_px"],
+        std::isnan(x["fraction_frames_improved"])
+            ? std::string("-")
+            : fmt::format("{:.3f}", x["fraction_frames_improved"]));
+  }
+  return s;
 }
 
 }  // namespace startrail

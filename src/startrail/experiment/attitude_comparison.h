@@ -27,6 +27,7 @@
 #include <memory>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "startrail/attitude/attitude_metrics.h"
@@ -106,6 +107,7 @@ struct DatasetAttitude {
   std::vector<FrameSolution> identification;  // every frame with points, frame order
   std::vector<AttitudeVariant> variants;      // uncorrected, the methods in order, true-positions
   int frames_identified = 0;
+  double focal_px = 0;          // focal length of every re-estimation (the camera's), px
   int points_dropped_edge = 0;  // extracted points left out (drop_edge_points)
   int corrected_unmatched = 0;  // corrected points not found among the extracted (0 expected)
   int true_missing = 0;         // matched stars without a truth entry (dropped, 0 expected)
@@ -121,5 +123,17 @@ DatasetAttitude compare_attitude(const ChainResult& chain,
                                  const std::vector<PositionVariant>& methods,
                                  const PatternDatabase& database,
                                  const AttitudeComparisonOptions& options = {});
+
+// The statistics of one variant on one data set, in a fixed order (NaN where undefined): the
+// keys of ExperimentResult::attitude_statistics() (experiment.h documents them), per seed.
+std::vector<std::pair<std::string, double>> attitude_values(const DatasetAttitude& attitude,
+                                                            const AttitudeVariant& variant);
+// One variant's attitudes as frame solutions (for attitude/attitude_file.h write_attitude_csv,
+// what `startrail attitude` writes): every frame of the identification, with the variant's
+// quaternion, σ and residual, the identification's mode, matches and false-match bound.
+std::vector<FrameSolution> variant_solutions(const DatasetAttitude& attitude,
+                                             const AttitudeVariant& variant);
+// A plain-text table of every variant of one data set (for reports).
+std::string attitude_table(const DatasetAttitude& attitude);
 
 }  // namespace startrail
