@@ -97,6 +97,18 @@ TEST(AttitudeComparison, TruePositionsGiveTheTrueAttitudeAndAShiftTurnsTheBoresi
     EXPECT_EQ(unchanged.frames[i].q.coeffs(), before.frames[i].q.coeffs());
 
   const AttitudeVariant& s = *a.variant("shift");
+  // One identification for all rows: the same frames and stars in every variant.
+  EXPECT_EQ(s.stars, before.stars);
+  EXPECT_EQ(a.variant(kTruePositionsVariant)->stars, before.stars);
+  ASSERT_EQ(s.frames.size(), before.frames.size());
+  for (std::size_t i = 0; i < s.frames.size(); ++i) {
+    EXPECT_EQ(s.frames[i].frame, before.frames[i].frame);
+    EXPECT_EQ(s.frames[i].matched, before.frames[i].matched);
+  }
+  // Edge points (truncated star images) are not used by any row.
+  int edge = 0;
+  for (const StarPoint& p : chain.points) edge += (p.flags & kFlagEdge) != 0;
+  EXPECT_EQ(a.points_dropped_edge, edge);
   const double moved = static_cast<double>(s.stars_moved) / s.stars;
   EXPECT_GT(moved, 0.8);  // matched stars off every trajectory keep their position
   const double expected = shift_px * c.camera.pixel_scale_arcsec();
