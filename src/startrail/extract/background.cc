@@ -13,16 +13,18 @@ namespace startrail {
 
 namespace {
 
-// Median of v[0..n) (reorders v).
-float median_of(float* v, std::size_t n) {
-  std::size_t mid = n / 2;
-  std::nth_element(v, v + mid, v + n);
-  float m = v[mid];
-  if (n % 2 == 0) {
-    float lower = *std::max_element(v, v + mid);
-    m = 0.5f * (m + lower);
-  }
-  return m;
+// Median of 9 finite values: Devillard's 19 compare-exchanges (branch-free min/max), the
+// same value as the 5th smallest (std::nth_element).
+float median_of_9(float* p) {
+  auto op = [p](int a, int b) {
+    const float lo = std::min(p[a], p[b]), hi = std::max(p[a], p[b]);
+    p[a] = lo;
+    p[b] = hi;
+  };
+  op(1, 2), op(4, 5), op(7, 8), op(0, 1), op(3, 4), op(6, 7), op(1, 2), op(4, 5), op(7, 8);
+  op(0, 3), op(5, 8), op(4, 7), op(3, 6), op(1, 4), op(2, 5), op(4, 7), op(4, 2), op(6, 4);
+  op(4, 2);
+  return p[4];
 }
 
 }  // namespace
@@ -36,10 +38,13 @@ inline std::uint32_t float_key(float f) {
   return (u & 0x80000000u) ? ~u : (u | 0x80000000u);
 }
 
-// Sorts v[0..n) ascending (finite values): an LSD radix sort of the float keys, 8 bits a
-// pass, a pass skipped when all keys share its digit (integer-valued data leave the low
-// mantissa bits constant). Branch-free, unlike a comparison sort of a tile's 169 samples,
-// which is dominated by mispredicted branches; tiny arrays use insertion sort.
+// Sorts v[0..n) ascending (finite values): an LSD radix sort of the float keys over only the
+// bits that differ between them (integer-valued data leave the low mantissa bits constant,
+// and a tile's values share the top ones: typically 10–13 varying bits, two passes of 5–7
+// bits, 32–128 buckets). Branch-free, unlike a comparison sort of a tile's 169 samples,
+// which is dominated by mispredicted branches. The histogram of a pass is counted into two
+// interleaved tables: background samples share few digit values, and one table's
+// increments would wait on each other through memory. Tiny arrays use std::sort.
 void sort_floats(float* v, std::size_t n) {
   if (n < 32) {
     std::sort(v, v + n);
@@ -48,15 +53,41 @@ void sort_floats(float* v, std::size_t n) {
   thread_local std::vector<std::uint32_t> keys, tmp;
   keys.resize(n);
   tmp.resize(n);
-  for (std::size_t i = 0; i < n; ++i) keys[i] = float_key(v[i]);
   std::uint32_t* src = keys.data();
   std::uint32_t* dst = tmp.data();
-  for (int shift = 0; shift < 32; shift += 8) {
-    std::size_t count[257] = {0};
-    for (std::size_t i = 0; i < n; ++i) ++count[((src[i] >> shift) & 255u) + 1];
-    if (count[((src[0] >> shift) & 255u) + 1] == n) continue;  // one digit: already ordered
-    for (int d = 0; d < 256; ++d) count[d + 1] += count[d];
-    for (std::size_t i = 0; i < n; ++i) dst[count[(src[i] >> shift) & 255u]++] = src[i];
+  std::uint32_t all_or = 0, all_and = ~0u;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint32_t k = float_key(v[i]);
+    src[i] = k;
+    all_or |= k;
+    all_and &= k;
+  }
+  const std::uint32_t varying = all_or & ~all_and;
+  if (varying == 0) return;  // all equal
+  const int lo = __builtin_ctz(varying);
+  const int bits = 32 - __builtin_clz(varying) - lo;
+  constexpr int kMaxDigit = 8;
+  const int passes = (bits + kMaxDigit - 1) / kMaxDigit;
+  const int digit = (bits + passes - 1) / passes;
+  const std::uint32_t mask = (1u << digit) - 1u;
+  const std::size_t buckets = std::size_t{1} << digit;
+  for (int p = 0; p < passes; ++p) {
+    const int shift = lo + p * digit;
+    std::uint32_t count[2][(1 << kMaxDigit) + 1];
+    std::memset(count, 0, sizeof count);
+    std::size_t i = 0;
+    for (; i + 2 <= n; i += 2) {
+      ++count[0][(src[i] >> shift) & mask];
+      ++count[1][(src[i + 1] >> shift) & mask];
+    }
+    if (i < n) ++count[0][(src[i] >> shift) & mask];
+    std::uint32_t sum = 0;  // exclusive prefix sums: each bucket's first slot
+    for (std::size_t d = 0; d < buckets; ++d) {
+      const std::uint32_t c = count[0][d] + count[1][d];
+      count[0][d] = sum;
+      sum += c;
+    }
+    for (std::size_t j = 0; j < n; ++j) dst[count[0][(src[j] >> shift) & mask]++] = src[j];
     std::swap(src, dst);
   }
   for (std::size_t i = 0; i < n; ++i) {  // back from keys to floats
@@ -73,20 +104,35 @@ inline float sorted_median(const float* s, std::size_t n) {
   return n % 2 == 0 ? 0.5f * (s[mid] + s[mid - 1]) : s[mid];
 }
 
-// Median of |s[i] - med| over the sorted s[0..n): the deviations left and right of med are
-// two sorted sequences; merged from the smallest up to the middle rank(s).
+// Median of |s[i] - med| over the sorted s[0..n): the deviations right of med,
+// A[i] = |s[right + i] − med|, and left of it, B[j] = |s[right − 1 − j] − med|, are two
+// sorted sequences (rounding is monotone), and the k-th smallest of their union is found by
+// a binary search for how many of the first k + 1 come from A: O(log n) instead of a
+// k-step merge with unpredictable branches. The values are those of the merge.
 float sorted_mad(const float* s, std::size_t n, float med) {
-  std::size_t right = static_cast<std::size_t>(std::lower_bound(s, s + n, med) - s);
-  std::size_t left = right;  // next left candidate is s[left - 1]
+  const std::size_t right = static_cast<std::size_t>(std::lower_bound(s, s + n, med) - s);
+  const std::size_t na = n - right, nb = right;
+  auto a_dev = [&](std::size_t i) { return std::fabs(s[right + i] - med); };
+  auto b_dev = [&](std::size_t j) { return std::fabs(s[right - 1 - j] - med); };
+  auto kth = [&](std::size_t k) {  // k-th smallest (0-based) deviation, k < n
+    const std::size_t m = k + 1;
+    std::size_t lo = m > nb ? m - nb : 0, hi = std::min(m, na);
+    // Smallest i in [lo, hi] with i == na, or m − i == 0, or B[m − i − 1] <= A[i].
+    while (lo < hi) {
+      const std::size_t i = lo + (hi - lo) / 2;
+      if (m - i == 0 || b_dev(m - i - 1) <= a_dev(i))
+        hi = i;
+      else
+        lo = i + 1;
+    }
+    const std::size_t i = lo, j = m - lo;
+    if (i == 0) return b_dev(j - 1);
+    if (j == 0) return a_dev(i - 1);
+    return std::max(a_dev(i - 1), b_dev(j - 1));
+  };
   const std::size_t mid = n / 2;
-  float prev = 0, cur = 0;
-  for (std::size_t k = 0; k <= mid; ++k) {
-    const bool take_right =
-        left == 0 || (right < n && std::fabs(s[right] - med) <= std::fabs(s[left - 1] - med));
-    prev = cur;
-    cur = take_right ? std::fabs(s[right++] - med) : std::fabs(s[--left] - med);
-  }
-  return n % 2 == 0 ? 0.5f * (cur + prev) : cur;
+  const float cur = kth(mid);
+  return n % 2 == 0 ? 0.5f * (cur + kth(mid - 1)) : cur;
 }
 
 }  // namespace
@@ -222,7 +268,7 @@ BackgroundMap estimate_background(const Image& image, const BackgroundOptions& o
           std::size_t n = 0;
           for (int dy = -1; dy <= 1; ++dy)
             for (int dx = -1; dx <= 1; ++dx) window[n++] = ext(tx + dx, ty + dy);
-          out[static_cast<std::size_t>(ty) * m.tiles_x + tx] = median_of(window, n);
+          out[static_cast<std::size_t>(ty) * m.tiles_x + tx] = median_of_9(window);
         }
       grid.swap(out);
     };
@@ -297,15 +343,21 @@ void BackgroundMap::build_lookup() {
   x_segment_begin.push_back(width);
 }
 
+void BackgroundMap::row_profile(const std::vector<float>& grid, int y, float* c) const {
+  const double gy = grid_coord(y, tiles_y, tile_size, height);
+  const int iy = std::min(static_cast<int>(gy), std::max(0, tiles_y - 2));
+  const double fy = tiles_y > 1 ? gy - iy : 0;
+  const int iy1 = std::min(iy + 1, tiles_y - 1);
+  for (int tx = 0; tx < tiles_x; ++tx)
+    c[tx] = static_cast<float>((1 - fy) * grid[static_cast<std::size_t>(iy) * tiles_x + tx] +
+                               fy * grid[static_cast<std::size_t>(iy1) * tiles_x + tx]);
+}
+
 void BackgroundMap::row(const std::vector<float>& grid, int y, float* out) const {
   if (grid.empty()) {
     std::fill(out, out + width, 0.0f);
     return;
   }
-  const double gy = grid_coord(y, tiles_y, tile_size, height);
-  const int iy = std::min(static_cast<int>(gy), std::max(0, tiles_y - 2));
-  const double fy = tiles_y > 1 ? gy - iy : 0;
-  const int iy1 = std::min(iy + 1, tiles_y - 1);
   // Column profile at the tile centres of this row, then linear in x between them.
   float col[1024];
   std::vector<float> big;
@@ -314,9 +366,7 @@ void BackgroundMap::row(const std::vector<float>& grid, int y, float* out) const
     big.resize(tiles_x);
     c = big.data();
   }
-  for (int tx = 0; tx < tiles_x; ++tx)
-    c[tx] = static_cast<float>((1 - fy) * grid[static_cast<std::size_t>(iy) * tiles_x + tx] +
-                               fy * grid[static_cast<std::size_t>(iy1) * tiles_x + tx]);
+  row_profile(grid, y, c);
   if (tiles_x == 1) {
     std::fill(out, out + width, c[0]);
     return;

@@ -46,6 +46,9 @@ struct BackgroundMap {
   double noise_at(double x, double y) const { return interpolate(noise, x, y); }
   // Fills out[0..width) with the interpolated values of row y (no allocation).
   void row(const std::vector<float>& grid, int y, float* out) const;
+  // Row y of grid at the tile centres, c[0..tiles_x): row() is c[i] + x_frac[x]·(c[i + 1] −
+  // c[i]) with i = x_index[x] (c[0] everywhere when tiles_x is 1).
+  void row_profile(const std::vector<float>& grid, int y, float* c) const;
   void level_row(int y, float* out) const { row(level, y, out); }
   void noise_row(int y, float* out) const { row(noise, y, out); }
 

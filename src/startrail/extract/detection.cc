@@ -101,26 +101,64 @@ constexpr FilterName kFilters[] = {{DetectionFilter::kNone, "none"},
 #define STARTRAIL_PIXEL_KERNEL
 #endif
 
-// First x in [x, w) with row[x] > t[x] (NaN never is), or w. Blocks of 16 pixels are tested
+// A row of a BackgroundMap grid (level, or a threshold grid), read pixel by pixel with the
+// same float operations as BackgroundMap::row (so bit-identical to it) instead of being
+// stored: c[i] + frac[x]·(c[i + 1] − c[i]), i = x_index[x], from the row's tile-centre
+// profile c. Within a segment (columns of equal i) the value is monotone in x (frac is, and
+// rounding is monotone), so the smaller of its end values bounds it from below: the
+// threshold scan compares pixels with that one number and computes the exact threshold
+// only at pixels above it. Needs the map's lookup (BackgroundMap::build_lookup).
+class MapRow {
+ public:
+  MapRow(const BackgroundMap& bg, const std::vector<float>& grid)
+      : bg_(bg), grid_(grid), c_(static_cast<std::size_t>(bg.tiles_x) + 1) {
+    if (bg.x_segment_begin.empty())  // one tile column: one segment, constant
+      segments_ = {0, bg.width};
+    else
+      segments_ = bg.x_segment_begin;
+    segment_min_.resize(segments_.size() - 1);
+  }
+  void set_row(int y) {
+    bg_.row_profile(grid_, y, c_.data());
+    if (bg_.tiles_x == 1) c_[1] = c_[0];  // c0 + frac·0 = c0
+    for (std::size_t s = 0; s + 1 < segments_.size(); ++s)
+      segment_min_[s] = std::min(at(segments_[s]), at(segments_[s + 1] - 1));
+  }
+  float at(int x) const {
+    const int i = bg_.x_index[static_cast<std::size_t>(x)];
+    return c_[i] + bg_.x_frac[static_cast<std::size_t>(x)] * (c_[i + 1] - c_[i]);
+  }
+  const float* profile() const { return c_.data(); }
+  const std::vector<int>& segments() const { return segments_; }  // begins, then width
+  float segment_min(std::size_t s) const { return segment_min_[s]; }
+
+ private:
+  const BackgroundMap& bg_;
+  const std::vector<float>& grid_;
+  std::vector<float> c_;
+  std::vector<int> segments_;
+  std::vector<float> segment_min_;
+};
+
+// First x in [x, end) with row[x] > t (NaN never is), or end. Blocks of 16 pixels are tested
 // at once: the common case (background) is one vector compare per block.
 // (GCC vector extensions: GCC 12 does not vectorise a loop with an early exit.)
 STARTRAIL_PIXEL_KERNEL
-int next_above(const float* __restrict row, const float* __restrict t, int x, int w) {
+int next_above(const float* __restrict row, float t, int x, int end) {
   typedef float Floats8 __attribute__((vector_size(32)));
   typedef int Ints8 __attribute__((vector_size(32)));
-  while (x + 16 <= w) {
-    Floats8 a, b, ta, tb;
+  const Floats8 tv = {t, t, t, t, t, t, t, t};
+  while (x + 16 <= end) {
+    Floats8 a, b;
     std::memcpy(&a, row + x, sizeof a);
     std::memcpy(&b, row + x + 8, sizeof b);
-    std::memcpy(&ta, t + x, sizeof ta);
-    std::memcpy(&tb, t + x + 8, sizeof tb);
-    const Ints8 above = (a > ta) | (b > tb);
+    const Ints8 above = (a > tv) | (b > tv);
     std::uint64_t lanes[4];
     std::memcpy(lanes, &above, sizeof lanes);
     if (lanes[0] | lanes[1] | lanes[2] | lanes[3]) break;
     x += 16;
   }
-  while (x < w && !(row[x] > t[x])) ++x;
+  while (x < end && !(row[x] > t)) ++x;
   return x;
 }
 
@@ -132,15 +170,23 @@ class RunCollector {
     runs.reserve(1024);
     parent.reserve(1024);
   }
-  // row[0..w) against t[0..w): pixels with row[x] > t[x] (NaN never is).
-  void add_row(int y, int w, const float* row, const float* t) {
+  // row[0..w) against the threshold row t: pixels with row[x] > t.at(x) (NaN never is).
+  void add_row(int y, int w, const float* row, const MapRow& t) {
     const std::size_t cur_begin = runs.size();
+    const std::vector<int>& seg = t.segments();
+    std::size_t s = 0;
     int x = 0;
     while (x < w) {
-      x = next_above(row, t, x, w);
-      if (x >= w) break;
+      while (seg[s + 1] <= x) ++s;
+      const int end = seg[s + 1];
+      x = next_above(row, t.segment_min(s), x, end);
+      if (x >= end) continue;  // the next segment
+      if (!(row[x] > t.at(x))) {
+        ++x;
+        continue;
+      }
       const int x0 = x;
-      while (x < w && row[x] > t[x]) ++x;
+      while (x < w && row[x] > t.at(x)) ++x;
       runs.push_back({y, x0, x});
       parent.push_back(static_cast<int>(runs.size() - 1));
       if (keep_values_) {
@@ -211,13 +257,21 @@ void symmetric_taps(const float* g, int r, const float* const* t, float* __restr
   }
 }
 
-// dst[x] = src[x] - level[x], non-finite differences (non-finite pixels) as 0 (background).
+// dst[x] = src[x] − level(x), non-finite differences (non-finite pixels) as 0 (background);
+// level(x) = c[i] + frac[x]·(c[i + 1] − c[i]) segment by segment, the operations of
+// BackgroundMap::row, fused here so the level row is not stored and read back.
 STARTRAIL_PIXEL_KERNEL
-void subtract_background(const float* __restrict src, const float* __restrict level,
-                         float* __restrict dst, int w) {
-  for (int x = 0; x < w; ++x) {
-    const float d = src[x] - level[x];
-    dst[x] = std::fabs(d) <= FLT_MAX ? d : 0.0f;
+void subtract_level(const float* __restrict src, const float* __restrict c,
+                    const int* __restrict begin, std::size_t nbegin, const int* __restrict index,
+                    const float* __restrict frac, float* __restrict dst) {
+  for (std::size_t s = 0; s + 1 < nbegin; ++s) {
+    const int x0 = begin[s], x1 = begin[s + 1];
+    const int ix = index[x0];
+    const float c0 = c[ix], dc = c[ix + 1] - c[ix];
+    for (int x = x0; x < x1; ++x) {
+      const float d = src[x] - (c0 + frac[x] * dc);
+      dst[x] = std::fabs(d) <= FLT_MAX ? d : 0.0f;
+    }
   }
 }
 
@@ -231,22 +285,27 @@ void filtered_rows(const Image& image, const BackgroundMap& bg, const std::vecto
   const int n = 2 * r + 1;
   const std::size_t ws = static_cast<std::size_t>(w);
   thread_local std::vector<float> scratch;
-  scratch.assign(ws * static_cast<std::size_t>(n + 5) + 2 * static_cast<std::size_t>(r), 0.0f);
+  scratch.assign(ws * static_cast<std::size_t>(n + 3) + 2 * static_cast<std::size_t>(r), 0.0f);
   float* ring = scratch.data();    // n rows of w
   float* zero = ring + ws * n;     // a row of zeros (outside the image)
-  float* level = zero + ws;        // level row
-  float* out = level + ws;         // filtered row
-  float* thr = out + ws;           // threshold row
-  float* padded = thr + ws;        // w + 2r: r zeros, the row, r zeros
+  float* out = zero + ws;          // filtered row
+  float* padded = out + ws;        // w + 2r: r zeros, the row, r zeros
   const float* gc = g.data() + r;  // gc[-r..r]
+  MapRow level(bg, bg.level), thr(bg, thr_grid);
+  const std::vector<int>& seg = level.segments();
   std::vector<const float*> rows(static_cast<std::size_t>(n));
   std::vector<const float*> htaps(static_cast<std::size_t>(2 * r + 2)),
       vtaps(static_cast<std::size_t>(2 * r + 2));
   auto horizontal = [&](int y) {  // convolves row y along x into its ring slot
-    bg.level_row(y, level);
+    level.set_row(y);
     const float* src = image.data.data() + static_cast<std::size_t>(y) * ws;
+    // The next row into the cache ahead of use: a 1024-px row is one 4 KiB page, across
+    // which the hardware prefetcher does not follow the stream.
+    if (y + 1 < h)
+      for (std::size_t i = 0; i < ws; i += 16) __builtin_prefetch(src + ws + i);
     float* s = padded + r;
-    subtract_background(src, level, s, w);
+    subtract_level(src, level.profile(), seg.data(), seg.size(), bg.x_index.data(),
+                   bg.x_frac.data(), s);
     float* dst = ring + static_cast<std::size_t>(y % n) * ws;
     for (int k = 0; k <= r; ++k) htaps[2 * k] = s - k, htaps[2 * k + 1] = s + k;
     symmetric_taps(gc, r, htaps.data(), dst, w);
@@ -264,7 +323,7 @@ void filtered_rows(const Image& image, const BackgroundMap& bg, const std::vecto
       vtaps[2 * k + 1] = rows[static_cast<std::size_t>(r + k)];
     }
     symmetric_taps(gc, r, vtaps.data(), out, w);
-    bg.row(thr_grid, y, thr);
+    thr.set_row(y);
     collect.add_row(y, w, out, thr);
   }
 }
@@ -337,6 +396,15 @@ DetectionResult detect_components(const Image& image, const BackgroundMap& bg,
   // Threshold grid: bilinear interpolation is linear, so interpolating level + k·σ per tile
   // equals level + k·σ of the interpolated maps; one row pass instead of three. For the
   // filtered image (background already subtracted): k·σ_f = k·factor·σ.
+  // The row readers need the map's column lookup; a map made by hand may lack it.
+  BackgroundMap with_lookup;
+  const BackgroundMap* map = &bg;
+  if (bg.x_index.size() != static_cast<std::size_t>(w) ||
+      (bg.tiles_x > 1 && bg.x_segment_begin.empty())) {
+    with_lookup = bg;
+    with_lookup.build_lookup();
+    map = &with_lookup;
+  }
   std::vector<float> thr_grid(bg.level.size());
   double noise_factor = 1;
   RunCollector collect(psf);
@@ -346,14 +414,14 @@ DetectionResult detect_components(const Image& image, const BackgroundMap& bg,
     result.filtered_noise = noise_factor * bg.global_noise;
     for (std::size_t i = 0; i < thr_grid.size(); ++i)
       thr_grid[i] = static_cast<float>(o.sigma_k * noise_factor) * bg.noise[i];
-    filtered_rows(image, bg, g, thr_grid, collect);
+    filtered_rows(image, *map, g, thr_grid, collect);
   } else {
     for (std::size_t i = 0; i < thr_grid.size(); ++i)
       thr_grid[i] = bg.level[i] + static_cast<float>(o.sigma_k) * bg.noise[i];
-    std::vector<float> thr(static_cast<std::size_t>(w));
+    MapRow thr(*map, thr_grid);
     for (int y = 0; y < h; ++y) {
-      bg.row(thr_grid, y, thr.data());
-      collect.add_row(y, w, image.data.data() + static_cast<std::size_t>(y) * w, thr.data());
+      thr.set_row(y);
+      collect.add_row(y, w, image.data.data() + static_cast<std::size_t>(y) * w, thr);
     }
   }
   std::vector<PixelRun>& runs = collect.runs;
