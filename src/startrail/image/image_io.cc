@@ -54,6 +54,31 @@ std::vector<std::uint8_t> read_file_bytes(const fs::path& path) {
   return bytes;
 }
 
+std::size_t read_file_bytes(const fs::path& path, std::vector<std::uint8_t>& buf) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) {
+    throw Error(fmt::format("cannot open image '{}': {}", path.string(), std::strerror(errno)));
+  }
+  std::size_t n = 0;
+  for (;;) {
+    if (buf.size() - n < (std::size_t{1} << 16)) {  // grow: to the file's size, or double
+      std::error_code ec;
+      const auto size = fs::file_size(path, ec);
+      const std::size_t want = !ec && size < (std::uintmax_t{1} << 34)
+                                   ? static_cast<std::size_t>(size) + (std::size_t{1} << 16)
+                                   : 0;
+      buf.resize(std::max({want, 2 * buf.size(), n + (std::size_t{1} << 16)}));
+    }
+    const std::size_t got = std::fread(buf.data() + n, 1, buf.size() - n, f);
+    n += got;
+    if (got == 0) break;
+  }
+  const bool failed = std::ferror(f) != 0;
+  std::fclose(f);
+  if (failed) throw Error(fmt::format("read error on image '{}'", path.string()));
+  return n;
+}
+
 void check_finite(const fs::path& path, const Image& image) {
   std::size_t bad = 0;
   std::size_t first = 0;

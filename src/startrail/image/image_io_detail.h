@@ -14,6 +14,9 @@ namespace startrail::detail {
 void check_image_size(const std::filesystem::path& path, long long width, long long height);
 // The whole file; throws Error if it cannot be read.
 std::vector<std::uint8_t> read_file_bytes(const std::filesystem::path& path);
+// The same into buf[0..n), n returned; buf only grows (its size may exceed n), so a buffer
+// reused across frames is neither reallocated nor zero-filled again.
+std::size_t read_file_bytes(const std::filesystem::path& path, std::vector<std::uint8_t>& buf);
 // Throws Error naming the file if any pixel is NaN or infinite.
 void check_finite(const std::filesystem::path& path, const Image& image);
 

@@ -47,8 +47,55 @@ struct OptionsFree {
   }
 };
 
+// The file's bytes, read with one read() and handed to libtiff as its "mapped" file:
+// libtiff then copies an uncompressed strip straight out of it, instead of reading it with
+// one syscall per 8 KiB (file I/O) or taking a page fault per page (mmap).
+struct MemoryFile {
+  const std::uint8_t* data = nullptr;
+  std::size_t size = 0;
+  std::size_t pos = 0;
+};
+
+extern "C" tmsize_t tiff_mem_read(thandle_t h, void* buf, tmsize_t n) {
+  auto* m = static_cast<MemoryFile*>(h);
+  const std::size_t size = m->size;
+  const std::size_t k =
+      m->pos >= size ? 0 : std::min<std::size_t>(static_cast<std::size_t>(n), size - m->pos);
+  if (k > 0) std::memcpy(buf, m->data + m->pos, k);
+  m->pos += k;
+  return static_cast<tmsize_t>(k);
+}
+extern "C" tmsize_t tiff_mem_write(thandle_t, void*, tmsize_t) { return 0; }
+extern "C" toff_t tiff_mem_seek(thandle_t h, toff_t off, int whence) {
+  auto* m = static_cast<MemoryFile*>(h);
+  const std::uint64_t size = m->size;
+  std::uint64_t base = whence == SEEK_CUR ? m->pos : whence == SEEK_END ? size : 0;
+  // toff_t is unsigned: a negative relative offset arrives as its two's complement.
+  const std::uint64_t to = base + off;
+  if (whence != SEEK_SET && whence != SEEK_CUR && whence != SEEK_END) return ~toff_t{0};
+  m->pos = static_cast<std::size_t>(to);
+  return to;
+}
+extern "C" int tiff_mem_close(thandle_t) { return 0; }
+extern "C" toff_t tiff_mem_size(thandle_t h) { return static_cast<MemoryFile*>(h)->size; }
+extern "C" int tiff_mem_map(thandle_t h, void** base, toff_t* size) {
+  auto* m = static_cast<MemoryFile*>(h);
+  *base = const_cast<std::uint8_t*>(m->data);
+  *size = m->size;
+  return 1;
+}
+extern "C" void tiff_mem_unmap(thandle_t, void*, toff_t) {}
+
 template <typename T>
 void convert_samples(const std::uint8_t* src, std::size_t stride, float* dst, std::size_t n) {
+  if (stride == 1) {  // one sample per pixel: a contiguous loop the compiler vectorises
+    for (std::size_t i = 0; i < n; ++i) {
+      T v;
+      std::memcpy(&v, src + i * sizeof(T), sizeof(T));
+      dst[i] = static_cast<float>(v);
+    }
+    return;
+  }
   for (std::size_t i = 0; i < n; ++i) {
     T v;
     std::memcpy(&v, src + i * stride * sizeof(T), sizeof(T));
@@ -115,7 +162,13 @@ Image read_tiff(const fs::path& path) {
   TIFFOpenOptionsSetErrorHandlerExtR(opts.o, tiff_error_cb, &messages);
   TIFFOpenOptionsSetWarningHandlerExtR(opts.o, tiff_warning_cb, nullptr);
   TIFFOpenOptionsSetMaxSingleMemAlloc(opts.o, kMaxChunkBytes);
-  TiffCloser tif{TIFFOpenExt(path.c_str(), "r", opts.o)};
+  // Reused by the thread across frames: no page faults for a fresh buffer per frame.
+  thread_local std::vector<std::uint8_t> file_bytes;
+  const std::size_t file_size = read_file_bytes(path, file_bytes);
+  MemoryFile memory{file_bytes.data(), file_size, 0};
+  TiffCloser tif{TIFFClientOpenExt(path.c_str(), "r", &memory, tiff_mem_read, tiff_mem_write,
+                                   tiff_mem_seek, tiff_mem_close, tiff_mem_size, tiff_mem_map,
+                                   tiff_mem_unmap, opts.o)};
   auto fail = [&](const std::string& what) -> Error {
     return Error(fmt::format("cannot read TIFF '{}': {}{}{}", path.string(), what,
                              messages.error.empty() ? "" : ": ", messages.error));
