@@ -36,7 +36,12 @@ endfunction()
 startrail_area(core DEPS Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json Threads::Threads)
 startrail_area(geometry DEPS startrail_core)
 startrail_area(catalog DEPS startrail_geometry)
-startrail_area(image DEPS startrail_core PkgConfig::CFITSIO PNG::PNG TIFF::TIFF JPEG::JPEG)
+# cfitsio's headers only: the library is loaded on first use (image/cfitsio_lazy.cc).
+add_library(startrail_cfitsio_headers INTERFACE)
+target_include_directories(startrail_cfitsio_headers INTERFACE ${CFITSIO_INCLUDE_DIRS})
+target_link_libraries(startrail_cfitsio_headers INTERFACE ${CMAKE_DL_LIBS})
+startrail_area(image DEPS startrail_core startrail_cfitsio_headers PNG::PNG TIFF::TIFF JPEG::JPEG)
+target_link_libraries(test_image PRIVATE PkgConfig::CFITSIO)  # the tests write FITS variants
 startrail_area(simulate DEPS startrail_catalog startrail_image)
 startrail_area(extract DEPS startrail_image)
 startrail_area(track DEPS startrail_core startrail_image)
