@@ -20,6 +20,10 @@
 #include <string>
 #include <vector>
 
+#ifdef STARTRAIL_HAVE_SPNG
+#include <spng.h>
+#endif
+
 #include "startrail/extract/extractor.h"
 #include "startrail/image/image_io.h"
 
@@ -77,6 +81,39 @@ void BM_LostDecodePng(benchmark::State& state) {
   if (skip_if_absent(state, n)) return;
   for (auto _ : state) benchmark::DoNotOptimize(read_image(frame_file(n)).data.data());
 }
+
+#ifdef STARTRAIL_HAVE_SPNG
+// The same frame decoded with libspng (Debian libspng-dev) instead of libpng, to the same
+// grey float Image (BT.601 luma of the 8-bit RGB samples, as read_image computes it), the
+// file read once outside the loop (BM_LostDecodePng, read_image with libpng, reads it each
+// time: ~1 % of its time).
+void BM_LostDecodeSpng(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  if (skip_if_absent(state, n)) return;
+  std::ifstream in(frame_file(n), std::ios::binary);
+  const std::vector<char> bytes((std::istreambuf_iterator<char>(in)), {});
+  std::vector<unsigned char> rgb;
+  for (auto _ : state) {
+    spng_ctx* ctx = spng_ctx_new(0);
+    spng_set_png_buffer(ctx, bytes.data(), bytes.size());
+    spng_ihdr ihdr{};
+    std::size_t size = 0;
+    if (spng_get_ihdr(ctx, &ihdr) || spng_decoded_image_size(ctx, SPNG_FMT_RGB8, &size)) {
+      state.SkipWithError("libspng cannot decode the frame");
+      spng_ctx_free(ctx);
+      return;
+    }
+    rgb.resize(size);
+    spng_decode_image(ctx, rgb.data(), size, SPNG_FMT_RGB8, 0);
+    spng_ctx_free(ctx);
+    Image img(static_cast<int>(ihdr.width), static_cast<int>(ihdr.height));
+    for (std::size_t i = 0; i < img.data.size(); ++i)
+      img.data[i] = 0.299f * rgb[3 * i] + 0.587f * rgb[3 * i + 1] + 0.114f * rgb[3 * i + 2];
+    benchmark::DoNotOptimize(img.data.data());
+  }
+}
+BENCHMARK(BM_LostDecodeSpng)->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
+#endif
 
 void BM_LostExtract(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));
