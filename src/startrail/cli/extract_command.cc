@@ -43,6 +43,7 @@ struct ExtractArgs {
   double filter_sigma = DetectionOptions{}.filter_sigma;
   double sigma_k = 5.0;
   int min_pixels = 3;
+  bool split_blends = BlendSplitOptions{}.enabled;
   unsigned threads = 0;
   double frame_rate_hz = 0;
   std::string times_csv;
@@ -156,6 +157,7 @@ void run_extract(const ExtractArgs& a) {
   opt.centroid.psf_sigma = a.psf_sigma;
   opt.centroid.gain = a.gain;
   opt.saturation = a.saturation;
+  opt.split.enabled = a.split_blends;
 
   // Every output checked and staged before any frame is read (core/output_plan.h).
   OutputPlan plan;
@@ -270,7 +272,8 @@ void add_extract_command(CLI::App& app) {
       "rejection, then the "
       "chosen centroid method. Writes a CSV: frame,time_s,x,y,flux,peak,pixels,sigma_xy,flags,"
       "streak_length,streak_angle_deg,hip (pixels: x right, y down, (0,0) = centre of the "
-      "top-left pixel; flags: 1 saturated, 2 edge, 4 blended, 8 streak fit, 16 fit failed).");
+      "top-left pixel; flags: 1 saturated, 2 edge, 4 blended, 8 streak fit, 16 fit failed, 32 "
+      "split from a close pair).");
   cmd->add_option("inputs", args->inputs,
                   "Image files (FITS, PNG, TIFF, JPEG, PGM) or folders (their image files, "
                   "sorted by name); frames are numbered in this order from 0")
@@ -300,6 +303,11 @@ void add_extract_command(CLI::App& app) {
                   "Smallest component kept, pixels (smaller: noise, single-pixel events)")
       ->capture_default_str()
       ->check(whole_in_range(1, 1000000, "px"));
+  cmd->add_option("--split-blends", args->split_blends,
+                  "Split close pairs merged into one component into two star points when a "
+                  "two-PSF fit beats one PSF (and a streak) by the detection threshold "
+                  "(flag 32; never with --method streak): true|false")
+      ->capture_default_str();
   cmd->add_option("--threads", args->threads, "Frames processed in parallel (0 = all cores)")
       ->capture_default_str()
       ->check(whole_in_range(0, 1024));

@@ -20,6 +20,7 @@ enum StarPointFlag : std::uint32_t {
   kFlagBlended = 1u << 2,    // more than one local maximum in the component
   kFlagStreak = 1u << 3,     // centroid from the streak (smeared star) fit
   kFlagFitFailed = 1u << 4,  // the requested fit failed; centroid is the centre of gravity
+  kFlagSplit = 1u << 5,      // one of two stars split from one component (two-PSF fit)
 };
 
 struct StarPoint {

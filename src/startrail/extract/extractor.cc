@@ -5,6 +5,35 @@
 
 namespace startrail {
 
+namespace {
+
+// Two star points for a component that blend splitting resolves into a pair; false (and
+// nothing added) otherwise.
+bool add_split_pair(const Image& image, const Component& c, const ExtractOptions& o, double time_s,
+                    ExtractResult& result) {
+  const BlendSplitResult s = split_blend(image, c, o.centroid, o.split);
+  result.diagnostics.split_candidates += s.candidate;
+  if (!s.split) return false;
+  ++result.diagnostics.split;
+  for (const SplitStar& star : s.stars) {
+    StarPoint p;
+    p.time_s = time_s;
+    p.x = star.x;
+    p.y = star.y;
+    p.flux = star.flux;
+    p.peak = star.peak;
+    p.pixels = c.pixels;
+    p.sigma_xy = star.sigma_xy;
+    p.flags = kFlagSplit;
+    if (c.saturated) p.flags |= kFlagSaturated;
+    if (c.touches_edge) p.flags |= kFlagEdge;
+    result.points.push_back(p);
+  }
+  return true;
+}
+
+}  // namespace
+
 ExtractResult extract_star_points(const Image& input, const ExtractOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
   ExtractResult result;
@@ -45,7 +74,9 @@ ExtractResult extract_star_points(const Image& input, const ExtractOptions& o) {
   auto centroider = make_centroider(o.method, o.centroid);
   result.points.reserve(det.components.size());
   const double time_s = image->info.time_s.value_or(0.0);
+  const bool split = o.split.enabled && o.method != CentroidMethod::kStreak;
   for (const Component& c : det.components) {
+    if (split && add_split_pair(*image, c, o, time_s, result)) continue;
     const CentroidEstimate e = centroider->estimate(*image, c);
     StarPoint p;
     p.frame = 0;

@@ -8,6 +8,7 @@
 
 #include "startrail/core/star_point.h"
 #include "startrail/extract/background.h"
+#include "startrail/extract/blend_split.h"
 #include "startrail/extract/centroid.h"
 #include "startrail/extract/detection.h"
 #include "startrail/image/image.h"
@@ -20,6 +21,8 @@ struct ExtractOptions {
                                  // hot-pixel and blend tests
   CentroidMethod method = CentroidMethod::kCog;
   CentroidOptions centroid;  // windows, PSF σ, iterations, gain
+  BlendSplitOptions split;   // close pairs split into two stars (blend_split.h); off by
+                             // default, never with CentroidMethod::kStreak
   // Saturation level, ADU; NaN = use image.info.saturation.
   double saturation = NAN;
 };
@@ -33,6 +36,8 @@ struct ExtractDiagnostics {
   int rejected_large = 0;         // more than max_pixels
   int rejected_hot = 0;           // hot pixel / single event test
   int blended = 0;                // accepted but flagged blended
+  int split_candidates = 0;       // components the blend splitting fitted
+  int split = 0;                  // components split into two star points (kFlagSplit)
   int fit_failed = 0;             // fit fell back to the centre of gravity
   long long invalid_pixels = 0;   // non-finite pixels among the background samples
   double saturated_fraction = 0;  // fraction of the background samples at saturation
