@@ -391,7 +391,9 @@ DetectionResult detect_components(const Image& image, const BackgroundMap& bg,
   const float saturation = static_cast<float>(image.info.saturation);
   for (std::size_t ci = 0; ci < all.size(); ++ci) {
     Component& c = all[ci];
-    if (detected_pixels[ci] < o.min_pixels) {
+    // Too small: rejected, unless (kPsf) its filtered peak reaches small_component_sigma.
+    const bool small = detected_pixels[ci] < o.min_pixels;
+    if (small && !(psf && o.small_component_sigma > 0)) {
       ++result.rejected_small;
       continue;
     }
@@ -448,6 +450,10 @@ DetectionResult detect_components(const Image& image, const BackgroundMap& bg,
     c.noise = bg.noise_at(c.peak_x, c.peak_y);
     const double peak = c.peak_value - c.background;
     c.detection_snr = psf ? filtered_peak[ci] / (noise_factor * c.noise) : peak / c.noise;
+    if (small && !(c.detection_snr >= o.small_component_sigma)) {
+      ++result.rejected_small;
+      continue;
+    }
     // Hot-pixel tests on the original image's 3 × 3 pixels about the peak.
     double best = -INFINITY, cross = 0;
     int ncross = 0;

@@ -38,7 +38,11 @@
 // noise frames, 100 × 1024²; 25 × 20 σ = 1.2 px stars): false detections per frame
 // 0.03 / 0.14 / 0.60 and completeness at peak SNR 3 0.68 / 0.80 / 0.87 for min_pixels
 // 3 / 2 / 1; on the peer's frame lost_0.png the two isolated stars LOST finds and startrail
-// misses are two such components (filtered peaks 6.4 and 5.3 σ_f, 2 and 1 pixels).]
+// misses are two such components (filtered peaks 6.4 and 5.3 σ_f, 2 and 1 pixels).
+// So a smaller component is kept when its filtered peak is >= small_component_sigma
+// (6 σ_f): on 60 noise-only 1024² frames (Gaussian σ = 5 on 100, and 8-bit σ = 13 on 25 like
+// the peer's) 0 and 1 of the 1–2-pixel components reach 6 σ_f (0.57 and 0.68 per frame reach
+// 5 σ_f); on lost_0.png it keeps the 6.4 σ_f star, not the 5.3 σ_f one.]
 // original image's 3 × 3 pixels about the peak (values above the local background):
 // components whose brightest 8-neighbour of the peak is below min_neighbour_fraction of the
 // peak, or (kPsf only) whose 4 edge neighbours sum to less than min_cross_fraction of it
@@ -82,7 +86,9 @@ struct DetectionOptions {
   // the filtered image's σ_f (kPsf). Measured false detections on white noise per 1024²
   // frame at 5: 0 (kNone), 0.027 (kPsf, 8 in 300 frames; 0.010 at 5.25, 0.41 at 4.5).
   double sigma_k = 5.0;
-  int min_pixels = 3;                      // fewer pixels above the threshold: rejected
+  int min_pixels = 3;                      // fewer pixels above the threshold: rejected,
+  double small_component_sigma = 6.0;      // unless (kPsf) the filtered peak is >= this many
+                                           // σ_f (0 = never; see "kPsf and min_pixels" above)
   int max_pixels = 200000;                 // more pixels: rejected (glare, extended objects)
   double min_neighbour_fraction = 0.05;    // hot-pixel test (see above); 0 disables it
   double deblend_min_separation = 2.0;     // pixels
