@@ -7,7 +7,11 @@
 //   lost_found   LOST's own centre-of-gravity points (lost_N.lost-cog-centroids.txt)
 //   lost_hit     truth stars with a LOST point within 2 px
 //   lost_only    truth stars LOST finds (within 2 px) that startrail does not
+//   false        startrail points with no truth star within 2 px
+//   split        components split into two points (blend splitting, mode 2)
 //   peer_ms      LOST's extraction time on the frame (the README: median of its 5 runs' range)
+// Modes (third argument): 0 = as before small-component rescue and blend splitting
+// (small_component_sigma = 0, split off), 1 = the defaults, 2 = the defaults + blend splitting.
 // The benchmarks are skipped (with a message) when the folder is absent.
 //   build/bench/bench_lost --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
@@ -87,6 +91,9 @@ void BM_LostExtract(benchmark::State& state) {
   const std::vector<Point> lost = read_centroids(kDir / (stem + ".lost-cog-centroids.txt"));
   ExtractOptions o;
   o.detection.filter = state.range(1) ? DetectionFilter::kPsf : DetectionFilter::kNone;
+  const int mode = static_cast<int>(state.range(2));
+  if (mode == 0) o.detection.small_component_sigma = 0;
+  o.split.enabled = mode == 2;
   ExtractResult r;
   for (auto _ : state) {
     r = extract_star_points(img, o);
@@ -100,6 +107,10 @@ void BM_LostExtract(benchmark::State& state) {
     lost_hit += theirs;
     lost_only += theirs && !ours;
   }
+  int false_points = 0;
+  for (const StarPoint& p : r.points) false_points += !has_near(truth, p.x, p.y, 2.0);
+  state.counters["false"] = false_points;
+  state.counters["split"] = r.diagnostics.split;
   state.counters["found"] = static_cast<double>(r.points.size());
   state.counters["truth"] = static_cast<double>(truth.size());
   state.counters["truth_hit"] = truth_hit;
@@ -111,9 +122,11 @@ void BM_LostExtract(benchmark::State& state) {
 
 }  // namespace
 
-// Args: frame, matched filter (1) or none (0).
+// Args: frame, matched filter (1) or none (0), mode (see above). The modes of one frame run
+// one after the other, so their ratio is measured under the same load.
 BENCHMARK(BM_LostDecodePng)->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_LostExtract)
-    ->ArgsProduct({{0, 1, 2}, {1, 0}})
-    ->ArgNames({"frame", "psf"})
+    ->ArgsProduct({{0, 1, 2}, {1}, {0, 1, 2}})
+    ->ArgsProduct({{0, 1, 2}, {0}, {0}})
+    ->ArgNames({"frame", "psf", "mode"})
     ->Unit(benchmark::kMillisecond);

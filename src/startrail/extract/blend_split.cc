@@ -155,7 +155,8 @@ double streak_chi2(const Image& image, const Component& c, const CentroidOptions
 
 }  // namespace
 
-double elongation_significance(const Image& image, const Component& c) {
+Elongation component_elongation(const Image& image, const Component& c) {
+  Elongation out;
   double s = 0, sx = 0, sy = 0;
   for (const PixelRun& r : c.runs) {
     const float* row = image.data.data() + static_cast<std::size_t>(r.y) * image.width;
@@ -166,19 +167,21 @@ double elongation_significance(const Image& image, const Component& c) {
       sy += v * r.y;
     }
   }
-  if (!(s > 0)) return 0;
+  if (!(s > 0)) return out;
   const double mx = sx / s, my = sy / s;
-  double e1 = 0, e2 = 0;
+  double e1 = 0, e2 = 0, trace = 0;
   for (const PixelRun& r : c.runs) {
     const float* row = image.data.data() + static_cast<std::size_t>(r.y) * image.width;
     for (int x = r.x0; x < r.x1; ++x) {
       const double v = row[x] - c.background, dx = x - mx, dy = r.y - my;
       e1 += v * (dx * dx - dy * dy);
       e2 += v * 2 * dx * dy;
+      trace += v * (dx * dx + dy * dy);
     }
   }
   e1 /= s;
   e2 /= s;
+  if (trace > 0) out.ellipticity = std::hypot(e1, e2) / (trace / s);
   // Linear propagation of the background noise (centroid held fixed).
   double v1 = 0, v2 = 0;
   for (const PixelRun& r : c.runs)
@@ -194,16 +197,24 @@ double elongation_significance(const Image& image, const Component& c) {
   double z2 = 0;
   if (v1 > 0) z2 += e1 * e1 / v1;
   if (v2 > 0) z2 += e2 * e2 / v2;
-  return std::sqrt(z2);
+  out.z = std::sqrt(z2);
+  return out;
 }
 
-BlendSplitResult split_blend(const Image& image, const Component& c, const CentroidOptions& co,
-                             const BlendSplitOptions& o) {
+BlendSplitResult split_blend(const Image& image, const Component& c,
+                             const CentroidOptions& centroid_options, const BlendSplitOptions& o) {
+  // The fits here decide one or two stars; positions to 1e-3 px and at most 15 iterations
+  // are enough (the noise-limited accuracy is ~0.01 px) and bound the cost of fits that
+  // wander (a second star fitted to noise is poorly constrained).
+  CentroidOptions co = centroid_options;
+  co.max_iterations = std::min(co.max_iterations, 15);
+  co.tolerance = std::max(co.tolerance, 1e-3);
   BlendSplitResult out;
   if (c.pixels < std::max(3, o.min_pixels)) return out;
   if (!c.blended) {
-    out.elongation_z = elongation_significance(image, c);
-    if (out.elongation_z < o.screen_sigma) return out;
+    const Elongation e = component_elongation(image, c);
+    out.elongation_z = e.z;
+    if (e.z < o.screen_sigma || e.ellipticity < o.min_ellipticity) return out;
   }
   out.candidate = true;
 
@@ -254,7 +265,17 @@ BlendSplitResult split_blend(const Image& image, const Component& c, const Centr
   pa << f1.params[0] - q * (bx - f1.params[0]), f1.params[1] - q * (by - f1.params[1]), bx, by,
       std::max(0.5, 0.9 * sig0), Fs - f2, f2, f1.params[4];
   LmResult f2a = fit(pair, pa, co);
-  {
+  // Significance with the background weights (photon noise only lowers it) and the other
+  // acceptance tests of a pair fit.
+  auto passes = [&](const LmResult& single_fit, const LmResult& pair_fit) {
+    if (!std::isfinite(pair_fit.chi2)) return false;
+    const Eigen::VectorXd& q2 = pair_fit.params;
+    const double sc = std::max(1.0, pair_fit.chi2 / std::max(1.0, npx - 8));
+    return (single_fit.chi2 - pair_fit.chi2) / sc >= o.split_sigma * o.split_sigma && q2[5] > 0 &&
+           q2[6] > 0 && std::hypot(q2[0] - q2[2], q2[1] - q2[3]) >= o.min_separation &&
+           on_component(c, q2[0], q2[1]) && on_component(c, q2[2], q2[3]);
+  };
+  if (!passes(f1, f2a)) {
     // Two equal stars on the principal axis of the component's central second moments,
     // d apart (λ₁ − λ₂ = d²/4 for two equal stars).
     double s = 0, sx = 0, sy = 0;
@@ -289,7 +310,7 @@ BlendSplitResult split_blend(const Image& image, const Component& c, const Centr
       if (f2b.chi2 < f2a.chi2) f2a = f2b;
     }
   }
-  if (!std::isfinite(f2a.chi2)) return out;
+  if (!passes(f1, f2a)) return out;
 
   // Photon noise: the gain given, or an effective one from the pair's residuals,
   // E[res² − σ_b²] = light / gain, estimated as a ratio of sums (no weight on the brightest

@@ -26,7 +26,23 @@
 // components flagged blended by the detection, and components whose intensity-weighted
 // second moments are elongated beyond screen_sigma times their noise (propagated from the
 // background σ): z² = e₁²/var(e₁) + e₂²/var(e₂), e₁ = Mxx − Myy, e₂ = 2Mxy (χ² with 2 degrees
-// of freedom for a round star, so ~exp(−screen_sigma²/2) of faint single stars are fitted).
+// of freedom for a round star, so ~exp(−screen_sigma²/2) of faint single stars are fitted),
+// and whose ellipticity |λ₁ − λ₂| / (λ₁ + λ₂) is at least min_ellipticity (a pair d apart
+// with flux fractions q, 1 − q and PSF σ has q(1−q)d² / (2σ² + q(1−q)d²): ≥ 0.27 for the
+// pairs ≥ 3 px at ≤ 1:10 with σ = 1 px; bright round stars, saturated or not, are not
+// fitted). The two-star fit starts from the single star plus one at its largest residual,
+// and, when that fit fails the tests, from two equal stars on the moments' principal axis.
+//
+// Measured (blend_split_test.cc, σ = 1 px, 6 seeds each): pairs 2–8 px apart at 1:1 and 1:3
+// and 3–8 px at 1:10 are resolved on every seed (2 px at 1:10: 4 of 6), brighter star within
+// 0.03 px, fainter within 0.02 (1:1) / 0.08 (1:3) / 0.15 px (1:10) on average; no split on
+// 350 single stars (faint, bright, saturated, streaked 6–12 px), nor on 175 of them fitted
+// without the pre-test. On the peer's frames (bench_lost) it resolves the one merged pair
+// bright enough (4 px apart, second star 5.2 σ) and adds no false point, at +1.5, +8.6 and
+// +3.5 ms CPU per frame (lost_0 static, lost_1 streaked, lost_2 static; 2.0–2.1 ms without).
+// On the real night-sky frames (data/real) it splits 3 and 1 bright stars whose PSF is not
+// a circular Gaussian into pairs 1.8–3.1 px apart (possibly real doubles, unverified), which
+// moves their centroids. Hence off by default.
 #include "startrail/extract/centroid.h"
 #include "startrail/extract/detection.h"
 #include "startrail/image/image.h"
@@ -34,12 +50,13 @@
 namespace startrail {
 
 struct BlendSplitOptions {
-  bool enabled = false;         // split close pairs (extract_star_points; never in kStreak
-                                // mode); off by default: see the figures above
-  double screen_sigma = 3.0;    // candidate pre-test: elongation significance (see above)
-  double split_sigma = 5.0;     // the second star's significance needed (see above)
-  double min_separation = 1.5;  // pixels between the two fitted stars
-  int min_pixels = 5;           // smaller components are never split
+  bool enabled = false;          // split close pairs (extract_star_points; never in kStreak
+                                 // mode); off by default: see the figures above
+  double screen_sigma = 3.0;     // candidate pre-test: elongation significance (see above)
+  double min_ellipticity = 0.1;  // candidate pre-test (see above)
+  double split_sigma = 5.0;      // the second star's significance needed (see above)
+  double min_separation = 1.5;   // pixels between the two fitted stars
+  int min_pixels = 5;            // smaller components are never split
 };
 
 struct SplitStar {
@@ -61,8 +78,12 @@ struct BlendSplitResult {
   double elongation_z = 0;  // the pre-test statistic z (see above)
 };
 
-// The pre-test alone (z of the elongation; blended components pass regardless).
-double elongation_significance(const Image& image, const Component& c);
+// The pre-test's statistics (blended components pass regardless).
+struct Elongation {
+  double z = 0;            // significance of the moments' elongation (see above)
+  double ellipticity = 0;  // |λ₁ − λ₂| / (λ₁ + λ₂) of the intensity-weighted moments
+};
+Elongation component_elongation(const Image& image, const Component& c);
 
 // Decides one or two stars for a component. Never throws for a valid component.
 BlendSplitResult split_blend(const Image& image, const Component& c, const CentroidOptions& co,

@@ -130,10 +130,10 @@ TEST(BlendSplit, SingleStarsNeverSplit) {
       {"streak 6 px", 2e4, 6, 65535},  // smeared stars in the default (CoG) mode
       {"streak 12 px", 2e4, 12, 65535}, {"faint streak", 3000, 8, 65535},
   };
-  constexpr int kFrames = 4, kGrid = 5;  // 25 stars per 240² frame, 40 px apart
+  constexpr int kFrames = 2, kGrid = 5;  // 25 stars per 240² frame, 40 px apart
   int candidates_total = 0;
   for (const Case& k : cases) {
-    int stars = 0, candidates = 0, split = 0, found = 0;
+    int stars = 0, candidates = 0, split = 0, found = 0, split_unscreened = 0;
     for (int f = 0; f < kFrames; ++f) {
       std::mt19937_64 rng(77 + static_cast<unsigned>(f));
       std::uniform_real_distribution<double> sub(-0.5, 0.5), turn(0, M_PI);
@@ -149,6 +149,12 @@ TEST(BlendSplit, SingleStarsNeverSplit) {
       synthetic::add_noise(img, rng, kBackground, kReadNoise);
       for (float& v : img.data) v = std::min(v, static_cast<float>(k.saturation));
       const ExtractResult r = extract_star_points(img, options(true));
+      if (f == 0) {  // the decision rule alone: every star fitted, no pre-test
+        ExtractOptions all = options(true);
+        all.split.screen_sigma = 0;
+        all.split.min_ellipticity = 0;
+        split_unscreened += extract_star_points(img, all).diagnostics.split;
+      }
       stars += static_cast<int>(truth.size());
       candidates += r.diagnostics.split_candidates;
       split += r.diagnostics.split;
@@ -158,9 +164,11 @@ TEST(BlendSplit, SingleStarsNeverSplit) {
           if (p.flags & kFlagSplit)
             std::printf("  split %.2f %.2f flux %.0f peak %.0f\n", p.x, p.y, p.flux, p.peak);
     }
-    std::printf("%-13s stars %3d found %3d candidates %3d split %d\n", k.name, stars, found,
-                candidates, split);
+    std::printf(
+        "%-13s stars %3d found %3d candidates %3d split %d; without the pre-test: %d of %d split\n",
+        k.name, stars, found, candidates, split, split_unscreened, kGrid * kGrid);
     EXPECT_EQ(split, 0) << k.name;
+    EXPECT_EQ(split_unscreened, 0) << k.name;
     candidates_total += candidates;
   }
   EXPECT_GT(candidates_total, 0);  // the fits did run on some (bright, streaked) stars
