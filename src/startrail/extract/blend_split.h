@@ -38,8 +38,10 @@
 // 0.03 px, fainter within 0.02 (1:1) / 0.08 (1:3) / 0.15 px (1:10) on average; no split on
 // 350 single stars (faint, bright, saturated, streaked 6–12 px), nor on 175 of them fitted
 // without the pre-test. On the peer's frames (bench_lost) it resolves the one merged pair
-// bright enough (4 px apart, second star 5.2 σ) and adds no false point, at +1.5, +8.6 and
-// +3.5 ms CPU per frame (lost_0 static, lost_1 streaked, lost_2 static; 2.0–2.1 ms without).
+// bright enough (4 px apart, second star 5.2 σ) and adds no false point, at +1.5–2.3, +8.6–12.8
+// and +3.5–5.6 ms CPU per frame (lost_0 static, lost_1 streaked, lost_2 static; 2.0–2.3 ms
+// without; two runs, load 7–11 on 2 cores): the fits cost 0.1–0.3 ms per candidate, the
+// streak comparison of an accepted pair ~3 ms.
 // On the real night-sky frames (data/real) it splits 3 and 1 bright stars whose PSF is not
 // a circular Gaussian into pairs 1.8–3.1 px apart (possibly real doubles, unverified), which
 // moves their centroids. Hence off by default.

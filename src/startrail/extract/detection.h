@@ -42,7 +42,9 @@
 // So a smaller component is kept when its filtered peak is >= small_component_sigma
 // (6 σ_f): on 60 noise-only 1024² frames (Gaussian σ = 5 on 100, and 8-bit σ = 13 on 25 like
 // the peer's) 0 and 1 of the 1–2-pixel components reach 6 σ_f (0.57 and 0.68 per frame reach
-// 5 σ_f); on lost_0.png it keeps the 6.4 σ_f star, not the 5.3 σ_f one.]
+// 5 σ_f); on lost_0.png it keeps the 6.4 σ_f star, not the 5.3 σ_f one, and adds no point
+// without a true star on the peer's three frames. On the real frames (data/real, no truth)
+// it adds 22 and 3 points of 1–2 pixels (mean peak ~830 ADU ≈ 2σ of the raw noise).]
 // original image's 3 × 3 pixels about the peak (values above the local background):
 // components whose brightest 8-neighbour of the peak is below min_neighbour_fraction of the
 // peak, or (kPsf only) whose 4 edge neighbours sum to less than min_cross_fraction of it
