@@ -4,7 +4,8 @@
 // standard deviation over the seeds of: RMS error of the star points against the
 // simulator's mid-exposure truth, along and across the direction of motion, before
 // (measured) and after (corrected); the worst relative rate error per run; the RMS of
-// error/σ of the corrected points; misfit frames.
+// error/σ of the corrected points; the RMS over frames and axes of the rate's error / its σ
+// and the fraction of frames whose three rate errors are all within 3 σ; misfit frames.
 #include <fmt/format.h>
 
 #include <cmath>
@@ -45,7 +46,7 @@ struct Stat {
 
 struct Row {
   Stat before_along, before_across, after_along, after_across, rate, normalised, misfit,
-      trajectories, order, chi2;
+      trajectories, order, chi2, rate_normalised, rate_covered;
 };
 
 void run(const ScenarioConfig& base, int seeds, Row& row, bool model_exposure = true) {
@@ -65,11 +66,25 @@ void run(const ScenarioConfig& base, int seeds, Row& row, bool model_exposure = 
     }
     const auto b = testing::error_stats(c, r.points, false);
     const auto a = testing::error_stats(c, r.points, true);
-    double worst = 0;
+    double worst = 0, sum_z2 = 0;
+    int n_z = 0, covered = 0;
     for (const auto& f : r.frames) {
       const Eigen::Vector3d w = c.frames[static_cast<std::size_t>(f.frame)].omega_sensor;
       worst = std::max(worst, (f.omega - w).norm() / w.norm());
+      const Eigen::Vector3d e = f.omega - w;
+      bool in = true;
+      for (int k = 0; k < 3; ++k) {
+        if (!(f.omega_sigma[k] > 0)) continue;
+        const double z = e[k] / f.omega_sigma[k];
+        sum_z2 += z * z;
+        ++n_z;
+        in = in && std::abs(z) <= 3;
+      }
+      covered += in ? 1 : 0;
     }
+    if (n_z > 0) row.rate_normalised.add(std::sqrt(sum_z2 / n_z));
+    if (!r.frames.empty())
+      row.rate_covered.add(static_cast<double>(covered) / static_cast<double>(r.frames.size()));
     row.before_along.add(b.rms_along);
     row.before_across.add(b.rms_across);
     row.after_along.add(a.rms_along);
@@ -86,15 +101,16 @@ void run(const ScenarioConfig& base, int seeds, Row& row, bool model_exposure = 
 void header() {
   std::printf(
       "| case | traj. | before along / across (px) | after along / across (px) | "
-      "worst rate err (%%) | err/σ | χ²/dof | order | misfit frames |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|\n");
+      "worst rate err (%%) | rate err/σ | rate ≤ 3σ | err/σ | χ²/dof | order | misfit frames |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
 }
 
 void print(const std::string& name, const Row& r) {
-  std::printf("| %s | %s | %s / %s | %s / %s | %s | %s | %s | %s | %s |\n", name.c_str(),
+  std::printf("| %s | %s | %s / %s | %s / %s | %s | %s | %s | %s | %s | %s | %s |\n", name.c_str(),
               r.trajectories.str("%.1f").c_str(), r.before_along.str().c_str(),
               r.before_across.str().c_str(), r.after_along.str().c_str(),
               r.after_across.str().c_str(), r.rate.str("%.3f").c_str(),
+              r.rate_normalised.str("%.2f").c_str(), r.rate_covered.str("%.2f").c_str(),
               r.normalised.str("%.2f").c_str(), r.chi2.str("%.2f").c_str(),
               r.order.str("%.1f").c_str(), r.misfit.str("%.1f").c_str());
   std::fflush(stdout);

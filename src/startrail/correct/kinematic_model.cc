@@ -30,6 +30,10 @@ constexpr int kIntrinsics = 4;  // f (px), cx, cy, k1
 // Jacobian of a 2-D residual with respect to the window-wide parameters (no heap).
 using GlobalJac =
     Eigen::Matrix<double, 2, Eigen::Dynamic, Eigen::RowMajor, 2, 3 * kMaxOrder + kIntrinsics>;
+// Covariance / normal-matrix blocks of the window-wide parameters (no heap).
+using GlobalCov = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0,
+                                3 * kMaxOrder + kIntrinsics, 3 * kMaxOrder + kIntrinsics>;
+using GlobalBy2 = Eigen::Matrix<double, Eigen::Dynamic, 2, 0, 3 * kMaxOrder + kIntrinsics, 2>;
 
 Mat3 skew(const Vec3& v) {
   Mat3 m;
@@ -255,10 +259,50 @@ bool predict(const Model& m, const Star& s, const Obs& o, const double* ab, Vec2
   return true;
 }
 
-class PointCost : public ceres::CostFunction {
+// ρ(s) and ρ'(s) of the robust loss on s = ‖r‖² (as ceres::HuberLoss / ceres::CauchyLoss).
+struct Rho {
+  double value = 0, slope = 1;
+};
+Rho robust_rho(KinematicOptions::Loss loss, double scale, double s) {
+  const double b = scale * scale;
+  switch (loss) {
+    case KinematicOptions::Loss::kNone:
+      break;
+    case KinematicOptions::Loss::kHuber:
+      if (s > b) {
+        const double r = std::sqrt(s);
+        return {2 * scale * r - b, std::max(std::numeric_limits<double>::min(), scale / r)};
+      }
+      break;
+    case KinematicOptions::Loss::kCauchy: {
+      const double sum = 1 + s / b;
+      return {b * std::log(sum), std::max(std::numeric_limits<double>::min(), 1 / sum)};
+    }
+  }
+  return {s, 1};
+}
+
+// All points of one star as one residual block (2 residuals per point and one more). Ceres'
+// cost per residual block carries a fixed overhead (evaluation bookkeeping, validity checks,
+// one Schur-eliminator row block each) that is larger than a point's own arithmetic; one
+// block per star makes a window's problem ~60× smaller in blocks with the same normal
+// equations. The robust loss stays per point, as Ceres applies it to a 2-residual block:
+// Huber and Cauchy have ρ'' ≤ 0, for which Ceres' corrector scales the residual and its
+// Jacobian by √ρ'(s). The last residual √Σ(ρ(s) − ρ'(s)·s) (0 when all points are Huber
+// inliers) makes the block's ½‖·‖² exactly ½Σρ(s); its Jacobian row is 0, so the gradient
+// and the Gauss–Newton Hessian are Ceres' own, and so are the costs it compares steps by.
+class StarCost : public ceres::CostFunction {
  public:
-  PointCost(const Model& m, const Star& s, const Obs& o) : m_(m), s_(s), o_(o) {
-    set_num_residuals(2);
+  StarCost(const Model& m, const Star& s, const std::vector<Obs>& obs, std::vector<int> index,
+           const std::vector<char>& active, KinematicOptions::Loss loss, double loss_scale)
+      : m_(m),
+        s_(s),
+        obs_(obs),
+        index_(std::move(index)),
+        active_(active),
+        loss_(loss),
+        scale_(loss_scale) {
+    set_num_residuals(2 * static_cast<int>(index_.size()) + 1);
     mutable_parameter_block_sizes()->push_back(3 * m.max_order);
     mutable_parameter_block_sizes()->push_back(2);
     if (m.refine) mutable_parameter_block_sizes()->push_back(kIntrinsics);
@@ -266,35 +310,69 @@ class PointCost : public ceres::CostFunction {
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override {
     const double* ab = parameters[1];
-    Vec2 p;
+    const bool want = jacobians != nullptr;
+    const int nc = 3 * m_.max_order, na = 3 * m_.order;
+    const std::size_t n = index_.size();
+    double* jcoef = want ? jacobians[0] : nullptr;
+    double* jdir = want ? jacobians[1] : nullptr;
+    double* jint = want && m_.refine ? jacobians[2] : nullptr;
     Eigen::Matrix<double, 2, 3 * kMaxOrder> jc;
     Eigen::Matrix2d jd;
     Mat24 ji;
-    const bool want = jacobians != nullptr;
-    if (!predict(m_, s_, o_, ab, p, want ? &jc : nullptr, want ? &jd : nullptr,
-                 want && m_.refine ? &ji : nullptr))
-      return false;
-    const double is = 1.0 / o_.sigma;
-    residuals[0] = (p.x() - o_.xy.x()) * is;
-    residuals[1] = (p.y() - o_.xy.y()) * is;
-    if (!want) return true;
-    const int nc = 3 * m_.max_order, na = 3 * m_.order;
-    if (double* j = jacobians[0])
-      for (int r = 0; r < 2; ++r)
-        for (int c = 0; c < nc; ++c) j[r * nc + c] = c < na ? jc(r, c) * is : 0;
-    if (double* j = jacobians[1])
-      for (int r = 0; r < 2; ++r)
-        for (int c = 0; c < 2; ++c) j[r * 2 + c] = jd(r, c) * is;
-    if (m_.refine && jacobians[2])
-      for (int r = 0; r < 2; ++r)
-        for (int c = 0; c < kIntrinsics; ++c) jacobians[2][r * kIntrinsics + c] = ji(r, c) * is;
+    double excess = 0;  // Σ ρ(s) − ρ'(s)·s
+    for (std::size_t i = 0; i < n; ++i) {
+      const int k = index_[i];
+      double* res = residuals + 2 * i;
+      double* jc_row = jcoef ? jcoef + 2 * i * static_cast<std::size_t>(nc) : nullptr;
+      double* jd_row = jdir ? jdir + 4 * i : nullptr;
+      double* ji_row = jint ? jint + 2 * i * static_cast<std::size_t>(kIntrinsics) : nullptr;
+      if (!active_[static_cast<std::size_t>(k)]) {  // a rejected outlier: no contribution
+        res[0] = res[1] = 0;
+        if (jc_row) std::fill(jc_row, jc_row + 2 * nc, 0.0);
+        if (jd_row) std::fill(jd_row, jd_row + 4, 0.0);
+        if (ji_row) std::fill(ji_row, ji_row + 2 * kIntrinsics, 0.0);
+        continue;
+      }
+      const Obs& o = obs_[static_cast<std::size_t>(k)];
+      Vec2 p;
+      if (!predict(m_, s_, o, ab, p, want ? &jc : nullptr, want ? &jd : nullptr,
+                   ji_row ? &ji : nullptr))
+        return false;
+      const double is = 1.0 / o.sigma;
+      const Vec2 r = (p - o.xy) * is;
+      const double sq = r.squaredNorm();
+      const Rho rho = robust_rho(loss_, scale_, sq);
+      const double w = std::sqrt(rho.slope);
+      res[0] = w * r.x();
+      res[1] = w * r.y();
+      excess += std::max(0.0, rho.value - rho.slope * sq);
+      if (!want) continue;
+      const double ws = w * is;
+      if (jc_row)
+        for (int rr = 0; rr < 2; ++rr)
+          for (int c = 0; c < nc; ++c) jc_row[rr * nc + c] = c < na ? jc(rr, c) * ws : 0;
+      if (jd_row)
+        for (int rr = 0; rr < 2; ++rr)
+          for (int c = 0; c < 2; ++c) jd_row[rr * 2 + c] = jd(rr, c) * ws;
+      if (ji_row)
+        for (int rr = 0; rr < 2; ++rr)
+          for (int c = 0; c < kIntrinsics; ++c) ji_row[rr * kIntrinsics + c] = ji(rr, c) * ws;
+    }
+    residuals[2 * n] = std::sqrt(excess);
+    if (jcoef) std::fill(jcoef + 2 * n * nc, jcoef + (2 * n + 1) * nc, 0.0);
+    if (jdir) std::fill(jdir + 4 * n, jdir + 4 * n + 2, 0.0);
+    if (jint) std::fill(jint + 2 * n * kIntrinsics, jint + (2 * n + 1) * kIntrinsics, 0.0);
     return true;
   }
 
  private:
   const Model& m_;
   const Star& s_;
-  const Obs& o_;
+  const std::vector<Obs>& obs_;
+  std::vector<int> index_;  // this star's observations
+  const std::vector<char>& active_;
+  KinematicOptions::Loss loss_;
+  double scale_;
 };
 
 // Rotation b ← a that best maps directions a_k onto b_k (Wahba / Kabsch, SVD).
@@ -316,18 +394,6 @@ double chi2_survival_even(double x, int n) {
     term *= h / (i + 1);
   }
   return std::exp(-h) * sum;
-}
-
-double robust_weight(KinematicOptions::Loss loss, double scale, double s) {
-  switch (loss) {
-    case KinematicOptions::Loss::kNone:
-      return 1;
-    case KinematicOptions::Loss::kHuber:
-      return s <= scale * scale ? 1 : scale / std::sqrt(s);
-    case KinematicOptions::Loss::kCauchy:
-      return 1 / (1 + s / (scale * scale));
-  }
-  return 1;
 }
 
 struct WindowFrame {
@@ -358,7 +424,10 @@ class WindowFitter {
                const KinematicOptions& options)
       : camera_(camera), timing_(timing), opt_(options) {}
 
-  WindowFit fit(const std::vector<WindowFrame>& frames, int window_index) const;
+  // Rates, σ and corrected points are computed for the frames [emit_begin, emit_end) only
+  // (the ones the caller outputs from this window); the fit uses all frames.
+  WindowFit fit(const std::vector<WindowFrame>& frames, int window_index, int emit_begin,
+                int emit_end) const;
 
  private:
   CameraModel camera_;
@@ -366,7 +435,8 @@ class WindowFitter {
   KinematicOptions opt_;
 };
 
-WindowFit WindowFitter::fit(const std::vector<WindowFrame>& frames, int window_index) const {
+WindowFit WindowFitter::fit(const std::vector<WindowFrame>& frames, int window_index,
+                            int emit_begin, int emit_end) const {
   const auto start = std::chrono::steady_clock::now();
   WindowFit out;
   out.camera = camera_;
@@ -532,17 +602,19 @@ WindowFit WindowFitter::fit(const std::vector<WindowFrame>& frames, int window_i
   ceres::Problem::Options po;
   po.evaluation_callback = &callback;
   ceres::Problem problem(po);
-  std::vector<ceres::ResidualBlockId> block_ids;
   const double loss_scale = opt_.loss_scale_sigmas;
-  // One loss object for all residual blocks (the problem owns and deletes it once).
-  ceres::LossFunction* loss = nullptr;
-  if (opt_.loss == KinematicOptions::Loss::kHuber) loss = new ceres::HuberLoss(loss_scale);
-  if (opt_.loss == KinematicOptions::Loss::kCauchy) loss = new ceres::CauchyLoss(loss_scale);
-  for (std::size_t k = 0; k < obs.size(); ++k) {
-    std::vector<double*> pb{m.c.data(), stars[obs[k].star].ab};
-    if (m.refine) pb.push_back(m.intrinsics);
-    block_ids.push_back(
-        problem.AddResidualBlock(new PointCost(m, stars[obs[k].star], obs[k]), loss, pb));
+  std::vector<char> active(obs.size(), 1);  // 0: rejected as an outlier
+  {
+    std::vector<std::vector<int>> star_obs(stars.size());
+    for (std::size_t k = 0; k < obs.size(); ++k)
+      star_obs[static_cast<std::size_t>(obs[k].star)].push_back(static_cast<int>(k));
+    for (std::size_t j = 0; j < stars.size(); ++j) {
+      std::vector<double*> pb{m.c.data(), stars[j].ab};
+      if (m.refine) pb.push_back(m.intrinsics);
+      problem.AddResidualBlock(
+          new StarCost(m, stars[j], obs, std::move(star_obs[j]), active, opt_.loss, loss_scale),
+          nullptr, pb);
+    }
   }
   if (m.refine) {
     std::vector<int> fixed;
@@ -646,7 +718,7 @@ WindowFit WindowFitter::fit(const std::vector<WindowFrame>& frames, int window_i
       const Vec2 e = p - o.xy;
       const double r2 = e.squaredNorm() / (o.sigma * o.sigma);
       if (std::sqrt(r2) > opt_.outlier_sigmas) continue;
-      const double w = robust_weight(opt_.loss, loss_scale, r2) / (o.sigma * o.sigma);
+      const double w = robust_rho(opt_.loss, loss_scale, r2).slope / (o.sigma * o.sigma);
       const auto j = jc.leftCols(n1);
       a1.noalias() += w * j.transpose() * j;
       g1.noalias() += w * j.transpose() * e;
@@ -695,9 +767,8 @@ WindowFit WindowFitter::fit(const std::vector<WindowFrame>& frames, int window_i
       Vec2 p;
       const Star& st = stars[obs[k].star];
       if (!predict(m, st, obs[k], st.ab, p, nullptr, nullptr, nullptr)) continue;
-      if ((p - obs[k].xy).norm() / obs[k].sigma > opt_.outlier_sigmas &&
-          problem.NumResidualBlocks() > 1) {
-        problem.RemoveResidualBlock(block_ids[k]);
+      if ((p - obs[k].xy).norm() / obs[k].sigma > opt_.outlier_sigmas) {
+        active[k] = 0;
         ++rejected;
       }
     }
@@ -725,8 +796,8 @@ WindowFit WindowFitter::fit(const std::vector<WindowFrame>& frames, int window_i
     if (opt_.refine_radial_k1) free_intr.push_back(3);
   }
   const int np = ng + static_cast<int>(free_intr.size());
-  Eigen::MatrixXd a = Eigen::MatrixXd::Zero(np, np);
-  std::vector<Eigen::MatrixXd> bj(stars.size(), Eigen::MatrixXd::Zero(np, 2));
+  GlobalCov a = GlobalCov::Zero(np, np);
+  std::vector<GlobalBy2> bj(stars.size(), GlobalBy2::Zero(np, 2));
   std::vector<Eigen::Matrix2d> dj(stars.size(), Eigen::Matrix2d::Zero());
   std::vector<bool> outlier(obs.size(), false);
   std::vector<double> frame_chi2(static_cast<std::size_t>(nf), 0);
@@ -765,7 +836,7 @@ WindowFit WindowFitter::fit(const std::vector<WindowFrame>& frames, int window_i
     ++inliers;
     frame_chi2[o.frame] += r2;
     ++frame_in[o.frame];
-    const double w = robust_weight(opt_.loss, loss_scale, r2) / (o.sigma * o.sigma);
+    const double w = robust_rho(opt_.loss, loss_scale, r2).slope / (o.sigma * o.sigma);
     const GlobalJac g = global_jac(jc, ji);
     a.noalias() += w * g.transpose() * g;
     bj[o.star].noalias() += w * g.transpose() * jd;
@@ -776,14 +847,14 @@ WindowFit WindowFitter::fit(const std::vector<WindowFrame>& frames, int window_i
   const double scale2 = std::max(1.0, chi2_dof);
   // Schur complement over the directions.
   std::vector<Eigen::Matrix2d> dinv(stars.size());
-  Eigen::MatrixXd schur = a;
+  GlobalCov schur = a;
   for (std::size_t j = 0; j < stars.size(); ++j) {
     dinv[j] = dj[j].determinant() > 0 ? Eigen::Matrix2d(dj[j].inverse()) : Eigen::Matrix2d::Zero();
     schur -= bj[j] * dinv[j] * bj[j].transpose();
   }
-  Eigen::MatrixXd cov_g = Eigen::MatrixXd::Zero(np, np);
+  GlobalCov cov_g = GlobalCov::Zero(np, np);
   {
-    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (schur + schur.transpose()));
+    Eigen::SelfAdjointEigenSolver<GlobalCov> es(GlobalCov(0.5 * (schur + schur.transpose())));
     const double top = es.eigenvalues().cwiseAbs().maxCoeff();
     for (int i = 0; i < np; ++i) {
       const double ev = es.eigenvalues()(i);
@@ -802,9 +873,18 @@ WindowFit WindowFitter::fit(const std::vector<WindowFrame>& frames, int window_i
     kf.frame = frames[fi].frame;
     kf.time_s = frames[fi].time_s;
     kf.window = window_index;
+    out.rotations[fi] = m.rotation(kf.time_s);
+    kf.points = frame_pts[fi];
+    kf.outliers = frame_out[fi];
+    kf.chi2_per_dof = frame_in[fi] ? frame_chi2[fi] / (2.0 * frame_in[fi]) : 0;
+    kf.misfit = window_misfit ||
+                (frame_in[fi] > 0 &&
+                 chi2_survival_even(frame_chi2[fi], frame_in[fi]) < opt_.misfit_frame_p) ||
+                (kf.points > 0 && kf.outliers > opt_.misfit_outlier_fraction * kf.points);
+    if (fi < emit_begin || fi >= emit_end) continue;  // not output from this window
     kf.omega = m.omega(kf.time_s);
     // σ of ω: numerical derivative with respect to the coefficients.
-    Eigen::MatrixXd gw(3, ng);
+    Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, 3 * kMaxOrder> gw(3, ng);
     for (int q = 0; q < ng; ++q) {
       double& cq = m.c[q];
       const double keep = cq, step = 1e-7;
@@ -816,14 +896,6 @@ WindowFit WindowFitter::fit(const std::vector<WindowFrame>& frames, int window_i
     }
     const Eigen::Matrix3d cw = gw * cov_g.topLeftCorner(ng, ng) * gw.transpose();
     kf.omega_sigma = cw.diagonal().cwiseMax(0).cwiseSqrt();
-    out.rotations[fi] = m.rotation(kf.time_s);
-    kf.points = frame_pts[fi];
-    kf.outliers = frame_out[fi];
-    kf.chi2_per_dof = frame_in[fi] ? frame_chi2[fi] / (2.0 * frame_in[fi]) : 0;
-    kf.misfit = window_misfit ||
-                (frame_in[fi] > 0 &&
-                 chi2_survival_even(frame_chi2[fi], frame_in[fi]) < opt_.misfit_frame_p) ||
-                (kf.points > 0 && kf.outliers > opt_.misfit_outlier_fraction * kf.points);
   }
 
   // Corrected points at the frame time (global-shutter equivalent) with σ.
@@ -833,9 +905,18 @@ WindowFit WindowFitter::fit(const std::vector<WindowFrame>& frames, int window_i
   mid.nodes.resize(static_cast<std::size_t>(nf));
   for (int fi = 0; fi < nf; ++fi) mid.nodes[fi] = node_at(m.tau_of(frames[fi].time_s));
   mid.update_nodes();
+  // Per star: C_gu = −C_g B_j D_j⁻¹, C_uu = s²·D_j⁻¹ + D_j⁻¹ B_jᵀ C_g B_j D_j⁻¹ (C_g scaled).
+  std::vector<GlobalBy2> cgu(stars.size());
+  std::vector<Eigen::Matrix2d> cuu(stars.size());
+  for (std::size_t j = 0; j < stars.size(); ++j) {
+    const GlobalBy2 cb = cov_g * bj[j];
+    cgu[j] = -cb * dinv[j];
+    cuu[j] = scale2 * dinv[j] + dinv[j] * (bj[j].transpose() * cb) * dinv[j];
+  }
   for (std::size_t k = 0; k < obs.size(); ++k) {
     WindowFit::Point& wp = out.points[obs_point[k]];
     const Obs& o = obs[k];
+    if (o.frame < emit_begin || o.frame >= emit_end) continue;
     if (out.frames[o.frame].misfit) {
       wp.status = CorrectionStatus::kModelMisfit;
       continue;
@@ -855,12 +936,11 @@ WindowFit WindowFitter::fit(const std::vector<WindowFrame>& frames, int window_i
       wp.status = CorrectionStatus::kNoCandidate;
       continue;
     }
+    // cov[g·δθ + jd·δu] with the joint covariance [[C_g, C_gu], [C_guᵀ, C_uu]].
     const GlobalJac g = global_jac(jc, ji);
-    const Eigen::MatrixXd cgu = -cov_g * bj[o.star] * dinv[o.star];
-    const Eigen::Matrix2d cuu = scale2 * dinv[o.star] + dinv[o.star] * bj[o.star].transpose() *
-                                                            cov_g * bj[o.star] * dinv[o.star];
-    const Eigen::Matrix2d cov = g * cov_g * g.transpose() + g * cgu * jd.transpose() +
-                                jd * cgu.transpose() * g.transpose() + jd * cuu * jd.transpose();
+    const GlobalJac h = g * cov_g + jd * cgu[o.star].transpose();
+    const Eigen::Matrix2d cov =
+        h * g.transpose() + (g * cgu[o.star] + jd * cuu[o.star]) * jd.transpose();
     wp.corrected = p;
     wp.sigma = std::sqrt(std::max(0.0, 0.5 * cov.trace()));
     wp.status = CorrectionStatus::kCorrected;
@@ -960,7 +1040,7 @@ struct KinematicStream::State {
   // Fits the whole buffer and outputs frames [emitted_in_buffer, emit_end).
   void fit_and_emit(int emit_end) {
     std::vector<WindowFrame> w(buffer.begin(), buffer.end());
-    WindowFit fit = fitter.fit(w, windows);
+    WindowFit fit = fitter.fit(w, windows, emitted_in_buffer, emit_end);
     camera = fit.camera;
     // Chain the attitude: the anchor is the last output frame (in this window), or the
     // window's first frame for the first window.

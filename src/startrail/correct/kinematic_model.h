@@ -27,8 +27,10 @@
 // association cannot pull the fit; a point whose normalised residual norm exceeds
 // outlier_sigmas is counted as an outlier and left uncorrected (status no_candidate).
 // Solver: Ceres (Levenberg–Marquardt, DENSE_SCHUR with the 2-parameter star directions
-// eliminated first); the per-frame rotations are computed once per evaluation (an
-// ceres::EvaluationCallback), the Jacobians analytically.
+// eliminated first); one residual block per star (all its points: Ceres' per-block overhead
+// exceeds a point's arithmetic), the robust loss still per point with Ceres' own corrector;
+// the per-frame rotations are computed once per evaluation (an ceres::EvaluationCallback),
+// the Jacobians analytically.
 //
 // Order of R(t). Fitted for K = min_rate_order.. max_rate_order (default 2..3) in turn (each
 // warm-started from the previous), keeping the K with the lowest Bayesian information criterion
