@@ -64,8 +64,11 @@ void fit(benchmark::State& state, int min_order, int max_order) {
 // Baselines: constant rate only; rate + drift only (no order selection).
 void BM_KinematicFitConstantRate(benchmark::State& s) { fit(s, 1, 1); }
 void BM_KinematicFitOrder2(benchmark::State& s) { fit(s, 2, 2); }
-// Default: orders 2..3 by the information criterion.
-void BM_KinematicFit30x240(benchmark::State& s) { fit(s, 2, 3); }
+// Default: orders 3..4 by the information criterion (KinematicOptions' defaults).
+void BM_KinematicFit30x240(benchmark::State& s) {
+  const KinematicOptions defaults;
+  fit(s, defaults.min_rate_order, defaults.max_rate_order);
+}
 
 void BM_KinematicStreamPerFrame(benchmark::State& state) {
   const BenchData& d = data();

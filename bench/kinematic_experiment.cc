@@ -155,6 +155,12 @@ int main(int argc, char** argv) {
     ScenarioConfig cfg = scenario_preset("paper");
     run(cfg, seeds, r);
     print("paper preset, 240 frames, 5 dB", r);
+    // Ablation: without stellar aberration (the satellite's velocity turns with the orbit, so
+    // the apparent star field turns at ω + (aberration's rate), not rigidly at ω).
+    Row rn;
+    cfg.imaging.aberration = false;
+    run(cfg, seeds, rn);
+    print("paper preset, 240 frames, 5 dB, no aberration", rn);
   }
   if (what == "slew" || what == "all") {
     for (double rate : {0.5, 1.0, 3.0})

@@ -34,6 +34,7 @@ using GlobalJac =
 using GlobalCov = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0,
                                 3 * kMaxOrder + kIntrinsics, 3 * kMaxOrder + kIntrinsics>;
 using GlobalBy2 = Eigen::Matrix<double, Eigen::Dynamic, 2, 0, 3 * kMaxOrder + kIntrinsics, 2>;
+using GlobalVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 3 * kMaxOrder + kIntrinsics, 1>;
 
 Mat3 skew(const Vec3& v) {
   Mat3 m;
@@ -697,44 +698,105 @@ WindowFit WindowFitter::fit(const std::vector<WindowFrame>& frames, int window_i
     out.summary.iterations += static_cast<int>(sum.iterations.size());
     return sum;
   };
-  // Score (Lagrange-multiplier) test: the χ² decrease a Gauss–Newton step would gain by also
-  // freeing the next order's coefficients, at the current solution (one pass over the
-  // points instead of a solve). The camera parameters are left out of it.
-  auto score_gain = [&](int order) {
-    const int saved = m.order;
-    m.order = order + 1;  // its coefficients are 0: the predictions do not change
-    const int n1 = 3 * (order + 1);
-    Eigen::MatrixXd a1 = Eigen::MatrixXd::Zero(n1, n1);
-    Eigen::VectorXd g1 = Eigen::VectorXd::Zero(n1);
-    std::vector<Eigen::MatrixXd> b1(stars.size(), Eigen::MatrixXd::Zero(n1, 2));
-    std::vector<Eigen::Matrix2d> d1(stars.size(), Eigen::Matrix2d::Zero());
-    std::vector<Vec2> gu(stars.size(), Vec2::Zero());
+  std::vector<int> free_intr;  // refined intrinsics (indices into f, cx, cy, k1)
+  if (m.refine) {
+    if (opt_.refine_focal_length) free_intr.push_back(0);
+    if (opt_.refine_principal_point) {
+      free_intr.push_back(1);
+      free_intr.push_back(2);
+    }
+    if (opt_.refine_radial_k1) free_intr.push_back(3);
+  }
+  // One pass over the points at the current parameters: residuals and the Gauss–Newton
+  // normal-matrix blocks (robust weights, outliers left out) for the coefficients of orders
+  // 1..coef_order and the refined intrinsics. It serves the score test (coef_order = K + 1),
+  // the outlier rejection and the covariance (coef_order = K): one pass for all three when
+  // the parameters did not change in between.
+  struct Pass {
+    int ng = 0, np = 0;  // coefficient columns; all columns (+ intrinsics)
+    GlobalCov a;         // Σ w gᵀg
+    GlobalVec grad;      // Σ w gᵀe (e = prediction − measurement, px)
+    std::vector<GlobalBy2> b;
+    std::vector<Eigen::Matrix2d> d;
+    std::vector<Vec2> gu;
+    std::vector<Vec2> resid;  // e per observation (px)
+    std::vector<char> predicted;
+    Saved at;  // the parameters it was computed at
+  };
+  auto normal_pass = [&](int coef_order) {
+    Pass ps;
+    const int saved_order = m.order;
+    m.order = coef_order;  // coefficients above the active order are 0: predictions unchanged
+    ps.ng = 3 * coef_order;
+    ps.np = ps.ng + static_cast<int>(free_intr.size());
+    const int np = ps.np, ng = ps.ng;
+    ps.a = GlobalCov::Zero(np, np);
+    ps.grad = GlobalVec::Zero(np);
+    ps.b.assign(stars.size(), GlobalBy2::Zero(np, 2));
+    ps.d.assign(stars.size(), Eigen::Matrix2d::Zero());
+    ps.gu.assign(stars.size(), Vec2::Zero());
+    ps.resid.assign(obs.size(), Vec2::Zero());
+    ps.predicted.assign(obs.size(), 0);
     Eigen::Matrix<double, 2, 3 * kMaxOrder> jc;
     Eigen::Matrix2d jd;
-    for (const Obs& o : obs) {
+    Mat24 ji = Mat24::Zero();
+    double g[2][3 * kMaxOrder + kIntrinsics];
+    for (std::size_t k = 0; k < obs.size(); ++k) {
+      const Obs& o = obs[k];
       const Star& st = stars[o.star];
       Vec2 p;
-      if (!predict(m, st, o, st.ab, p, &jc, &jd, nullptr)) continue;
+      if (!predict(m, st, o, st.ab, p, &jc, &jd, m.refine ? &ji : nullptr)) continue;
+      ps.predicted[k] = 1;
       const Vec2 e = p - o.xy;
+      ps.resid[k] = e;
       const double r2 = e.squaredNorm() / (o.sigma * o.sigma);
       if (std::sqrt(r2) > opt_.outlier_sigmas) continue;
       const double w = robust_rho(opt_.loss, loss_scale, r2).slope / (o.sigma * o.sigma);
-      const auto j = jc.leftCols(n1);
-      a1.noalias() += w * j.transpose() * j;
-      g1.noalias() += w * j.transpose() * e;
-      b1[o.star].noalias() += w * j.transpose() * jd;
-      d1[o.star].noalias() += w * jd.transpose() * jd;
-      gu[o.star].noalias() += w * jd.transpose() * e;
+      for (int r = 0; r < 2; ++r) {
+        for (int q = 0; q < ng; ++q) g[r][q] = jc(r, q);
+        for (std::size_t q = 0; q < free_intr.size(); ++q)
+          g[r][ng + static_cast<int>(q)] = ji(r, free_intr[q]);
+      }
+      GlobalBy2& bj = ps.b[o.star];
+      for (int i = 0; i < np; ++i) {
+        const double wg0 = w * g[0][i], wg1 = w * g[1][i];
+        for (int j = 0; j <= i; ++j) ps.a(i, j) += wg0 * g[0][j] + wg1 * g[1][j];
+        ps.grad(i) += wg0 * e.x() + wg1 * e.y();
+        bj(i, 0) += wg0 * jd(0, 0) + wg1 * jd(1, 0);
+        bj(i, 1) += wg0 * jd(0, 1) + wg1 * jd(1, 1);
+      }
+      ps.d[o.star].noalias() += w * jd.transpose() * jd;
+      ps.gu[o.star].noalias() += w * jd.transpose() * e;
     }
-    m.order = saved;
+    ps.a.triangularView<Eigen::StrictlyUpper>() = ps.a.transpose();
+    m.order = saved_order;
+    ps.at = save();
+    return ps;
+  };
+  auto same_parameters = [&](const Saved& x) {
+    if (x.c != m.c || !std::equal(x.intr, x.intr + kIntrinsics, m.intrinsics)) return false;
+    for (std::size_t j = 0; j < stars.size(); ++j)
+      if (x.ab[j][0] != stars[j].ab[0] || x.ab[j][1] != stars[j].ab[1]) return false;
+    return true;
+  };
+  // Score (Lagrange-multiplier) test: the χ² decrease a Gauss–Newton step would gain by also
+  // freeing the next order's coefficients, at the current solution (one pass over the
+  // points instead of a solve). The camera parameters are left out of it.
+  auto score_gain = [&](const Pass& ps) {
+    const int n1 = ps.ng;
+    GlobalCov a1 = ps.a.topLeftCorner(n1, n1);
+    GlobalVec g1 = ps.grad.head(n1);
     for (std::size_t i = 0; i < stars.size(); ++i) {
-      if (!(d1[i].determinant() > 0)) continue;
-      const Eigen::Matrix2d di = d1[i].inverse();
-      a1.noalias() -= b1[i] * di * b1[i].transpose();
-      g1.noalias() -= b1[i] * (di * gu[i]);
+      if (!(ps.d[i].determinant() > 0)) continue;
+      const Eigen::Matrix2d di = ps.d[i].inverse();
+      const auto bi = ps.b[i].topRows(n1);
+      a1.noalias() -= bi * di * bi.transpose();
+      g1.noalias() -= bi * (di * ps.gu[i]);
     }
     return g1.dot(a1.ldlt().solve(g1));
   };
+  Pass pass;  // the last one computed
+  bool have_pass = false;
   double best_bic = std::numeric_limits<double>::infinity();
   int best_order = 0;
   Saved best{};
@@ -752,7 +814,11 @@ WindowFit WindowFitter::fit(const std::vector<WindowFrame>& frames, int window_i
       best_order = order;
       best = save();
       // Try the next order only if a Gauss–Newton step with it could pay its BIC penalty.
-      if (order < max_order && score_gain(order) < 3 * std::log(std::max(n_res, 2))) break;
+      if (order < max_order) {
+        pass = normal_pass(order + 1);
+        have_pass = true;
+        if (score_gain(pass) < 3 * std::log(std::max(n_res, 2))) break;
+      }
     } else {
       break;
     }
@@ -763,16 +829,21 @@ WindowFit WindowFitter::fit(const std::vector<WindowFrame>& frames, int window_i
   // remove it (15 wrong points at 150 σ doubled the error of the corrected points).
   {
     int rejected = 0;
+    if (!have_pass || !same_parameters(pass.at)) {
+      pass = normal_pass(best_order);
+      have_pass = true;
+    }
     for (std::size_t k = 0; k < obs.size(); ++k) {
-      Vec2 p;
-      const Star& st = stars[obs[k].star];
-      if (!predict(m, st, obs[k], st.ab, p, nullptr, nullptr, nullptr)) continue;
-      if ((p - obs[k].xy).norm() / obs[k].sigma > opt_.outlier_sigmas) {
+      if (!pass.predicted[k]) continue;
+      if (pass.resid[k].norm() / obs[k].sigma > opt_.outlier_sigmas) {
         active[k] = 0;
         ++rejected;
       }
     }
-    if (rejected > 0) last = solve();
+    if (rejected > 0) {
+      last = solve();
+      pass = normal_pass(best_order);
+    }
   }
   out.summary.termination = last.message;
   out.summary.rate_order = best_order;
@@ -784,21 +855,17 @@ WindowFit WindowFitter::fit(const std::vector<WindowFrame>& frames, int window_i
     out.camera.k1 = lens.k1;
   }
 
-  // Residuals, outliers, robust weights; normal matrix blocks for the covariance.
+  // Residuals, outliers, robust weights; normal matrix blocks for the covariance (the
+  // pass's columns of the active order and the intrinsics).
   const int ng = 3 * m.order;
-  std::vector<int> free_intr;
-  if (m.refine) {
-    if (opt_.refine_focal_length) free_intr.push_back(0);
-    if (opt_.refine_principal_point) {
-      free_intr.push_back(1);
-      free_intr.push_back(2);
-    }
-    if (opt_.refine_radial_k1) free_intr.push_back(3);
-  }
   const int np = ng + static_cast<int>(free_intr.size());
-  GlobalCov a = GlobalCov::Zero(np, np);
-  std::vector<GlobalBy2> bj(stars.size(), GlobalBy2::Zero(np, 2));
-  std::vector<Eigen::Matrix2d> dj(stars.size(), Eigen::Matrix2d::Zero());
+  std::vector<int> sel;  // pass columns → covariance columns
+  for (int q = 0; q < ng; ++q) sel.push_back(q);
+  for (std::size_t q = 0; q < free_intr.size(); ++q) sel.push_back(pass.ng + static_cast<int>(q));
+  const GlobalCov a = pass.a(sel, sel);
+  std::vector<GlobalBy2> bj(stars.size());
+  for (std::size_t j = 0; j < stars.size(); ++j) bj[j] = pass.b[j](sel, Eigen::all);
+  const std::vector<Eigen::Matrix2d>& dj = pass.d;
   std::vector<bool> outlier(obs.size(), false);
   std::vector<double> frame_chi2(static_cast<std::size_t>(nf), 0);
   std::vector<int> frame_in(static_cast<std::size_t>(nf), 0),
@@ -814,17 +881,12 @@ WindowFit WindowFitter::fit(const std::vector<WindowFrame>& frames, int window_i
   };
   for (std::size_t k = 0; k < obs.size(); ++k) {
     const Obs& o = obs[k];
-    const Star& s = stars[o.star];
-    Vec2 p;
-    Eigen::Matrix<double, 2, 3 * kMaxOrder> jc;
-    Eigen::Matrix2d jd;
-    Mat24 ji = Mat24::Zero();
-    if (!predict(m, s, o, s.ab, p, &jc, &jd, m.refine ? &ji : nullptr)) {
+    if (!pass.predicted[k]) {
       outlier[k] = true;
       continue;
     }
-    const Vec2 r = (p - o.xy) / o.sigma;
-    const double r2 = r.squaredNorm();
+    const Vec2 e = pass.resid[k];
+    const double r2 = e.squaredNorm() / (o.sigma * o.sigma);
     ++frame_pts[o.frame];
     if (std::sqrt(r2) > opt_.outlier_sigmas) {
       outlier[k] = true;
@@ -832,15 +894,10 @@ WindowFit WindowFitter::fit(const std::vector<WindowFrame>& frames, int window_i
       continue;
     }
     chi2 += r2;
-    sq_px += (p - o.xy).squaredNorm();
+    sq_px += e.squaredNorm();
     ++inliers;
     frame_chi2[o.frame] += r2;
     ++frame_in[o.frame];
-    const double w = robust_rho(opt_.loss, loss_scale, r2).slope / (o.sigma * o.sigma);
-    const GlobalJac g = global_jac(jc, ji);
-    a.noalias() += w * g.transpose() * g;
-    bj[o.star].noalias() += w * g.transpose() * jd;
-    dj[o.star] += w * jd.transpose() * jd;
   }
   const int dof = std::max(1, 2 * inliers - n_params(m.order));
   const double chi2_dof = chi2 / dof;

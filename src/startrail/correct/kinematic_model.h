@@ -32,7 +32,7 @@
 // the per-frame rotations are computed once per evaluation (an ceres::EvaluationCallback),
 // the Jacobians analytically.
 //
-// Order of R(t). Fitted for K = min_rate_order.. max_rate_order (default 2..3) in turn (each
+// Order of R(t). Fitted for K = min_rate_order.. max_rate_order (default 3..4) in turn (each
 // warm-started from the previous), keeping the K with the lowest Bayesian information criterion
 //   BIC = 2·cost + p·ln(n)   (cost: Ceres' robustified cost, ½Σρ(‖r‖²) — so 2·cost is the
 //   χ² of the σ-normalised residuals for inliers; p free parameters, n residuals),
@@ -84,11 +84,13 @@ struct KinematicTiming {
 struct KinematicOptions {
   enum class Loss { kNone, kHuber, kCauchy };
   // Polynomial order range of the rotation vector in time (1 = constant angular velocity,
-  // 2 = a rate with a linear drift). From 2: an Earth-pointing sensor's rate drifts by
-  // ≈ 5e-4 over 4 min (orbit eccentricity); the constant-rate fit's residuals cannot tell
-  // (BIC keeps order 1) but its rate σ then misses the truth in 3 of 4 frames.
-  int min_rate_order = 2;
-  int max_rate_order = 3;
+  // 2 = a rate with a linear drift, 3 = and a curvature). From 3: the points cannot tell what
+  // the rate can. An Earth-pointing sensor's rate drifts by ≈ 5e-4 over 4 min (orbit
+  // eccentricity) and curves: BIC keeps order 1 (from 1) or 2 (from 2) on the points, but
+  // the rate σ then misses the truth — paper preset without aberration, 20 seeds: RMS of
+  // rate error/σ 2.78 with order 2, 1.02 with order 3 (order 4 never chosen).
+  int min_rate_order = 3;
+  int max_rate_order = 4;
   // Robust loss on ‖r‖² (r: σ-normalised 2-D residual) and its scale in σ.
   Loss loss = Loss::kHuber;
   double loss_scale_sigmas = 3.0;
