@@ -7,6 +7,7 @@
 #include <cmath>
 #include <limits>
 #include <set>
+#include <string>
 
 #include "startrail/core/error.h"
 #include "startrail/correct/kinematic_test_data.h"
@@ -67,6 +68,44 @@ TEST(KinematicModel, PaperConditionsReduceErrorAlongAndAcrossAndGiveTheRate) {
   // With the merged paper preset (σ ≈ 0.01 px) the rate's σ no longer covers its error
   // (a systematic below 0.5 %, not yet explained): reported, not asserted.
   RecordProperty("rate_covered_frames", covered);
+}
+
+// The rate's σ is what its error shows, in the paper's conditions without stellar aberration
+// (with it, the apparent star field turns at ω plus the aberration's own rate, ≈ a/c ≈
+// 3e-8 rad/s for a LEO orbit: 0.003 % of the orbital rate, far inside the 0.5 % asked, but
+// ~25 σ; the kinematic model, without a catalog, cannot tell the two apart). Over 20 seeds
+// (kinematic_experiment paper) the RMS of error/σ is ≈ 1.0; here 3 seeds, and all frames:
+// the errors of one run's frames are correlated (one smooth rate curve), so the bounds are
+// wide.
+TEST(KinematicModel, RateSigmaMatchesTheRateErrorWithoutAberration) {
+  double sum_z2 = 0;
+  int n = 0, covered = 0, frames = 0;
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    ScenarioConfig cfg = paper_config(240, seed);
+    cfg.attitude.seed = seed;
+    cfg.imaging.aberration = false;
+    const SimulatedCase c =
+        simulate_case(cfg, random_sky(5000, 1000u + static_cast<unsigned>(seed)));
+    const KinematicResult r = correct_kinematic(c.trajectories, cfg.camera, timing_of(cfg));
+    for (const KinematicFrame& f : r.frames) {
+      const Eigen::Vector3d e = f.omega - c.frames[static_cast<std::size_t>(f.frame)].omega_sensor;
+      bool in = true;
+      for (int k = 0; k < 3; ++k) {
+        ASSERT_GT(f.omega_sigma[k], 0);
+        const double z = e[k] / f.omega_sigma[k];
+        sum_z2 += z * z;
+        ++n;
+        in = in && std::abs(z) <= 3;
+      }
+      covered += in ? 1 : 0;
+      ++frames;
+    }
+  }
+  const double rms_z = std::sqrt(sum_z2 / n);
+  RecordProperty("rate_error_over_sigma_rms", std::to_string(rms_z));
+  EXPECT_GT(rms_z, 0.6);
+  EXPECT_LT(rms_z, 1.5);
+  EXPECT_GT(covered, 0.9 * frames);
 }
 
 // Fast slews (inertial base attitude), 10 frames/s, exposure 0.1 s, with and without a
