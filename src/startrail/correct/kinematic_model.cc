@@ -427,7 +427,7 @@ class WindowFitter {
 
   // Rates, σ and corrected points are computed for the frames [emit_begin, emit_end) only
   // (the ones the caller outputs from this window); the fit uses all frames.
-  WindowFit fit(const std::vector<WindowFrame>& frames, int window_index, int emit_begin,
+  WindowFit fit(const std::deque<WindowFrame>& frames, int window_index, int emit_begin,
                 int emit_end) const;
 
  private:
@@ -436,7 +436,7 @@ class WindowFitter {
   KinematicOptions opt_;
 };
 
-WindowFit WindowFitter::fit(const std::vector<WindowFrame>& frames, int window_index,
+WindowFit WindowFitter::fit(const std::deque<WindowFrame>& frames, int window_index,
                             int emit_begin, int emit_end) const {
   const auto start = std::chrono::steady_clock::now();
   WindowFit out;
@@ -509,18 +509,23 @@ WindowFit WindowFitter::fit(const std::vector<WindowFrame>& frames, int window_i
   for (std::size_t k = 0; k < obs.size(); ++k)
     frame_obs[obs[k].frame].push_back(static_cast<int>(k));
   Vec3 w0 = Vec3::Zero();
+  std::vector<int> obs_of_star(stars.size(), -1);  // in frame i + lag
+  std::vector<Vec3> from_dir, to_dir;
   for (int lag : {std::max(1, nf / 6), 1}) {
     std::vector<double> wx, wy, wz;
     for (int i = 0; i + lag < nf; ++i) {
-      std::vector<Vec3> a, b;
-      for (int ka : frame_obs[i])
-        for (int kb : frame_obs[i + lag])
-          if (obs[ka].star == obs[kb].star) {
-            a.push_back(dir[ka]);
-            b.push_back(dir[kb]);
-          }
-      if (a.size() < 2) continue;
-      const Vec3 w = -log_so3(wahba(a, b)) / (frames[i + lag].time_s - frames[i].time_s);
+      from_dir.clear();
+      to_dir.clear();
+      for (int kb : frame_obs[i + lag]) obs_of_star[obs[kb].star] = kb;
+      for (int ka : frame_obs[i]) {
+        const int kb = obs_of_star[obs[ka].star];
+        if (kb < 0) continue;
+        from_dir.push_back(dir[ka]);
+        to_dir.push_back(dir[kb]);
+      }
+      for (int kb : frame_obs[i + lag]) obs_of_star[obs[kb].star] = -1;
+      if (from_dir.size() < 2) continue;
+      const Vec3 w = -log_so3(wahba(from_dir, to_dir)) / (frames[i + lag].time_s - frames[i].time_s);
       wx.push_back(w.x());
       wy.push_back(w.y());
       wz.push_back(w.z());
@@ -995,9 +1000,10 @@ WindowFit WindowFitter::fit(const std::vector<WindowFrame>& frames, int window_i
     }
     // cov[g·δθ + jd·δu] with the joint covariance [[C_g, C_gu], [C_guᵀ, C_uu]].
     const GlobalJac g = global_jac(jc, ji);
-    const GlobalJac h = g * cov_g + jd * cgu[o.star].transpose();
-    const Eigen::Matrix2d cov =
-        h * g.transpose() + (g * cgu[o.star] + jd * cuu[o.star]) * jd.transpose();
+    // (coefficient-based products: the sizes are small, GEMM's set-up would dominate)
+    const GlobalJac h = g.lazyProduct(cov_g) + jd.lazyProduct(cgu[o.star].transpose());
+    const Eigen::Matrix2d gu = g.lazyProduct(cgu[o.star]) + jd * cuu[o.star];
+    const Eigen::Matrix2d cov = h.lazyProduct(g.transpose()) + gu * jd.transpose();
     wp.corrected = p;
     wp.sigma = std::sqrt(std::max(0.0, 0.5 * cov.trace()));
     wp.status = CorrectionStatus::kCorrected;
@@ -1096,8 +1102,7 @@ struct KinematicStream::State {
 
   // Fits the whole buffer and outputs frames [emitted_in_buffer, emit_end).
   void fit_and_emit(int emit_end) {
-    std::vector<WindowFrame> w(buffer.begin(), buffer.end());
-    WindowFit fit = fitter.fit(w, windows, emitted_in_buffer, emit_end);
+    WindowFit fit = fitter.fit(buffer, windows, emitted_in_buffer, emit_end);
     camera = fit.camera;
     // Chain the attitude: the anchor is the last output frame (in this window), or the
     // window's first frame for the first window.
