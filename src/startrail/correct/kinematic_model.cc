@@ -232,7 +232,7 @@ bool predict(const Model& m, const Star& s, const Obs& o, const double* ab, Vec2
   e.col(0) = s.e1;
   e.col(1) = s.e2;
   p.setZero();
-  if (jc) jc->setZero();
+  if (jc) jc->leftCols(3 * m.order).setZero();  // the columns of the active orders only
   if (jd) jd->setZero();
   if (ji) ji->setZero();
   const bool want = jc || jd || ji;
@@ -436,8 +436,8 @@ class WindowFitter {
   KinematicOptions opt_;
 };
 
-WindowFit WindowFitter::fit(const std::deque<WindowFrame>& frames, int window_index,
-                            int emit_begin, int emit_end) const {
+WindowFit WindowFitter::fit(const std::deque<WindowFrame>& frames, int window_index, int emit_begin,
+                            int emit_end) const {
   const auto start = std::chrono::steady_clock::now();
   WindowFit out;
   out.camera = camera_;
@@ -525,7 +525,8 @@ WindowFit WindowFitter::fit(const std::deque<WindowFrame>& frames, int window_in
       }
       for (int kb : frame_obs[i + lag]) obs_of_star[obs[kb].star] = -1;
       if (from_dir.size() < 2) continue;
-      const Vec3 w = -log_so3(wahba(from_dir, to_dir)) / (frames[i + lag].time_s - frames[i].time_s);
+      const Vec3 w =
+          -log_so3(wahba(from_dir, to_dir)) / (frames[i + lag].time_s - frames[i].time_s);
       wx.push_back(w.x());
       wy.push_back(w.y());
       wz.push_back(w.z());
