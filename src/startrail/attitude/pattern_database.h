@@ -24,10 +24,10 @@
 //  - the key table itself (Slot: key, start, count; 2^k slots, linear probing).
 // Loading memory-maps the file read-only and uses patterns and table in place: nothing is
 // rebuilt, and only the pages a query touches are read (`startrail solve` with the 56 MB
-// 20° database has a 20 MB resident size, image included). The header and stars are checksummed and all sizes and offsets
-// checked against the file size; the patterns and the table are too big to scan at load, so
-// every probe checks its slot range and every pattern's star indices and level before
-// use (a corrupt entry is skipped, never dereferenced). Version 1 files (table rebuilt at
+// 20° database has a 20 MB resident size, image included). The header and stars are checksummed and
+// all sizes and offsets checked against the file size; the patterns and the table are too big to
+// scan at load, so every probe checks its slot range and every pattern's star indices and level
+// before use (a corrupt entry is skipped, never dereferenced). Version 1 files (table rebuilt at
 // load) are refused with a message to rebuild them.
 #include <Eigen/Core>
 #include <cstdint>
