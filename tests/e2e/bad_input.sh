@@ -163,6 +163,9 @@ edit epoch2.json "c['orbit']['epoch_utc'] = '2016-06-01T00:00:00Z'"
 expect 1 "differ by" simulate --config epoch2.json --out outdir
 edit line.json "c['imaging']['line_time_s'] = 0.01"
 expect 1 "imaging.line_time_s" simulate --config line.json --out outdir
+# A number beyond double (found by fuzzing): nlohmann's out_of_range, reported as bad JSON.
+sed 's/"focal_length_mm": [0-9.]*/"focal_length_mm": 2.3e23650898/' scenario.json > huge.json
+expect 1 "huge.json: not valid JSON" simulate --config huge.json --out outdir
 if [ "$have_catalog" = 1 ]; then
   expect 0 "" simulate --config scenario.json --points-only --out outdir2 --quiet
 fi

@@ -88,12 +88,12 @@ TextCatalog parse_hip_main(const std::string& text, const std::string& source_na
     }
     CatalogStar s;
     {
-      std::string h = trim(fields[1]);
+      std::string h = trim(fields[kHip.index]);
       long long v = 0;
       auto [ptr, ec] = std::from_chars(h.data(), h.data() + h.size(), v);
       if (h.empty() || ec != std::errc() || ptr != h.data() + h.size() || v <= 0) {
-        throw Error(fmt::format("{}:{}: field H1 (HIP): expected a positive integer, got '{}'",
-                                source_name, line_no, h));
+        throw Error(fmt::format("{}:{}: field H{} ({}): expected a positive integer, got '{}'",
+                                source_name, line_no, kHip.index, kHip.name, h));
       }
       s.hip = v;
     }

@@ -428,7 +428,7 @@ ScenarioConfig load_scenario(const std::filesystem::path& path) {
   json j;
   try {
     j = json::parse(in);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for a number like 1e999
     throw Error(fmt::format("{}: not valid JSON: {}", path.string(), e.what()));
   }
   return scenario_from_json(j, path.string());

@@ -5,6 +5,8 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <string>
 
 #include "startrail/core/error.h"
 #include "startrail/geometry/rotation.h"
@@ -80,6 +82,16 @@ TEST(Scenario, SaveAndLoad) {
   save_scenario(dir / "s.json", c);
   EXPECT_EQ(scenario_to_json(load_scenario(dir / "s.json")).dump(), scenario_to_json(c).dump());
   EXPECT_THROW(load_scenario(dir / "missing.json"), Error);
+  // A number beyond double (found by fuzz_scenario): nlohmann throws out_of_range, not a parse
+  // error; it must still come out as a startrail::Error naming the file.
+  std::ofstream(dir / "huge.json") << "{\"camera\": {\"width\": 2.3e23650898}}";
+  try {
+    load_scenario(dir / "huge.json");
+    ADD_FAILURE() << "a number overflowing double was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("huge.json: not valid JSON"), std::string::npos)
+        << e.what();
+  }
   std::filesystem::remove_all(dir);
 }
 
