@@ -116,21 +116,6 @@ void print(const std::string& name, const Row& r) {
   std::fflush(stdout);
 }
 
-ScenarioConfig slew_config(double rate_deg_s, double line_time) {
-  ScenarioConfig cfg = scenario_preset("paper");
-  cfg.attitude.pointing = AttitudeProfileOptions::Pointing::kInertial;
-  cfg.attitude.inertial_attitude = attitude_from_pointing(40.0, 20.0, 10.0);
-  cfg.attitude.body_to_sensor = Eigen::Quaterniond::Identity();
-  cfg.attitude.slew_rate_body =
-      Eigen::Vector3d(0.8, 0.5, 0.33).normalized() * rate_deg_s * kDegToRad;
-  cfg.imaging.frame_rate_hz = 10;
-  cfg.imaging.frames = 30;
-  cfg.imaging.line_time_s = line_time;
-  cfg.noise.mode = NoiseMode::kPhysical;
-  cfg.points.centroid_sigma_px = 0.05;
-  return cfg;
-}
-
 }  // namespace
 }  // namespace startrail
 
@@ -166,14 +151,14 @@ int main(int argc, char** argv) {
     for (double rate : {0.5, 1.0, 3.0})
       for (double lt : {0.0, 20e-6}) {
         Row r;
-        run(slew_config(rate, lt), seeds, r);
+        run(testing::slew_scenario(rate, lt), seeds, r);
         print(fmt::format("slew {} °/s, {}, σ 0.05 px", rate, lt > 0 ? "rolling 20 µs" : "global"),
               r);
       }
     // Ablation: the same data fitted without modelling the exposure and the rolling shutter.
     for (double rate : {1.0, 3.0}) {
       Row r;
-      run(slew_config(rate, 20e-6), seeds, r, false);
+      run(testing::slew_scenario(rate, 20e-6), seeds, r, false);
       print(fmt::format("slew {} °/s, rolling 20 µs, exposure NOT modelled", rate), r);
     }
   }

@@ -21,6 +21,7 @@ using ::testing::HasSubstr;
 using testing::random_sky;
 using testing::simulate_case;
 using testing::SimulatedCase;
+using testing::slew_scenario;
 
 KinematicTiming timing_of(const ScenarioConfig& c) {
   return {c.imaging.exposure_s, c.imaging.line_time_s};
@@ -115,18 +116,7 @@ TEST(KinematicModel, FastSlewsGlobalAndRollingShutterAgreeWithMidExposureTruth) 
   const StarCatalog sky = random_sky(5000, 5);
   for (double rate_deg_s : {0.5, 1.0, 3.0}) {
     for (double line_time : {0.0, 20e-6}) {
-      ScenarioConfig cfg = scenario_preset("paper");
-      cfg.attitude.pointing = AttitudeProfileOptions::Pointing::kInertial;
-      cfg.attitude.inertial_attitude = attitude_from_pointing(40.0, 20.0, 10.0);
-      cfg.attitude.body_to_sensor = Eigen::Quaterniond::Identity();
-      // Mostly across the boresight, with some roll so the paths curve.
-      cfg.attitude.slew_rate_body =
-          Eigen::Vector3d(0.8, 0.5, 0.33).normalized() * rate_deg_s * kDegToRad;
-      cfg.imaging.frame_rate_hz = 10;
-      cfg.imaging.frames = 30;
-      cfg.imaging.line_time_s = line_time;
-      cfg.noise.mode = NoiseMode::kPhysical;
-      cfg.points.centroid_sigma_px = 0.05;
+      ScenarioConfig cfg = slew_scenario(rate_deg_s, line_time);
       cfg.seed = 7;
       const SimulatedCase c = simulate_case(cfg, sky);
       ASSERT_GE(c.trajectories.size(), 3u);

@@ -46,6 +46,25 @@ struct SimulatedCase {
 };
 
 // Simulates config.imaging.frames frames; keeps stars seen in ≥ min_points frames.
+// The fast-slew case of the kinematic tests and experiment: the paper's sensor pointing
+// inertially and slewing at rate_deg_s, mostly across the boresight with some roll so the
+// paths curve; 30 frames at 10 Hz, physical noise, centroid σ 0.05 px; line_time_s 0 for a
+// global shutter.
+inline ScenarioConfig slew_scenario(double rate_deg_s, double line_time_s) {
+  ScenarioConfig cfg = scenario_preset("paper");
+  cfg.attitude.pointing = AttitudeProfileOptions::Pointing::kInertial;
+  cfg.attitude.inertial_attitude = attitude_from_pointing(40.0, 20.0, 10.0);
+  cfg.attitude.body_to_sensor = Eigen::Quaterniond::Identity();
+  cfg.attitude.slew_rate_body =
+      Eigen::Vector3d(0.8, 0.5, 0.33).normalized() * rate_deg_s * kDegToRad;
+  cfg.imaging.frame_rate_hz = 10;
+  cfg.imaging.frames = 30;
+  cfg.imaging.line_time_s = line_time_s;
+  cfg.noise.mode = NoiseMode::kPhysical;
+  cfg.points.centroid_sigma_px = 0.05;
+  return cfg;
+}
+
 inline SimulatedCase simulate_case(const ScenarioConfig& config, const StarCatalog& sky,
                                    int min_points = 3) {
   FrameRenderer renderer(config, sky);
