@@ -10,6 +10,9 @@
 // - BM_Tracking20deg: identification from a predicted attitude 30″ off. Target ≤ 50 µs.
 // - BM_SolveImage1024 / BM_Extract1024: read + extract + identify of lost_0.png (1024²,
 //   8-bit) in-process, next to extraction alone (the baseline).
+// - BM_SolveDecoded1024 / BM_DecodePng1024: the same solve split in two: extract + identify
+//   of the frame already in memory (what a sensor's frame buffer gives; target ≤ 5 ms), and
+//   the PNG decoding alone (libpng, RGB → grey), which dominates BM_SolveImage1024.
 #include <benchmark/benchmark.h>
 
 #include <filesystem>
@@ -154,5 +157,27 @@ void BM_SolveImage1024(benchmark::State& state) {
   state.counters["solved"] = solved;
 }
 BENCHMARK(BM_SolveImage1024)->Unit(benchmark::kMillisecond);
+
+void BM_SolveDecoded1024(benchmark::State& state) {
+  if (!std::filesystem::exists(lost_png(0))) {
+    state.SkipWithError("../shared/data/lost/lost_0.png not found");
+    return;
+  }
+  const Image image = read_image(lost_png(0));
+  StarIdentifier id(db(), lost_camera());
+  bool solved = false;
+  for (auto _ : state) solved = id.lost_in_space(extract_star_points(image).points).solved;
+  state.counters["solved"] = solved;
+}
+BENCHMARK(BM_SolveDecoded1024)->Unit(benchmark::kMillisecond);
+
+void BM_DecodePng1024(benchmark::State& state) {
+  if (!std::filesystem::exists(lost_png(0))) {
+    state.SkipWithError("../shared/data/lost/lost_0.png not found");
+    return;
+  }
+  for (auto _ : state) benchmark::DoNotOptimize(read_image(lost_png(0)));
+}
+BENCHMARK(BM_DecodePng1024)->Unit(benchmark::kMillisecond);
 
 }  // namespace
