@@ -14,6 +14,10 @@ done
 grep -q "RMS before" "$scratch/stdout.txt"
 # report.html (written before the folder is committed): the experiments section has its plot.
 grep -q '<section id="experiments" class="shown">' "$scratch/exp/report.html"
+grep -q '<section id="experiment-attitude" class="shown">' "$scratch/exp/report.html"
+if grep -q 'class="missing"\|Not shown' "$scratch/exp/report.html"; then
+  echo "an experiment folder's report lists sections it has no files for"; exit 1
+fi
 python3 - "$scratch/exp" <<'PY'
 import csv, json, sys
 d = sys.argv[1]

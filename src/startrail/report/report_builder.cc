@@ -99,6 +99,7 @@ struct Inputs {
   Loaded<EllipsoidModelFile> model;
   Loaded<CsvTable> rates;
   Loaded<nlohmann::json> summary;
+  Loaded<CsvTable> table6, table7;  // experiment paper|transfer: attitude per frame, per method
   std::vector<std::pair<std::string, Loaded<std::vector<CorrectedPoint>>>> corrected;
   std::vector<std::pair<std::string, Loaded<CsvTable>>> attitude;  // "" = before correction
   std::vector<fs::path> frames;
@@ -161,6 +162,8 @@ Inputs load_inputs(const fs::path& dir, const std::string& label) {
   in.model = in.load<EllipsoidModelFile>("model.json", read_ellipsoid_model_file);
   in.rates = in.load<CsvTable>("rates.csv", [](const fs::path& p) { return CsvTable::read(p); });
   in.summary = in.load<nlohmann::json>("summary.json", read_json);
+  in.table6 = in.load<CsvTable>("table6.csv", [](const fs::path& p) { return CsvTable::read(p); });
+  in.table7 = in.load<CsvTable>("table7.csv", [](const fs::path& p) { return CsvTable::read(p); });
   for (const std::string& m : method_files(dir, "corrected")) {
     const std::string file = m.empty() ? "corrected.csv" : "corrected_" + m + ".csv";
     in.corrected.emplace_back(m.empty() ? "corrected.csv" : m,
@@ -1319,6 +1322,138 @@ Section experiments_section(const Inputs& in) {
   return s;
 }
 
+// table7.csv / table6.csv of `experiment paper|transfer`: the paper's Tables 6–7 over seeds.
+Section experiment_attitude_section(const Inputs& in) {
+  Section s;
+  s.id = "experiment-attitude";
+  s.title = "Attitude before and after correction over seeds (the paper's Tables 6–7)";
+  s.intro =
+      "Attitude error against truth from the same matched stars and weights, before "
+      "correction and after each method (mean ± std over seeds of each seed's RMS over its "
+      "frames), then one seed's error angle per frame. The paper's Table 7 metric is the mean "
+      "absolute error per quaternion component; 'reduction' is its relative change (negative = "
+      "worse after correction).";
+  s.commands = {"startrail experiment paper --seeds 20 --out " + in.label, report_cmd(in)};
+  if (!need(s, in.table7, "table7.csv")) return s;
+  try {
+    const CsvTable& t = *in.table7.value;
+    const std::size_t c_ds = t.column("dataset"), c_m = t.column("method"),
+                      c_seeds = t.column("seeds"), c_solved = t.column("fraction_solved");
+    auto col = [&](const std::string& name) { return t.column(name); };
+    struct Rms {
+      std::size_t before_mean, before_std, after_mean, after_std;
+    };
+    auto rms_cols = [&](const std::string& what) {
+      return Rms{col(what + "_rms_before_arcsec_mean"), col(what + "_rms_before_arcsec_std"),
+                 col(what + "_rms_after_arcsec_mean"), col(what + "_rms_after_arcsec_std")};
+    };
+    const Rms total = rms_cols("total"), cross = rms_cols("cross"), roll = rms_cols("roll");
+    const std::size_t q_before = col("q_before_mean"), q_after = col("q_after_mean"),
+                      q_red = col("q_reduction_percent");
+    Table tab;
+    tab.caption = "Table 7 equivalent: mean over seeds (± std); error angles in arcsec";
+    tab.header = {"data set",         "method",          "seeds",         "solved",
+                  "mean |Δq| before", "mean |Δq| after", "reduction %",   "RMS before (″)",
+                  "RMS after (″)",    "cross after (″)", "roll after (″)"};
+    std::vector<std::string> datasets;
+    for (std::size_t i = 0; i < t.rows(); ++i) {
+      const std::string& ds = t.text(i, c_ds);
+      if (std::find(datasets.begin(), datasets.end(), ds) == datasets.end()) datasets.push_back(ds);
+      auto pm = [&](std::size_t m, std::size_t sd) {
+        return fmt::format("{} ± {}", num(t.number(i, m, true), 3), num(t.number(i, sd, true), 3));
+      };
+      tab.rows.push_back(
+          {ds, t.text(i, c_m), t.text(i, c_seeds), num(t.number(i, c_solved), 3),
+           fmt::format("{:.3g}", t.number(i, q_before, true)),
+           fmt::format("{:.3g}", t.number(i, q_after, true)), num(t.number(i, q_red, true), 1),
+           pm(total.before_mean, total.before_std), pm(total.after_mean, total.after_std),
+           pm(cross.after_mean, cross.after_std), pm(roll.after_mean, roll.after_std)});
+    }
+    // Per data set: the RMS error of each input (0 = uncorrected, then the methods), total,
+    // cross-boresight and roll side by side.
+    for (const std::string& ds : datasets) {
+      std::vector<std::string> names = {"uncorrected"};
+      std::vector<std::size_t> rows;
+      for (std::size_t i = 0; i < t.rows(); ++i) {
+        if (t.text(i, c_ds) != ds) continue;
+        rows.push_back(i);
+        names.push_back(t.text(i, c_m));
+      }
+      std::string legend;
+      for (std::size_t k = 0; k < names.size(); ++k)
+        legend += fmt::format("{}{} {}", k ? ", " : "", k, names[k]);
+      PlotOptions o;
+      o.id = "experiment-attitude-" + ds;
+      o.title = fmt::format("Attitude error RMS, data set {}", ds);
+      o.x_label = legend;
+      o.y_label = "RMS error (″)";
+      o.height = 380;
+      o.y_min = 0;
+      SvgPlot p(o);
+      std::size_t k = 0;
+      for (const auto& [what, c] : {std::pair<const char*, Rms>{"total", total},
+                                    {"cross-boresight", cross},
+                                    {"roll", roll}}) {
+        std::vector<double> x = {0.0 + 0.1 * (static_cast<double>(k) - 1)},
+                            y = {t.number(rows.front(), c.before_mean, true)},
+                            e = {t.number(rows.front(), c.before_std, true)};
+        for (std::size_t r = 0; r < rows.size(); ++r) {
+          x.push_back(static_cast<double>(r + 1) + 0.1 * (static_cast<double>(k) - 1));
+          y.push_back(t.number(rows[r], c.after_mean, true));
+          e.push_back(t.number(rows[r], c.after_std, true));
+        }
+        p.error_bars(x, y, e, style(k++, Marker::kDot, 4), what);
+      }
+      s.figures.push_back({p.render(), "Mean over seeds; bars ±1 std."});
+    }
+    s.tables.push_back(tab);
+  } catch (const Error& e) {
+    s.problem = e.what();
+    return s;
+  }
+  // Table 6: one seed's error angle per frame (the first seed and data set in the file).
+  if (!in.table6.present || !in.table6.value) return s;
+  try {
+    const CsvTable& t = *in.table6.value;
+    if (t.rows() == 0) return s;
+    const std::size_t c_seed = t.column("seed"), c_ds = t.column("dataset"),
+                      c_frame = t.column("frame");
+    const std::string seed = t.text(0, c_seed), ds = t.text(0, c_ds);
+    std::vector<std::pair<std::string, std::size_t>> series = {
+        {"uncorrected", t.column("err_before_arcsec")}};
+    for (const std::string& h : t.header()) {
+      const std::string pre = "err_after_", post = "_arcsec";
+      if (h.rfind(pre, 0) == 0 && h.size() > pre.size() + post.size() &&
+          h.substr(h.size() - post.size()) == post)
+        series.emplace_back(h.substr(pre.size(), h.size() - pre.size() - post.size()), t.column(h));
+    }
+    PlotOptions o;
+    o.id = "experiment-attitude-frames";
+    o.title = fmt::format("Error angle per frame, seed {}, data set {}", seed, ds);
+    o.x_label = "frame";
+    o.y_label = "error angle (″)";
+    o.height = 380;
+    o.y_min = 0;
+    SvgPlot p(o);
+    std::size_t k = 0;
+    for (const auto& [name, c] : series) {
+      std::vector<double> x, y;
+      for (std::size_t i = 0; i < t.rows(); ++i) {
+        if (t.text(i, c_seed) != seed || t.text(i, c_ds) != ds) continue;
+        x.push_back(static_cast<double>(t.integer(i, c_frame)));
+        y.push_back(t.number(i, c, true));
+      }
+      Style ls = style(k++);
+      ls.width = 1.2;
+      p.line(x, y, ls, name);
+    }
+    s.figures.push_back({p.render(), "table6.csv, rows of one seed."});
+  } catch (const Error& e) {
+    s.problem = e.what();
+  }
+  return s;
+}
+
 }  // namespace
 
 ReportResult build_report(const fs::path& dir, const ReportOptions& options) {
@@ -1336,15 +1471,21 @@ ReportResult build_report(const fs::path& dir, const ReportOptions& options) {
                     m.value("preset", std::string("?")), m.value("frames", 0), m.value("seed", 0));
   }
   auto& secs = r.page.sections;
-  secs.push_back(run_section(in));
-  secs.push_back(star_map_section(in, options));
-  secs.push_back(trajectories_section(in));
-  for (Section& s : error_sections(in)) secs.push_back(std::move(s));
-  secs.push_back(model_section(in));
-  secs.push_back(residuals_section(in));
-  secs.push_back(rate_section(in));
-  secs.push_back(attitude_section(in));
+  // An `experiment` folder holds only its tables and summary: the sections of a demo run's
+  // files would all say "missing".
+  const bool experiment_only = !in.points.present && !in.metrics.present && in.summary.present;
+  if (!experiment_only) {
+    secs.push_back(run_section(in));
+    secs.push_back(star_map_section(in, options));
+    secs.push_back(trajectories_section(in));
+    for (Section& s : error_sections(in)) secs.push_back(std::move(s));
+    secs.push_back(model_section(in));
+    secs.push_back(residuals_section(in));
+    secs.push_back(rate_section(in));
+    secs.push_back(attitude_section(in));
+  }
   secs.push_back(experiments_section(in));
+  if (in.table7.present) secs.push_back(experiment_attitude_section(in));
   for (const Section& s : secs) {
     if (s.shown()) {
       r.shown.push_back(s.title);

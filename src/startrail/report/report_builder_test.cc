@@ -282,6 +282,58 @@ TEST_F(ReportFolder, ReadsTheSweepSummaryAndTheFitsModelFile) {
       << "only the legend's marker";
 }
 
+// An `experiment paper` folder: summary.json, table7.csv (per method, over seeds) and
+// table6.csv (per frame). Only the experiment sections appear, none saying "missing".
+TEST_F(ReportFolder, ExperimentFolderShowsTheAttitudeTablesSixAndSeven) {
+  fs::remove_all(dir_ / "simulated");
+  write_text(dir_ / "summary.json", R"({"format": "startrail.experiment-summary", "version": 1,
+    "experiment": "paper", "rms_before_px": {"mean": 0.03, "std": 0.002}})");
+  std::string t7 =
+      "dataset,method,seeds,fraction_solved,q_before_mean,q_after_mean,"
+      "q_reduction_percent";
+  for (const char* w : {"total", "cross", "roll"})
+    for (const char* ba : {"before", "after"})
+      for (const char* ms : {"mean", "std"}) t7 += fmt::format(",{}_rms_{}_arcsec_{}", w, ba, ms);
+  // total before 2.0 ± 0.1″, after 1.5 ± 0.05″ (kinematic) or 12 ± 5″ (ellipsoid).
+  t7 += "\npaper,ellipsoid,20,1,2e-6,5e-6,-150,2.0,0.1,12,5,0.3,0.01,2.2,0.5,1.98,0.1,12,5\n";
+  t7 +=
+      "paper,kinematic,20,1,2e-6,1.7e-6,15,2.0,0.1,1.5,0.05,0.3,0.01,0.28,0.01,1.98,0.1,1.47,"
+      "0.05\n";
+  write_text(dir_ / "table7.csv", t7);
+  std::string t6 =
+      "seed,dataset,frame,err_before_arcsec,err_after_ellipsoid_arcsec,"
+      "err_after_kinematic_arcsec\n";
+  for (int f = 0; f < 5; ++f) t6 += fmt::format("1,paper,{},2,{},1.5\n", f, f == 2 ? 30 : 2);
+  t6 += "2,paper,0,9,9,9\n";
+  write_text(dir_ / "table6.csv", t6);
+  const ReportResult r = build_report(dir_);
+  EXPECT_TRUE(r.missing.empty()) << r.missing.front();
+  ASSERT_EQ(r.page.sections.size(), 2u);
+  EXPECT_EQ(r.page.sections[0].id, "experiments");
+  const Section* a = find(r, "experiment-attitude");
+  ASSERT_NE(a, nullptr);
+  ASSERT_TRUE(a->shown()) << a->problem;
+  ASSERT_EQ(a->tables.at(0).rows.size(), 2u);
+  EXPECT_EQ(cell(*a, 0, "paper", 1), "ellipsoid");
+  EXPECT_EQ(a->tables[0].rows[1][1], "kinematic");
+  EXPECT_EQ(a->tables[0].rows[1][6], "15.0");
+  EXPECT_EQ(a->tables[0].rows[1][7], "2.000 ± 0.100");
+  EXPECT_EQ(a->tables[0].rows[1][8], "1.500 ± 0.050");
+  EXPECT_EQ(a->tables[0].rows[0][10], "12.000 ± 5.000") << "roll after, ellipsoid";
+  ASSERT_EQ(a->figures.size(), 2u) << "the RMS per method, then one seed's frames";
+  for (const Figure& f : a->figures) EXPECT_EQ(check_svg(f.svg), "");
+  EXPECT_NE(a->figures[0].svg.find("0 uncorrected, 1 ellipsoid, 2 kinematic"), std::string::npos);
+  EXPECT_NE(a->figures[1].svg.find("seed 1"), std::string::npos);
+  EXPECT_NE(a->figures[1].svg.find(">kinematic<"), std::string::npos);
+  // A table7.csv without its columns: the section says which, the page is still written.
+  write_text(dir_ / "table7.csv", "dataset,method\npaper,ellipsoid\n");
+  const ReportResult bad = build_report(dir_);
+  const Section* b = find(bad, "experiment-attitude");
+  ASSERT_NE(b, nullptr);
+  EXPECT_FALSE(b->shown());
+  EXPECT_NE(b->problem.find("seeds"), std::string::npos) << b->problem;
+}
+
 TEST(DisplayFits, RecoverParabolasAndTheRepresentativePoint) {
   Trajectory t;
   t.id = 4;
