@@ -62,6 +62,23 @@ target_link_libraries(startrail PRIVATE startrail_attitude startrail_correct)
 set_target_properties(startrail PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 # The kinematic correction model (correct/kinematic_model) solves with Ceres; its tests use
 # the simulator for truth.
-target_link_libraries(startrail_correct PUBLIC startrail_geometry Ceres::ceres)
+target_link_libraries(startrail_correct PUBLIC startrail_geometry startrail_solver)
 target_link_libraries(test_correct PRIVATE startrail_simulate)
 target_link_libraries(startrail PRIVATE startrail_correct)
+# Non-linear least squares (solver/least_squares.h) on Ceres, which is built into a module,
+# libstartrail_ceres.so, loaded on first use: no program links Ceres or its ~18 shared
+# libraries (solver/ceres_module.cc finds the module; see least_squares.h for where).
+include(GNUInstallDirs)
+startrail_area(solver DEPS startrail_core ${CMAKE_DL_LIBS})
+add_library(startrail_ceres MODULE solver/ceres/ceres_problem.cc)
+target_include_directories(startrail_ceres PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(startrail_ceres PRIVATE Ceres::ceres)
+set_target_properties(startrail_ceres PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}
+  CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+target_link_options(startrail_ceres PRIVATE -Wl,--exclude-libs,ALL -Wl,--no-undefined)
+add_dependencies(startrail_solver startrail_ceres)  # whoever links the solver gets the module
+target_compile_definitions(startrail_solver PRIVATE
+  STARTRAIL_MODULE_BUILD_DIR="${PROJECT_BINARY_DIR}"
+  STARTRAIL_MODULE_INSTALL_DIR="${CMAKE_INSTALL_FULL_LIBDIR}/startrail")
+install(TARGETS startrail RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS startrail_ceres LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/startrail)

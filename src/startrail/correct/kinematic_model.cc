@@ -1,6 +1,5 @@
 #include "startrail/correct/kinematic_model.h"
 
-#include <ceres/ceres.h>
 #include <fmt/format.h>
 
 #include <Eigen/Cholesky>
@@ -15,6 +14,7 @@
 #include <unordered_map>
 
 #include "startrail/core/error.h"
+#include "startrail/solver/least_squares.h"
 
 namespace startrail {
 namespace {
@@ -210,10 +210,10 @@ struct Model {
   }
 };
 
-class NodeCallback : public ceres::EvaluationCallback {
+class NodeCallback : public least_squares::EvaluationCallback {
  public:
   explicit NodeCallback(Model& m) : m_(m) {}
-  void PrepareForEvaluation(bool, bool new_evaluation_point) override {
+  void prepare_for_evaluation(bool, bool new_evaluation_point) override {
     if (new_evaluation_point) m_.update_nodes();
   }
 
@@ -292,23 +292,25 @@ Rho robust_rho(KinematicOptions::Loss loss, double scale, double s) {
 // Jacobian by √ρ'(s). The last residual √Σ(ρ(s) − ρ'(s)·s) (0 when all points are Huber
 // inliers) makes the block's ½‖·‖² exactly ½Σρ(s); its Jacobian row is 0, so the gradient
 // and the Gauss–Newton Hessian are Ceres' own, and so are the costs it compares steps by.
-class StarCost : public ceres::CostFunction {
+class StarCost : public least_squares::CostFunction {
  public:
   StarCost(const Model& m, const Star& s, const std::vector<Obs>& obs, std::vector<int> index,
            const std::vector<char>& active, KinematicOptions::Loss loss, double loss_scale)
-      : m_(m),
+      : least_squares::CostFunction(2 * static_cast<int>(index.size()) + 1, block_sizes(m)),
+        m_(m),
         s_(s),
         obs_(obs),
         index_(std::move(index)),
         active_(active),
         loss_(loss),
-        scale_(loss_scale) {
-    set_num_residuals(2 * static_cast<int>(index_.size()) + 1);
-    mutable_parameter_block_sizes()->push_back(3 * m.max_order);
-    mutable_parameter_block_sizes()->push_back(2);
-    if (m.refine) mutable_parameter_block_sizes()->push_back(kIntrinsics);
+        scale_(loss_scale) {}
+  // The rate coefficients, the star's direction (2) and, when refined, the intrinsics.
+  static std::vector<int> block_sizes(const Model& m) {
+    std::vector<int> sizes{3 * m.max_order, 2};
+    if (m.refine) sizes.push_back(kIntrinsics);
+    return sizes;
   }
-  bool Evaluate(double const* const* parameters, double* residuals,
+  bool evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override {
     const double* ab = parameters[1];
     const bool want = jacobians != nullptr;
@@ -438,6 +440,7 @@ class WindowFitter {
 
 WindowFit WindowFitter::fit(const std::deque<WindowFrame>& frames, int window_index, int emit_begin,
                             int emit_end) const {
+  least_squares::load_ceres_module();  // once per process, not counted in the fit's time
   const auto start = std::chrono::steady_clock::now();
   WindowFit out;
   out.camera = camera_;
@@ -604,11 +607,10 @@ WindowFit WindowFitter::fit(const std::deque<WindowFrame>& frames, int window_in
   }
   build_nodes(single);
 
-  // Ceres problem.
+  // Ceres problem (solver/least_squares.h: Ceres in a module loaded on first use).
   NodeCallback callback(m);
-  ceres::Problem::Options po;
-  po.evaluation_callback = &callback;
-  ceres::Problem problem(po);
+  const std::unique_ptr<least_squares::Problem> problem =
+      least_squares::make_ceres_problem(&callback);
   const double loss_scale = opt_.loss_scale_sigmas;
   std::vector<char> active(obs.size(), 1);  // 0: rejected as an outlier
   {
@@ -618,9 +620,10 @@ WindowFit WindowFitter::fit(const std::deque<WindowFrame>& frames, int window_in
     for (std::size_t j = 0; j < stars.size(); ++j) {
       std::vector<double*> pb{m.c.data(), stars[j].ab};
       if (m.refine) pb.push_back(m.intrinsics);
-      problem.AddResidualBlock(
-          new StarCost(m, stars[j], obs, std::move(star_obs[j]), active, opt_.loss, loss_scale),
-          nullptr, pb);
+      problem->add_residual_block(
+          std::make_unique<StarCost>(m, stars[j], obs, std::move(star_obs[j]), active, opt_.loss,
+                                     loss_scale),
+          pb);
     }
   }
   if (m.refine) {
@@ -631,25 +634,16 @@ WindowFit WindowFitter::fit(const std::deque<WindowFrame>& frames, int window_in
       fixed.push_back(2);
     }
     if (!opt_.refine_radial_k1) fixed.push_back(3);
-    if (!fixed.empty())
-      problem.SetManifold(m.intrinsics, new ceres::SubsetManifold(kIntrinsics, fixed));
+    if (!fixed.empty()) problem->set_fixed_components(m.intrinsics, kIntrinsics, fixed);
   }
-  // A fresh ordering per solve: Ceres edits it (drops the constant blocks).
-  auto make_ordering = [&] {
-    auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
-    for (Star& s : stars) ordering->AddElementToGroup(s.ab, 0);
-    ordering->AddElementToGroup(m.c.data(), 1);
-    if (m.refine) ordering->AddElementToGroup(m.intrinsics, 1);
-    return ordering;
-  };
-
-  ceres::Solver::Options so;
-  so.linear_solver_type = ceres::DENSE_SCHUR;
-  so.max_num_iterations = opt_.max_iterations;
+  // Levenberg–Marquardt, DENSE_SCHUR eliminating the star directions first.
+  least_squares::SolverOptions so;
+  so.max_iterations = opt_.max_iterations;
   so.function_tolerance = opt_.function_tolerance;
-  so.num_threads = 1;
-  so.logging_type = ceres::SILENT;
-  so.minimizer_progress_to_stdout = false;
+  so.elimination_groups.resize(2);
+  for (Star& s : stars) so.elimination_groups[0].push_back(s.ab);
+  so.elimination_groups[1].push_back(m.c.data());
+  if (m.refine) so.elimination_groups[1].push_back(m.intrinsics);
 
   const int n_res = 2 * static_cast<int>(obs.size());
   auto n_params = [&](int order) {
@@ -691,17 +685,14 @@ WindowFit WindowFitter::fit(const std::deque<WindowFrame>& frames, int window_in
       m.c[q] = 0;
       fixed.push_back(q);
     }
-    problem.SetManifold(m.c.data(),
-                        fixed.empty() ? nullptr : new ceres::SubsetManifold(3 * max_order, fixed));
+    problem->set_fixed_components(m.c.data(), 3 * max_order, fixed);
     m.update_nodes();
   };
   auto solve = [&] {
-    so.linear_solver_ordering = make_ordering();
-    ceres::Solver::Summary sum;
-    ceres::Solve(so, &problem, &sum);
-    if (!sum.IsSolutionUsable())
+    const least_squares::SolverSummary sum = problem->solve(so);
+    if (!sum.usable)
       throw Error(fmt::format("kinematic model: {}: the solver failed: {}", where, sum.message));
-    out.summary.iterations += static_cast<int>(sum.iterations.size());
+    out.summary.iterations += sum.iterations;
     return sum;
   };
   std::vector<int> free_intr;  // refined intrinsics (indices into f, cx, cy, k1)
@@ -806,11 +797,11 @@ WindowFit WindowFitter::fit(const std::deque<WindowFrame>& frames, int window_in
   double best_bic = std::numeric_limits<double>::infinity();
   int best_order = 0;
   Saved best{};
-  ceres::Solver::Summary last;
+  least_squares::SolverSummary last;
   bool first = true;
   for (int order = min_order; order <= max_order; ++order) {
     set_order(order);
-    const ceres::Solver::Summary sum = solve();
+    const least_squares::SolverSummary sum = solve();
     if (first) out.summary.initial_cost = sum.initial_cost;
     first = false;
     last = sum;

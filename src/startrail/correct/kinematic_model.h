@@ -30,7 +30,9 @@
 // eliminated first); one residual block per star (all its points: Ceres' per-block overhead
 // exceeds a point's arithmetic), the robust loss still per point with Ceres' own corrector;
 // the per-frame rotations are computed once per evaluation (an ceres::EvaluationCallback),
-// the Jacobians analytically.
+// the Jacobians analytically. Ceres is called through solver/least_squares.h, in a module
+// loaded on the first fit (an Error then if it cannot be found), so that processes that fit
+// nothing do not load it.
 //
 // Order of R(t). Fitted for K = min_rate_order.. max_rate_order (default 3..4) in turn (each
 // warm-started from the previous), keeping the K with the lowest Bayesian information criterion
