@@ -27,4 +27,5 @@ endforeach()
 # Regenerates fuzz/corpus/ (committed; run by hand after a format change).
 add_executable(fuzz_make_corpus make_corpus.cc)
 target_link_libraries(fuzz_make_corpus PRIVATE startrail_simulate startrail_correct)
+target_link_libraries(fuzz_make_corpus PRIVATE TIFF::TIFF)  # image/test_writers.h writes TIFFs
 set_target_properties(fuzz_make_corpus PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/fuzz)

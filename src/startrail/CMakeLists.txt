@@ -40,8 +40,23 @@ startrail_area(catalog DEPS startrail_geometry)
 add_library(startrail_cfitsio_headers INTERFACE)
 target_include_directories(startrail_cfitsio_headers INTERFACE ${CFITSIO_INCLUDE_DIRS})
 target_link_libraries(startrail_cfitsio_headers INTERFACE ${CMAKE_DL_LIBS})
-startrail_area(image DEPS startrail_core startrail_cfitsio_headers PNG::PNG TIFF::TIFF JPEG::JPEG)
+# libtiff's headers only, likewise (image/tiff_lazy.cc loads the library by its soname).
+if(TIFF_LIBRARY_RELEASE)
+  get_filename_component(startrail_tiff_real "${TIFF_LIBRARY_RELEASE}" REALPATH)
+else()
+  get_filename_component(startrail_tiff_real "${TIFF_LIBRARY}" REALPATH)
+endif()
+if(NOT startrail_tiff_real MATCHES "/(lib[^/]*\\.so\\.[0-9]+)[^/]*$")
+  message(FATAL_ERROR "cannot tell libtiff's soname from ${startrail_tiff_real}")
+endif()
+set(STARTRAIL_TIFF_SONAME "${CMAKE_MATCH_1}")
+add_library(startrail_tiff_headers INTERFACE)
+target_include_directories(startrail_tiff_headers INTERFACE ${TIFF_INCLUDE_DIRS})
+target_compile_definitions(startrail_tiff_headers INTERFACE STARTRAIL_TIFF_SONAME="${STARTRAIL_TIFF_SONAME}")
+target_link_libraries(startrail_tiff_headers INTERFACE ${CMAKE_DL_LIBS})
+startrail_area(image DEPS startrail_core startrail_cfitsio_headers startrail_tiff_headers PNG::PNG JPEG::JPEG)
 target_link_libraries(test_image PRIVATE PkgConfig::CFITSIO)  # the tests write FITS variants
+target_link_libraries(test_image PRIVATE TIFF::TIFF)  # and TIFFs (image/test_writers.h)
 startrail_area(simulate DEPS startrail_catalog startrail_image)
 startrail_area(extract DEPS startrail_image)
 startrail_area(track DEPS startrail_core startrail_image)
@@ -75,7 +90,7 @@ target_include_directories(startrail_ceres PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(startrail_ceres PRIVATE Ceres::ceres)
 set_target_properties(startrail_ceres PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}
   CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
-target_link_options(startrail_ceres PRIVATE -Wl,--exclude-libs,ALL -Wl,--no-undefined)
+target_link_options(startrail_ceres PRIVATE -Wl,--exclude-libs,ALL)  # export the entry point only
 add_dependencies(startrail_solver startrail_ceres)  # whoever links the solver gets the module
 target_compile_definitions(startrail_solver PRIVATE
   STARTRAIL_MODULE_BUILD_DIR="${PROJECT_BINARY_DIR}"
