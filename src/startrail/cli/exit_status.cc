@@ -69,6 +69,16 @@ void add_exit_status_footer(CLI::App& app) {
     add_exit_status_footer(*s);
 }
 
+std::string_view command_word(int argc, const char* const* argv) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string_view a = argv[i];
+    if (a == "--help" || a == "-h") return {};
+    if (a == "--version") return a;
+    if (a.empty() || a[0] != '-') return a;
+  }
+  return {};
+}
+
 std::optional<int> check_command_names(const CLI::App& app, int argc, const char* const* argv) {
   // The top level takes only flags (--help, --version): its first word is the command.
   int i = 1;

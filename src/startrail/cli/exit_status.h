@@ -10,6 +10,7 @@
 //   128 + N  killed by signal N (e.g. 130 for Ctrl-C); no temporary file is left behind
 #include <CLI/CLI.hpp>
 #include <optional>
+#include <string_view>
 
 namespace startrail::cli {
 
@@ -28,5 +29,9 @@ void add_exit_status_footer(CLI::App& app);
 // command that has its own subcommands) gets a message with the closest name and the list of
 // commands, and exit status kExitUsage. Returns the status to exit with, or nothing.
 std::optional<int> check_command_names(const CLI::App& app, int argc, const char* const* argv);
+
+// The top-level word naming the command (the first argument; the top level takes only
+// flags), "--version" when that comes first, or "" when there is none or --help comes first.
+std::string_view command_word(int argc, const char* const* argv);
 
 }  // namespace startrail::cli
