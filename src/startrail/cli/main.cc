@@ -10,10 +10,12 @@
 #include "startrail/cli/exit_status.h"
 #include "startrail/core/atomic_output.h"
 #include "startrail/core/error.h"
+#include "startrail/core/huge_pages.h"
 
 int main(int argc, char** argv) {
   // First: block termination signals before any thread starts (temporaries are removed on them).
   startrail::install_interrupt_cleanup();
+  startrail::use_huge_pages_for_heap();  // core/huge_pages.h: page faults cost ms here
   CLI::App app{"startrail: star sensor toolkit (the commands are listed below)"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "startrail 0.1.0");
