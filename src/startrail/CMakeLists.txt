@@ -40,8 +40,23 @@ startrail_area(catalog DEPS startrail_geometry)
 add_library(startrail_cfitsio_headers INTERFACE)
 target_include_directories(startrail_cfitsio_headers INTERFACE ${CFITSIO_INCLUDE_DIRS})
 target_link_libraries(startrail_cfitsio_headers INTERFACE ${CMAKE_DL_LIBS})
-startrail_area(image DEPS startrail_core startrail_cfitsio_headers PNG::PNG TIFF::TIFF JPEG::JPEG)
+# libtiff's headers only, likewise (image/tiff_lazy.cc loads the library by its soname).
+if(TIFF_LIBRARY_RELEASE)
+  get_filename_component(startrail_tiff_real "${TIFF_LIBRARY_RELEASE}" REALPATH)
+else()
+  get_filename_component(startrail_tiff_real "${TIFF_LIBRARY}" REALPATH)
+endif()
+if(NOT startrail_tiff_real MATCHES "/(lib[^/]*\\.so\\.[0-9]+)[^/]*$")
+  message(FATAL_ERROR "cannot tell libtiff's soname from ${startrail_tiff_real}")
+endif()
+set(STARTRAIL_TIFF_SONAME "${CMAKE_MATCH_1}")
+add_library(startrail_tiff_headers INTERFACE)
+target_include_directories(startrail_tiff_headers INTERFACE ${TIFF_INCLUDE_DIRS})
+target_compile_definitions(startrail_tiff_headers INTERFACE STARTRAIL_TIFF_SONAME="${STARTRAIL_TIFF_SONAME}")
+target_link_libraries(startrail_tiff_headers INTERFACE ${CMAKE_DL_LIBS})
+startrail_area(image DEPS startrail_core startrail_cfitsio_headers startrail_tiff_headers PNG::PNG JPEG::JPEG)
 target_link_libraries(test_image PRIVATE PkgConfig::CFITSIO)  # the tests write FITS variants
+target_link_libraries(test_image PRIVATE TIFF::TIFF)  # and TIFFs (image/test_writers.h)
 startrail_area(simulate DEPS startrail_catalog startrail_image)
 startrail_area(extract DEPS startrail_image)
 startrail_area(track DEPS startrail_core startrail_image)
@@ -62,6 +77,23 @@ target_link_libraries(startrail PRIVATE startrail_attitude startrail_correct)
 set_target_properties(startrail PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 # The kinematic correction model (correct/kinematic_model) solves with Ceres; its tests use
 # the simulator for truth.
-target_link_libraries(startrail_correct PUBLIC startrail_geometry Ceres::ceres)
+target_link_libraries(startrail_correct PUBLIC startrail_geometry startrail_solver)
 target_link_libraries(test_correct PRIVATE startrail_simulate)
 target_link_libraries(startrail PRIVATE startrail_correct)
+# Non-linear least squares (solver/least_squares.h) on Ceres, which is built into a module,
+# libstartrail_ceres.so, loaded on first use: no program links Ceres or its ~18 shared
+# libraries (solver/ceres_module.cc finds the module; see least_squares.h for where).
+include(GNUInstallDirs)
+startrail_area(solver DEPS startrail_core ${CMAKE_DL_LIBS})
+add_library(startrail_ceres MODULE solver/ceres/ceres_problem.cc)
+target_include_directories(startrail_ceres PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(startrail_ceres PRIVATE Ceres::ceres)
+set_target_properties(startrail_ceres PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}
+  CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+target_link_options(startrail_ceres PRIVATE -Wl,--exclude-libs,ALL)  # export the entry point only
+add_dependencies(startrail_solver startrail_ceres)  # whoever links the solver gets the module
+target_compile_definitions(startrail_solver PRIVATE
+  STARTRAIL_MODULE_BUILD_DIR="${PROJECT_BINARY_DIR}"
+  STARTRAIL_MODULE_INSTALL_DIR="${CMAKE_INSTALL_FULL_LIBDIR}/startrail")
+install(TARGETS startrail RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS startrail_ceres LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/startrail)
