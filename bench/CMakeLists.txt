@@ -21,3 +21,7 @@ if(STARTRAIL_SPNG_LIBRARY AND TARGET bench_lost)
   target_link_libraries(bench_lost PRIVATE ${STARTRAIL_SPNG_LIBRARY})
   target_compile_definitions(bench_lost PRIVATE STARTRAIL_HAVE_SPNG)
 endif()
+# bench_image writes its TIFF with libtiff itself (the library loads libtiff only on demand).
+if(TARGET bench_image)
+  target_link_libraries(bench_image PRIVATE TIFF::TIFF)
+endif()
