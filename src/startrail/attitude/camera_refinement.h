@@ -1,0 +1,123 @@
+#pragma once
+// Joint refinement of the camera (focal length, principal point, radial distortion k1, k2)
+// and the attitude from identified stars, by robust weighted nonlinear least squares
+// (Levenberg–Marquardt on the normal equations, Eigen only).
+//
+// Model: a matched star with catalog direction r (inertial) and measured centroid m (pixels,
+// σ per axis) is predicted at p = camera.project_to_pixel(δq(δθ) ⊗ q · r): pinhole + the
+// Brown–Conrady distortion of geometry/camera.h; free parameters δθ (3, sensor axes, rad)
+// plus a chosen subset of {f, cx, cy, k1, k2}; k3, p1, p2 stay at the camera's values.
+// Cost Σ wᵢ |mᵢ − pᵢ|² / σᵢ² with Huber weights wᵢ (IRLS, threshold huber_k × the robust
+// scale of the normalised residuals), so a misidentified star cannot drag the fit.
+//
+// Guards — free only what the data support:
+//  1. counts and spread before fitting: the focal length needs min_stars_focal stars;
+//     k1 min_stars_k1 (k2 min_stars_k2) of which min_outer_stars lie beyond
+//     outer_radius_fraction of the corner radius (distortion is only seen at large radius);
+//     the principal point min_stars_center stars occupying min_occupied_cells of a 3 × 3
+//     grid over the image;
+//  2. after fitting, every freed parameter's σ (from the inverse normal matrix, scaled by
+//     the fit's reduced χ²) expressed as the pixel displacement it causes at the image
+//     corner must be ≤ max_corner_sigma_px; and the scaled normal matrix must not be
+//     (numerically) singular. Otherwise the least supported parameter is dropped (order:
+//     k2, principal point, k1, focal length) and the fit repeated;
+//  3. a physically sane result: focal length within ±max_focal_change, principal point
+//     within max_center_shift_fraction of the image size, distortion monotonic and below
+//     max_distortion_fraction at the corner; otherwise refused (the start camera is kept).
+//
+// Principal point vs attitude: for a narrow field a shift of the principal point by δ px is
+// almost the same as a rotation by δ/f (they differ only by the perspective term, ∝ the
+// field angle²), so their correlation is near ±1 and σ(cx, cy) large unless there are many
+// stars over a wide field. The guard above then keeps the principal point fixed; when it is
+// freed, the attitude σ reported here is the marginal one (the 3 × 3 attitude block of the
+// joint covariance, which includes that correlation), and callers should quote the pointing
+// of the image centre pixel, which both fits determine equally well.
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "startrail/geometry/camera.h"
+
+namespace startrail {
+
+// Which camera parameters to refine (the attitude is always estimated).
+struct CameraParameters {
+  bool focal = true;
+  bool center = false;  // principal point cx, cy
+  bool k1 = false;
+  bool k2 = false;
+  bool any() const { return focal || center || k1 || k2; }
+  bool beyond_focal() const { return center || k1 || k2; }
+  int count() const { return int(focal) + 2 * int(center) + int(k1) + int(k2); }
+  bool operator==(const CameraParameters&) const = default;
+};
+// "none" or '+'-joined names among focal, center, k1, k2 (e.g. "focal+center+k1"); k2
+// requires k1. Throws Error naming the bad token.
+CameraParameters parse_camera_parameters(std::string_view text);
+std::string to_string(const CameraParameters& p);  // "none", "focal", "focal+k1", …
+
+struct CameraRefinementOptions {
+  // Parameters requested (the guards may free fewer). Default: the focal length only.
+  CameraParameters parameters;
+  // Fewest matched stars to free each parameter.
+  int min_stars_focal = 6;
+  int min_stars_k1 = 12;
+  int min_stars_k2 = 30;
+  int min_stars_center = 20;
+  // Distortion: at least min_outer_stars beyond this fraction of the corner radius.
+  double outer_radius_fraction = 0.6;
+  int min_outer_stars = 4;
+  // Principal point: stars in at least this many cells of a 3 × 3 grid over the image.
+  int min_occupied_cells = 7;
+  // Largest σ of a freed parameter, as its pixel displacement at the image corner (px).
+  double max_corner_sigma_px = 1.0;
+  // Sanity bounds of the result.
+  double max_focal_change = 0.05;          // relative to the start focal length
+  double max_center_shift_fraction = 0.2;  // of min(width, height), from the start point
+  double max_distortion_fraction = 0.2;    // |radial − 1| at the image corner
+  // Huber threshold in robust standard deviations of the normalised residuals.
+  double huber_k = 3.0;
+  int max_iterations = 50;  // Levenberg–Marquardt iterations per reweighting round
+};
+
+// One identified star.
+struct CameraObservation {
+  Eigen::Vector2d pixel;     // measured centroid, pixels (DESIGN.md convention)
+  Eigen::Vector3d inertial;  // catalog unit vector (aberrated if so modelled)
+  double sigma_px = 1.0;     // centroid σ per axis, pixels (> 0)
+};
+
+struct CameraRefinementSummary {
+  bool valid = false;  // false: the start camera and attitude are returned unchanged
+  CameraParameters requested, freed;
+  std::vector<std::string> notes;  // why requested parameters were not freed
+  CameraModel camera;              // refined camera (= start where not freed)
+  Eigen::Quaterniond q = Eigen::Quaterniond::Identity();  // refined attitude, inertial → sensor
+  // σ of the freed parameters (NaN where fixed); focal and centre in pixels.
+  double sigma_focal_px = 0, sigma_cx_px = 0, sigma_cy_px = 0, sigma_k1 = 0, sigma_k2 = 0;
+  // Marginal attitude covariance (rad², sensor axes) including the freed camera parameters.
+  Eigen::Matrix3d attitude_covariance_rad2 = Eigen::Matrix3d::Zero();
+  // Largest |correlation| between a principal-point coordinate and an attitude angle
+  // (NaN when the principal point is fixed).
+  double center_attitude_correlation = 0;
+  // RMS of the pixel residuals (px, per star: √(mean |m − p|²)) of the focal-only fit
+  // (attitude + focal length) and of the final fit, same stars.
+  double rms_before_px = 0, rms_after_px = 0;
+  double sigma_scale = 1;  // √(reduced χ²) that scales the σ above
+  int stars = 0;           // observations used
+  int downweighted = 0;    // observations with a Huber weight < 1 in the final fit
+  int iterations = 0;      // total LM iterations
+};
+
+// Refines from the start camera and attitude (e.g. a focal-only fit). Never throws for
+// degenerate data: returns valid = false with a note.
+CameraRefinementSummary refine_camera(const std::vector<CameraObservation>& observations,
+                                      const CameraModel& start, const Eigen::Quaterniond& q,
+                                      const CameraRefinementOptions& options = {});
+
+// ∂distort/∂(u, v) at normalised (u, v), analytic (exposed for its test).
+Eigen::Matrix2d distortion_jacobian(const CameraModel& camera, const Eigen::Vector2d& uv);
+
+}  // namespace startrail
