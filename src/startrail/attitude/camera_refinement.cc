@@ -405,13 +405,40 @@ CameraRefinementSummary refine_camera(const std::vector<CameraObservation>& obs,
           fmt::format("σ {:.3g} = {:.2f} px at the corner > {:.2f} px", sig[4], corner_k2, lim));
       continue;
     }
-    if (set.center && !(corner_c <= lim)) {
-      drop_one(fmt::format("σ {:.2f} px > {:.2f} px", corner_c, lim));
+    if (set.k2 && std::abs(fit.cam.k2 - start.k2) < o.min_significance * sig[4]) {
+      drop_one(fmt::format("k2 − start = {:.3g} is {:.1f} σ (< {:.1f} σ: not significant)",
+                           fit.cam.k2 - start.k2, std::abs(fit.cam.k2 - start.k2) / sig[4],
+                           o.min_significance));
       continue;
+    }
+    if (set.center && !(corner_c <= o.max_center_sigma_px)) {
+      drop_one(fmt::format("σ {:.2f} px > {:.2f} px", corner_c, o.max_center_sigma_px));
+      continue;
+    }
+    if (set.center) {
+      // Mahalanobis distance of the shift from the start point (2 × 2 block).
+      Eigen::Index ix = 0;
+      for (std::size_t k = 0; k < fit.params.size(); ++k)
+        if (fit.params[k] == Param::kCx) ix = static_cast<Eigen::Index>(3 + k);
+      const Eigen::Matrix2d C = fit.covariance.block<2, 2>(ix, ix);
+      const Eigen::Vector2d d(fit.cam.principal_x() - start.principal_x(),
+                              fit.cam.principal_y() - start.principal_y());
+      const double m = std::sqrt(d.dot(C.ldlt().solve(d)));
+      if (!(m >= o.min_significance)) {
+        drop_one(fmt::format("shift ({:.2f}, {:.2f}) px is {:.1f} σ (< {:.1f} σ: not significant)",
+                             d.x(), d.y(), m, o.min_significance));
+        continue;
+      }
     }
     if (set.k1 && !(corner_k1 <= lim)) {
       drop_one(
           fmt::format("σ {:.3g} = {:.2f} px at the corner > {:.2f} px", sig[3], corner_k1, lim));
+      continue;
+    }
+    if (set.k1 && std::abs(fit.cam.k1 - start.k1) < o.min_significance * sig[3]) {
+      drop_one(fmt::format("k1 − start = {:.3g} is {:.1f} σ (< {:.1f} σ: not significant)",
+                           fit.cam.k1 - start.k1, std::abs(fit.cam.k1 - start.k1) / sig[3],
+                           o.min_significance));
       continue;
     }
     if (set.focal && !(corner_f <= lim)) {

@@ -17,21 +17,29 @@
 //     the principal point min_stars_center stars occupying min_occupied_cells of a 3 × 3
 //     grid over the image;
 //  2. after fitting, every freed parameter's σ (from the inverse normal matrix, scaled by
-//     the fit's reduced χ²) expressed as the pixel displacement it causes at the image
-//     corner must be ≤ max_corner_sigma_px; and the scaled normal matrix must not be
-//     (numerically) singular. Otherwise the least supported parameter is dropped (order:
-//     k2, principal point, k1, focal length) and the fit repeated;
+//     the fit's reduced χ²) must be small: the focal length's and distortion's as the pixel
+//     displacement they cause at the image corner ≤ max_corner_sigma_px, the principal
+//     point's ≤ max_center_sigma_px; and the scaled normal matrix must not be (numerically)
+//     singular. Parameters beyond the focal length must also be significant: the principal
+//     point's shift from the start (Mahalanobis, 2-D) and |k1|/σ, |k2|/σ ≥ min_significance
+//     — a parameter the data cannot tell from its start value adds noise and no accuracy.
+//     Otherwise the least supported parameter is dropped (order: k2, principal point, k1,
+//     focal length) and the fit repeated;
 //  3. a physically sane result: focal length within ±max_focal_change, principal point
 //     within max_center_shift_fraction of the image size, distortion monotonic and below
 //     max_distortion_fraction at the corner; otherwise refused (the start camera is kept).
 //
 // Principal point vs attitude: for a narrow field a shift of the principal point by δ px is
 // almost the same as a rotation by δ/f (they differ only by the perspective term, ∝ the
-// field angle²), so their correlation is near ±1 and σ(cx, cy) large unless there are many
-// stars over a wide field. The guard above then keeps the principal point fixed; when it is
-// freed, the attitude σ reported here is the marginal one (the 3 × 3 attitude block of the
-// joint covariance, which includes that correlation), and callers should quote the pointing
-// of the image centre pixel, which both fits determine equally well.
+// field angle²), so their correlation is near ±1 and σ(cx, cy) is several pixels unless
+// there are many stars over a wide field (20° field, 60–180 stars at 0.2 px: 1.5–3.5 px).
+// Left fixed at a wrong value, though, the principal point biases the attitude by its whole
+// offset (δ/f), while the stars still fit well; freed, the attitude is unbiased with the
+// σ(cx, cy)/f the correlation implies. Hence the rule above: freed only when its offset is
+// significant (≥ min_significance σ, so the bias removed exceeds the noise added) and
+// σ ≤ max_center_sigma_px. The attitude σ reported here is the marginal one (the 3 × 3
+// attitude block of the joint covariance, which includes the correlation); the pointing of
+// the image centre pixel is determined equally well by both fits.
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <string>
@@ -71,8 +79,12 @@ struct CameraRefinementOptions {
   int min_outer_stars = 4;
   // Principal point: stars in at least this many cells of a 3 × 3 grid over the image.
   int min_occupied_cells = 7;
-  // Largest σ of a freed parameter, as its pixel displacement at the image corner (px).
+  // Largest σ of a freed focal length or distortion coefficient, as its pixel displacement
+  // at the image corner (px), and of a freed principal point (px).
   double max_corner_sigma_px = 1.0;
+  double max_center_sigma_px = 5.0;
+  // Principal point, k1, k2: freed only when they differ from the start by ≥ this many σ.
+  double min_significance = 3.0;
   // Sanity bounds of the result.
   double max_focal_change = 0.05;          // relative to the start focal length
   double max_center_shift_fraction = 0.2;  // of min(width, height), from the start point

@@ -9,6 +9,7 @@
 
 #include "startrail/core/error.h"
 
+#include "startrail/attitude/camera_refinement.h"
 #include "startrail/attitude/identification_test_util.h"
 #include "startrail/attitude/pattern_database.h"
 #include "startrail/attitude/star_identifier.h"
@@ -235,6 +236,110 @@ TEST(StarIdentifier, SequenceTracksAndFallsBack) {
 
 // The roll convention stated in `solve --help` and the README: roll 0 puts north up (−y) and
 // east left (−x); positive roll turns north counterclockwise on the displayed image.
+// A lens with barrel distortion and an offset principal point, solved from a nominal camera
+// (centred, undistorted): the joint refinement (step 6) must free k1 (and the principal
+// point when the stars support it), bring the parameters back within their σ, lower the
+// residual and not increase the attitude error; focal-only stays biased.
+TEST(StarIdentifier, CameraRefinementOnADistortedOffCentreLens) {
+  REQUIRE_CATALOG();
+  const PatternDatabase& db = database_20deg();
+  CameraModel truth = paper_camera();
+  truth.k1 = -0.1;  // ≈ 4.5 px at the corner of the 20° field
+  truth.cx = 511.5 + 12;
+  truth.cy = 511.5 - 8;
+  const CameraModel nominal = paper_camera();
+  SolveOptions joint;
+  joint.camera_refinement.parameters = parse_camera_parameters("focal+center+k1");
+  StarIdentifier id_focal(db, nominal), id_joint(db, nominal, joint);
+  StarCatalog cat = db.catalog();
+  std::mt19937_64 rng(21);
+  testing::SyntheticFrameOptions o;
+  o.centroid_sigma_px = 0.2;
+  o.detect_vmag = 6.5;
+  o.false_stars = 1;
+  int frames = 0, freed_k1 = 0, freed_c = 0;
+  double e_focal = 0, e_joint = 0, z2_k1 = 0, res_f = 0, res_j = 0, err2 = 0, pred2 = 0;
+  for (int f = 0; f < 20; ++f) {
+    auto frame = testing::synthetic_frame(cat, truth, testing::random_attitude(rng), f, o, rng);
+    FrameSolution a = id_focal.lost_in_space(frame.points);
+    FrameSolution b = id_joint.lost_in_space(frame.points);
+    if (!a.solved) continue;
+    ASSERT_TRUE(b.solved) << b.reason;
+    ++frames;
+    const auto& r = b.camera_refinement;
+    e_focal += attitude_error(a.q, frame.q).cross_boresight_arcsec;
+    e_joint += attitude_error(b.q, frame.q).cross_boresight_arcsec;
+    err2 += std::pow(attitude_error(b.q, frame.q).cross_boresight_arcsec, 2);
+    pred2 += b.sigma_cross_arcsec * b.sigma_cross_arcsec;
+    res_f += a.residual_arcsec;
+    res_j += b.residual_arcsec;
+    if (!r.valid) continue;
+    if (r.freed.k1) {
+      ++freed_k1;
+      const double z = (b.camera.k1 - truth.k1) / r.sigma_k1;
+      EXPECT_LT(std::abs(z), 4) << "frame " << f;
+      z2_k1 += z * z;
+    }
+    if (r.freed.center) {
+      ++freed_c;
+      EXPECT_LT(std::abs(b.camera.cx - truth.cx), 4 * r.sigma_cx_px) << "frame " << f;
+      EXPECT_LT(std::abs(b.camera.cy - truth.cy), 4 * r.sigma_cy_px) << "frame " << f;
+    }
+  }
+  std::printf(
+      "%d frames: k1 freed in %d (RMS z %.2f), centre in %d; mean cross-boresight error "
+      "focal-only %.1f″, joint %.1f″ (RMS / predicted %.2f); mean residual %.2f″ → %.2f″\n",
+      frames, freed_k1, std::sqrt(z2_k1 / std::max(1, freed_k1)), freed_c, e_focal / frames,
+      e_joint / frames, std::sqrt(err2 / pred2), res_f / frames, res_j / frames);
+  EXPECT_GE(frames, 18);
+  // The centre is 14.4 px off (≈ 1030″ of boresight bias at 71″/px) and detectable at 20°
+  // with these stars: freed in most frames, the error falls well below the bias and agrees
+  // with the marginal covariance.
+  EXPECT_GE(freed_k1, frames - 1);
+  EXPECT_GE(freed_c, frames / 2);
+  EXPECT_LT(e_joint, 0.5 * e_focal);
+  EXPECT_GT(std::sqrt(err2 / pred2), 0.6);
+  EXPECT_LT(std::sqrt(err2 / pred2), 1.5);
+  EXPECT_LT(res_j, 0.7 * res_f);
+}
+
+// The ordinary case — a centred, undistorted camera — with the joint refinement asked for:
+// the significance guard keeps the principal point and k1 fixed in nearly every frame, and
+// the attitude is no worse than focal-only.
+TEST(StarIdentifier, CameraRefinementDoesNotHurtAnIdealCamera) {
+  REQUIRE_CATALOG();
+  const PatternDatabase& db = database_20deg();
+  const CameraModel cam = paper_camera();
+  SolveOptions joint;
+  joint.camera_refinement.parameters = parse_camera_parameters("focal+center+k1");
+  StarIdentifier id_focal(db, cam), id_joint(db, cam, joint);
+  StarCatalog cat = db.catalog();
+  std::mt19937_64 rng(22);
+  testing::SyntheticFrameOptions o;  // 1 px noise, 2 false stars, V < 6
+  int frames = 0, freed_c = 0, freed_k1 = 0;
+  double e_focal = 0, e_joint = 0;
+  for (int f = 0; f < 60; ++f) {
+    auto frame = testing::synthetic_frame(cat, cam, testing::random_attitude(rng), f, o, rng);
+    FrameSolution a = id_focal.lost_in_space(frame.points);
+    FrameSolution b = id_joint.lost_in_space(frame.points);
+    ASSERT_EQ(a.solved, b.solved);
+    if (!a.solved) continue;
+    ++frames;
+    freed_c += b.camera_refinement.valid && b.camera_refinement.freed.center;
+    freed_k1 += b.camera_refinement.valid && b.camera_refinement.freed.k1;
+    e_focal += attitude_error(a.q, frame.q).cross_boresight_arcsec;
+    e_joint += attitude_error(b.q, frame.q).cross_boresight_arcsec;
+  }
+  std::printf(
+      "%d frames: centre freed in %d, k1 in %d; mean cross-boresight error focal-only "
+      "%.2f″, joint %.2f″\n",
+      frames, freed_c, freed_k1, e_focal / frames, e_joint / frames);
+  EXPECT_GE(frames, 58);
+  EXPECT_LE(freed_c, frames / 10);
+  EXPECT_LE(freed_k1, frames / 10);
+  EXPECT_LT(e_joint, 1.15 * e_focal);
+}
+
 TEST(Pointing, RollConventionOnTheImage) {
   CameraModel cam;
   const double ra = 80, dec = 20, roll = 30;

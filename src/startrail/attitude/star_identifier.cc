@@ -276,45 +276,155 @@ bool StarIdentifier::refine(const Prepared& pts, Eigen::Quaterniond q, double fo
     if (options_.refine_focal_length && pairs.size() >= 6 && den > 0) focal_px = num / den;
     radius = std::max(options_.final_radius_px, std::min(radius, 5 * rms_px));
   }
-  // Final statistics with the last focal length and matches.
-  out.q = est.q;
-  out.covariance_rad2 = est.covariance_rad2;
-  out.sigma_cross_arcsec = est.sigma_cross_arcsec();
-  out.sigma_roll_arcsec = est.sigma_roll_arcsec();
-  out.focal_px = focal_px;
-  out.matches.clear();
-  double sum2 = 0;
-  for (std::size_t i = 0, k = 0; i < pts.px.size(); ++i) {
-    if (match[i] < 0) continue;
-    const auto& d = pairs[k++];
-    StarMatch sm;
-    sm.point = pts.index[i];
-    sm.star = proj.star[match[i]];
-    sm.hip = db_->catalog()[sm.star].hip;
-    sm.residual_arcsec = angle_between(d.sensor, est.q * d.inertial) * kRadToArcsec;
-    sum2 += sm.residual_arcsec * sm.residual_arcsec;
-    out.matches.push_back(sm);
-  }
-  std::sort(out.matches.begin(), out.matches.end(),
-            [](const StarMatch& a, const StarMatch& b) { return a.point < b.point; });
-  out.matched = static_cast<int>(out.matches.size());
-  out.residual_arcsec = std::sqrt(sum2 / std::max(1, out.matched));
-  // A right attitude leaves residuals of the centroid noise (RMS √2·σ per star); a fit that
-  // locked onto a wrong neighbour solution leaves far more (seen once in 20,000 frames:
-  // 5.7 px RMS at 1 px noise). Reject above 3·√2·σ_rms + 1 px.
-  double s2 = 0;
-  for (std::size_t i = 0; i < pts.px.size(); ++i)
-    if (match[i] >= 0) s2 += pts.sigma_px[i] * pts.sigma_px[i];
-  const double sigma_rms = std::sqrt(s2 / std::max(1, out.matched));
-  const double residual_px = out.residual_arcsec * kArcsecToRad * focal_px;
-  if (residual_px > 3 * std::sqrt(2.0) * sigma_rms + 1.0) {
-    out.reason =
-        fmt::format("fit residual {:.2f} px RMS is far above the centroid noise ({:.2f} px)",
-                    residual_px, sigma_rms);
-    return false;
-  }
   (void)rms_px;
+  // Final statistics of a fit (camera, attitude, matches) into `sol`, with the residual
+  // check: a right attitude leaves residuals of the centroid noise (RMS √2·σ per star); a
+  // fit that locked onto a wrong neighbour solution leaves far more (seen once in 20,000
+  // frames: 5.7 px RMS at 1 px noise). Reject above 3·√2·σ_rms + 1 px.
+  auto finish = [&](const CameraModel& c, const AttitudeEstimate& e, const std::vector<int>& mt,
+                    const Projected& pj, const std::vector<DirectionPair>& pr, FrameSolution& sol) {
+    sol.q = e.q;
+    sol.covariance_rad2 = e.covariance_rad2;
+    sol.sigma_cross_arcsec = e.sigma_cross_arcsec();
+    sol.sigma_roll_arcsec = e.sigma_roll_arcsec();
+    sol.focal_px = c.focal_px();
+    sol.camera = c;
+    sol.matches.clear();
+    double sum2 = 0, s2 = 0;
+    for (std::size_t i = 0, k = 0; i < pts.px.size(); ++i) {
+      if (mt[i] < 0) continue;
+      const auto& d = pr[k++];
+      StarMatch sm;
+      sm.point = pts.index[i];
+      sm.star = pj.star[mt[i]];
+      sm.hip = db_->catalog()[sm.star].hip;
+      sm.residual_arcsec = angle_between(d.sensor, e.q * d.inertial) * kRadToArcsec;
+      sum2 += sm.residual_arcsec * sm.residual_arcsec;
+      s2 += pts.sigma_px[i] * pts.sigma_px[i];
+      sol.matches.push_back(sm);
+    }
+    std::sort(sol.matches.begin(), sol.matches.end(),
+              [](const StarMatch& a, const StarMatch& b) { return a.point < b.point; });
+    sol.matched = static_cast<int>(sol.matches.size());
+    sol.residual_arcsec = std::sqrt(sum2 / std::max(1, sol.matched));
+    const double sigma_rms = std::sqrt(s2 / std::max(1, sol.matched));
+    const double residual_px = sol.residual_arcsec * kArcsecToRad * c.focal_px();
+    if (residual_px > 3 * std::sqrt(2.0) * sigma_rms + 1.0) {
+      sol.reason =
+          fmt::format("fit residual {:.2f} px RMS is far above the centroid noise ({:.2f} px)",
+                      residual_px, sigma_rms);
+      return false;
+    }
+    return true;
+  };
+  cam.focal_length_mm = focal_px * camera_.pixel_pitch_mm;
+  if (!finish(cam, est, match, proj, pairs, out)) return false;
+  if (options_.camera_refinement.parameters.beyond_focal())
+    refine_camera_jointly(pts, radius_px, radius, finish, out);
   return true;
+}
+
+template <class Finish>
+void StarIdentifier::refine_camera_jointly(const Prepared& pts, double verify_radius_px,
+                                           double radius, Finish& finish,
+                                           FrameSolution& out) const {
+  auto observations = [&](const std::vector<int>& mt, const Projected& pj) {
+    std::vector<CameraObservation> obs;
+    for (std::size_t i = 0; i < pts.px.size(); ++i) {
+      if (mt[i] < 0) continue;
+      CameraObservation o;
+      o.pixel = pts.px[i];
+      const Eigen::Vector3d r = db_->catalog()[pj.star[mt[i]]].unit;
+      o.inertial = pts.aberrate ? aberrate_first_order_local(r, pts.velocity) : r;
+      o.sigma_px = pts.sigma_px[i];
+      obs.push_back(o);
+    }
+    return obs;
+  };
+  // The focal-only answer's matches, re-derived (same camera, attitude and radius).
+  Projected proj;
+  std::vector<std::size_t> scratch;
+  std::vector<int> match;
+  std::vector<char> taken;
+  project_catalog(*db_, out.camera, out.q, 100000, proj, scratch);
+  match_points(pts.px, nullptr, proj, radius, match, taken);
+  CameraRefinementOptions ro = options_.camera_refinement;
+  CameraRefinementSummary summary = refine_camera(observations(match, proj), out.camera, out.q, ro);
+  if (!summary.valid || !summary.freed.beyond_focal()) {
+    summary.valid = false;  // nothing beyond the focal length freed: step 5 stands
+    out.camera_refinement = std::move(summary);
+    return;
+  }
+  // Re-match with the refined camera and fit again with the parameters freed, twice.
+  ro.parameters = summary.freed;
+  CameraModel cam = summary.camera;
+  Eigen::Quaterniond q = summary.q;
+  std::vector<DirectionPair> pairs;
+  AttitudeEstimate est;
+  FrameSolution alt = out;
+  std::string why;
+  for (int pass = 0; pass < 2 && why.empty(); ++pass) {
+    project_catalog(*db_, cam, q, 100000, proj, scratch);
+    match_points(pts.px, nullptr, proj, radius, match, taken);
+    if (pass == 0) {
+      CameraRefinementSummary again =
+          refine_camera(observations(match, proj), out.camera, out.q, ro);
+      if (!again.valid || !(again.freed == summary.freed)) {
+        why = "the re-matched stars do not support the same parameters";
+        break;
+      }
+      again.requested = summary.requested;
+      again.notes.insert(again.notes.begin(), summary.notes.begin(), summary.notes.end());
+      summary = std::move(again);
+      cam = summary.camera;
+      q = summary.q;
+      continue;
+    }
+    pairs.clear();
+    for (std::size_t i = 0; i < pts.px.size(); ++i) {
+      if (match[i] < 0) continue;
+      DirectionPair d;
+      d.sensor = cam.pixel_to_direction(pts.px[i]);
+      const Eigen::Vector3d r = db_->catalog()[proj.star[match[i]]].unit;
+      d.inertial = pts.aberrate ? aberrate_first_order_local(r, pts.velocity) : r;
+      d.sigma_rad = pts.sigma_px[i] / cam.focal_px();
+      pairs.push_back(d);
+    }
+    est = quest(pairs);
+    if (!est.valid) why = "degenerate attitude with the refined camera";
+  }
+  if (why.empty() && !finish(cam, est, match, proj, pairs, alt))
+    why = "residual check failed: " + alt.reason;
+  if (why.empty() && alt.matched < out.matched - std::max(2, out.matched / 10))
+    why = fmt::format("{} stars matched with the refined camera, {} without", alt.matched,
+                      out.matched);
+  if (why.empty()) {
+    const Eigen::Vector2d centre((camera_.width - 1) / 2.0, (camera_.height - 1) / 2.0);
+    const double moved = angle_between(out.q.conjugate() * out.camera.pixel_to_direction(centre),
+                                       alt.q.conjugate() * cam.pixel_to_direction(centre));
+    if (moved * cam.focal_px() > verify_radius_px)
+      why = fmt::format("the image centre moved {:.1f} px (more than the {:.1f} px match radius)",
+                        moved * cam.focal_px(), verify_radius_px);
+  }
+  if (!why.empty()) {
+    summary.valid = false;
+    summary.notes.push_back("refined camera not used: " + why);
+    out.camera_refinement = std::move(summary);
+    return;
+  }
+  // The attitude's covariance marginal over the freed camera parameters (the principal
+  // point's correlation with the attitude makes the conditional QUEST one far too small), in
+  // QUEST's convention: from the stated centroid σ, not scaled by the fit's χ².
+  const Eigen::Matrix3d P =
+      summary.attitude_covariance_rad2 / (summary.sigma_scale * summary.sigma_scale);
+  if (P.allFinite() && P.trace() > 0) {
+    alt.covariance_rad2 = P;
+    alt.sigma_cross_arcsec = std::sqrt(P(0, 0) + P(1, 1)) * kRadToArcsec;
+    alt.sigma_roll_arcsec = std::sqrt(P(2, 2)) * kRadToArcsec;
+  }
+  alt.camera_refinement = std::move(summary);
+  alt.reason.clear();
+  out = std::move(alt);
 }
 
 FrameSolution StarIdentifier::lost_in_space(const std::vector<StarPoint>& points) const {

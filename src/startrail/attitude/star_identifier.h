@@ -23,7 +23,14 @@
 //     ≤ false_match_threshold, whatever the number of candidates.
 //  5. refinement: all points matched to all projected stars (nearest, one-to-one), attitude
 //     re-estimated with the weights, focal length refined by least squares, twice, with the
-//     match radius narrowed to max(final_radius_px, 5 × the RMS residual).
+//     match radius narrowed to max(final_radius_px, 5 × the RMS residual);
+//  6. optional (camera_refinement.parameters beyond the focal length): the camera's focal
+//     length, principal point and radial distortion refined jointly with the attitude
+//     (camera_refinement.h, which frees only what the matched stars support), the catalog
+//     re-matched with the refined camera, the attitude re-estimated (QUEST) — kept only if
+//     it passes the same residual check, loses no more than max(2, 10 %) of the matches and
+//     moves the image centre's direction by less than the verification radius; otherwise
+//     the focal-only answer of step 5 stands (a note says why).
 // Tracking: the catalog projected at the predicted attitude, points matched within
 // track_radius_px, verified the same way (one hypothesis, all matches are evidence), refined.
 //
@@ -35,6 +42,7 @@
 #include <string>
 #include <vector>
 
+#include "startrail/attitude/camera_refinement.h"
 #include "startrail/attitude/estimation.h"
 #include "startrail/attitude/pattern_database.h"
 #include "startrail/core/star_point.h"
@@ -59,6 +67,9 @@ struct SolveOptions {
   // Refine the focal length from the matched stars (needed when the field is only known
   // roughly; off: the camera's focal length is trusted).
   bool refine_focal_length = true;
+  // Joint camera refinement of step 6. Default: parameters = focal only, i.e. no joint step
+  // (the focal length is refined as in step 5 when refine_focal_length is set).
+  CameraRefinementOptions camera_refinement;
   // Centroid σ used when a point's sigma_xy is 0 (unknown), pixels.
   double default_sigma_px = 1.0;
   // Give up lost-in-space after this many candidate verifications or this much time.
@@ -93,8 +104,14 @@ struct FrameSolution {
   Eigen::Matrix3d covariance_rad2 = Eigen::Matrix3d::Zero();
   double sigma_cross_arcsec = 0, sigma_roll_arcsec = 0;
   int matched = 0;
-  double residual_arcsec = 0;          // RMS angle between measured and catalog directions
-  double focal_px = 0;                 // focal length used in the final fit
+  double residual_arcsec = 0;  // RMS angle between measured and catalog directions
+  double focal_px = 0;         // focal length used in the final fit
+  CameraModel camera;          // camera of the final fit (refined parameters in)
+  // Step 6 diagnostics (valid = false when not run or not applied; notes say why). When
+  // applied, covariance_rad2 and the σ above are the attitude block of the joint fit
+  // (marginal over the freed camera parameters, from the stated centroid σ); otherwise
+  // QUEST's, conditional on the camera.
+  CameraRefinementSummary camera_refinement;
   double false_match_probability = 1;  // the bound k·P of the accepted hypothesis
   std::vector<StarMatch> matches;
   int points = 0;               // points of the frame used
@@ -121,6 +138,9 @@ class StarIdentifier {
   Prepared prepare(const std::vector<StarPoint>& points, FrameSolution& out) const;
   bool refine(const Prepared& pts, Eigen::Quaterniond q, double focal_px, double radius_px,
               int iterations, FrameSolution& out) const;
+  template <class Finish>
+  void refine_camera_jointly(const Prepared& pts, double verify_radius_px, double radius,
+                             Finish& finish, FrameSolution& out) const;
 
   const PatternDatabase* db_;
   CameraModel camera_;
