@@ -8,6 +8,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 
+#include "startrail/attitude/camera_refinement.h"
 #include "startrail/attitude/star_identifier.h"
 #include "startrail/cli/attitude_cli_common.h"
 #include "startrail/cli/commands.h"
@@ -22,6 +23,7 @@ void add_solve_command(CLI::App& app) {
   struct Args {
     std::string image, database;
     double fov = 0, mag = 6.5, epoch = 2000.0, fov_tolerance = SolveOptions{}.fov_tolerance;
+    std::string refine = "focal+center+k1";
     bool json = false;
   };
   auto a = std::make_shared<Args>();
@@ -34,7 +36,10 @@ void add_solve_command(CLI::App& app) {
       "displayed image (x right, y down) by roll degrees, i.e. the camera rolled "
       "right-handedly about its boresight +z (into the scene). Range (-180, 180].\n"
       "Quaternion: Hamilton, scalar first, ICRS → camera (v_cam = q v_icrs q*); camera x = "
-      "image right, y = image down, z = boresight. Exit 0 also when unsolved (solved: false).");
+      "image right, y = image down, z = boresight through the principal point. RA, Dec and "
+      "roll are those of the image centre pixel; when --refine moves the principal point off "
+      "the centre, the boresight's RA/Dec are printed too (JSON boresight_ra_deg, "
+      "boresight_dec_deg). Exit 0 also when unsolved (solved: false).");
   cmd->add_option("image", a->image, "image file")->required()->check(CLI::ExistingFile);
   cmd->add_option("--fov-deg", a->fov, "approximate horizontal field of view, degrees")->required();
   cmd->add_option("--fov-tolerance", a->fov_tolerance,
@@ -48,9 +53,17 @@ void add_solve_command(CLI::App& app) {
   cmd->add_option("--epoch", a->epoch,
                   "Julian epoch of the observation (star proper motions), e.g. 2019.57")
       ->capture_default_str();
+  cmd->add_option("--refine", a->refine,
+                  "camera parameters refined with the attitude from the matched stars: none, "
+                  "focal, or focal joined by '+' with center, k1, k2 (e.g. focal+center+k1); "
+                  "parameters the stars cannot support (too few, too clustered, σ too large, "
+                  "not significant) stay fixed, and the refined camera is used only if it "
+                  "passes the same checks as the answer")
+      ->capture_default_str();
   cmd->add_flag("--json", a->json, "print one JSON object on the last line of stdout");
   cmd->callback([a] {
     if (!(a->fov > 0 && a->fov < 120)) throw Error("--fov-deg must be in (0, 120)");
+    const CameraParameters refine = parse_camera_parameters(a->refine);
     const auto t0 = std::chrono::steady_clock::now();
     Image image = read_image(a->image);
     if (image.width < 16 || image.height < 16)
@@ -66,6 +79,8 @@ void add_solve_command(CLI::App& app) {
     ExtractResult ex = extract_star_points(image);
     SolveOptions o;
     o.fov_tolerance = a->fov_tolerance;
+    o.refine_focal_length = refine.focal;
+    o.camera_refinement.parameters = refine;
     StarIdentifier id(db, cam, o);
     FrameSolution s = id.lost_in_space(ex.points);
     const auto t1 = std::chrono::steady_clock::now();
@@ -77,11 +92,24 @@ void add_solve_command(CLI::App& app) {
     j["time_ms"] = ms;
     j["solve_ms"] = ms_solve;
     if (s.solved) {
-      double ra, dec, roll;
-      pointing_from_attitude(s.q, ra, dec, roll);
+      // RA/Dec of the image centre pixel (the boresight's differ when the principal point
+      // is refined off the centre); roll of the camera frame.
+      double ra, dec, roll, bra, bdec;
+      pointing_from_attitude(s.q, bra, bdec, roll);
+      const Eigen::Vector2d centre((image.width - 1) / 2.0, (image.height - 1) / 2.0);
+      unit_to_radec(s.q.conjugate() * s.camera.pixel_to_direction(centre), ra, dec);
+      if (!std::isnan(s.camera.cx) || !std::isnan(s.camera.cy)) {
+        // Roll at the image centre (the boresight's differs by the meridian convergence):
+        // the image direction of north there, (−sin roll, −cos roll).
+        const auto p0 = s.camera.project_to_pixel(s.q * radec_to_unit(ra, dec));
+        const auto p1 = s.camera.project_to_pixel(s.q * radec_to_unit(ra, dec + 0.01));
+        if (p0 && p1) roll = std::atan2(-(p1->x() - p0->x()), -(p1->y() - p0->y())) * kRadToDeg;
+      }
       const double fov = 2 * std::atan(image.width / 2.0 / s.focal_px) * kRadToDeg;
       j["ra_deg"] = ra;
       j["dec_deg"] = dec;
+      j["boresight_ra_deg"] = bra;
+      j["boresight_dec_deg"] = bdec;
       j["roll_deg"] = roll;
       j["fov_deg"] = fov;
       j["q0"] = s.q.w();
@@ -93,6 +121,27 @@ void add_solve_command(CLI::App& app) {
       j["sigma_cross_arcsec"] = s.sigma_cross_arcsec;
       j["sigma_roll_arcsec"] = s.sigma_roll_arcsec;
       j["false_match_bound"] = s.false_match_probability;
+      const auto& cr = s.camera_refinement;
+      nlohmann::json jc;
+      jc["requested"] = to_string(refine);
+      jc["refined"] = cr.valid ? to_string(cr.freed) : (refine.focal ? "focal" : "none");
+      jc["focal_px"] = s.camera.focal_px();
+      jc["cx_px"] = s.camera.principal_x();
+      jc["cy_px"] = s.camera.principal_y();
+      jc["k1"] = s.camera.k1;
+      jc["k2"] = s.camera.k2;
+      if (cr.valid) {
+        jc["sigma_focal_px"] = cr.sigma_focal_px;
+        jc["sigma_cx_px"] = cr.sigma_cx_px;
+        jc["sigma_cy_px"] = cr.sigma_cy_px;
+        jc["sigma_k1"] = cr.sigma_k1;
+        jc["sigma_k2"] = cr.sigma_k2;
+        jc["rms_before_px"] = cr.rms_before_px;
+        jc["rms_after_px"] = cr.rms_after_px;
+        jc["center_attitude_correlation"] = cr.center_attitude_correlation;
+      }
+      jc["notes"] = cr.notes;
+      j["camera"] = jc;
       std::printf(
           "solved: %d of %zu stars matched, residual %.2f arcsec RMS, false-match bound %.1e\n"
           "image centre RA %.6f deg, Dec %.6f deg, roll %.4f deg (see --help for the "
@@ -104,6 +153,26 @@ void add_solve_command(CLI::App& app) {
           s.matched, ex.points.size(), s.residual_arcsec, s.false_match_probability, ra, dec, roll,
           fov, s.focal_px, s.q.w(), s.q.x(), s.q.y(), s.q.z(), s.sigma_cross_arcsec,
           s.sigma_roll_arcsec, ms, ms_solve);
+      auto pm = [](double v, double sig) {
+        return std::isfinite(sig) ? fmt::format("{:.6g} ± {:.2g}", v, sig)
+                                  : fmt::format("{:.6g}", v);
+      };
+      const bool on = cr.valid;
+      std::printf(
+          "camera (--refine %s; refined %s): focal %s px, principal point (%s, %s) px, "
+          "k1 %s, k2 %s\n",
+          to_string(refine).c_str(), jc["refined"].get<std::string>().c_str(),
+          pm(s.camera.focal_px(), on ? cr.sigma_focal_px : NAN).c_str(),
+          pm(s.camera.principal_x(), on ? cr.sigma_cx_px : NAN).c_str(),
+          pm(s.camera.principal_y(), on ? cr.sigma_cy_px : NAN).c_str(),
+          pm(s.camera.k1, on ? cr.sigma_k1 : NAN).c_str(),
+          pm(s.camera.k2, on ? cr.sigma_k2 : NAN).c_str());
+      if (on)
+        std::printf(
+            "camera fit residual %.3f px RMS focal-only -> %.3f px; boresight RA %.6f, "
+            "Dec %.6f deg\n",
+            cr.rms_before_px, cr.rms_after_px, bra, bdec);
+      for (const auto& note : cr.notes) std::printf("camera: %s\n", note.c_str());
     } else {
       j["reason"] = s.reason;
       j["fov_deg"] = a->fov;
