@@ -605,7 +605,8 @@ FrameSolution StarIdentifier::lost_in_space(const std::vector<StarPoint>& points
 }
 
 FrameSolution StarIdentifier::track(const std::vector<StarPoint>& points,
-                                    const Eigen::Quaterniond& predicted, double focal_px) const {
+                                    const Eigen::Quaterniond& predicted, double focal_px,
+                                    const CameraModel* previous_camera) const {
   const auto t0 = Clock::now();
   FrameSolution out;
   Prepared pts = prepare(points, out);
@@ -622,7 +623,11 @@ FrameSolution StarIdentifier::track(const std::vector<StarPoint>& points,
   std::vector<std::size_t> scratch;
   std::vector<int> match;
   std::vector<char> taken;
-  project_catalog(*db_, cam, predicted, 2 * n + 10, proj, scratch);
+  // Predictions with the previous frame's refined camera when given (its attitude refers to
+  // that camera's principal point); the pairs below use this identifier's camera, as the
+  // refinement that follows does.
+  project_catalog(*db_, previous_camera ? *previous_camera : cam, predicted, 2 * n + 10, proj,
+                  scratch);
   std::vector<Eigen::Vector2d> px(pts.px.begin(), pts.px.begin() + n);
   const double radius = options_.track_radius_px;
   const int m = match_points(px, nullptr, proj, radius, match, taken);
@@ -675,13 +680,14 @@ std::vector<FrameSolution> solve_sequence(const std::vector<StarPoint>& points,
   Eigen::Quaterniond q_prev = Eigen::Quaterniond::Identity();
   Eigen::Vector3d rate_vec = Eigen::Vector3d::Zero();  // rotation vector per second
   double t_prev = 0, f_prev = 0;
+  CameraModel cam_prev = camera;
   for (auto& [frame, pts] : frames) {
     const double t = pts.front().time_s;
     FrameSolution s;
     if (have_prev && options.tracking) {
       Eigen::Quaterniond pred = q_prev;
       if (have_rate) pred = quaternion_from_rotation_vector(rate_vec * (t - t_prev)) * q_prev;
-      s = id.track(pts, pred.normalized(), f_prev);
+      s = id.track(pts, pred.normalized(), f_prev, &cam_prev);
     }
     if (!s.solved) {
       const std::string track_reason = s.reason;
@@ -700,6 +706,7 @@ std::vector<FrameSolution> solve_sequence(const std::vector<StarPoint>& points,
       q_prev = s.q;
       t_prev = t;
       f_prev = s.focal_px;
+      cam_prev = s.camera;
       have_prev = true;
     } else {
       have_prev = have_rate = false;

@@ -127,8 +127,10 @@ class StarIdentifier {
 
   FrameSolution lost_in_space(const std::vector<StarPoint>& points) const;
   // Tracking from a predicted attitude (and the focal length to use, 0 = the camera's).
+  // previous_camera: the camera `predicted` was estimated with (a refined one, from
+  // FrameSolution::camera), used to predict the star positions; null = this camera.
   FrameSolution track(const std::vector<StarPoint>& points, const Eigen::Quaterniond& predicted,
-                      double focal_px = 0) const;
+                      double focal_px = 0, const CameraModel* previous_camera = nullptr) const;
 
   const CameraModel& camera() const { return camera_; }
   const SolveOptions& options() const { return options_; }

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <string>
 
+#include "startrail/attitude/camera_refinement.h"
 #include "startrail/attitude/pattern_database.h"
 #include "startrail/geometry/camera.h"
 
@@ -25,6 +26,16 @@ inline PatternDatabase database_for(const std::string& path, const CameraModel& 
                  "(V < %.1f, J%.2f; `startrail database` saves it for reuse)\n",
                  camera.fov_x_deg(), max_vmag, epoch_jyear);
   return build_database_for_camera(camera, max_vmag, epoch_jyear);
+}
+
+// CLI11 check of a --refine value (a usage error, exit 2, when malformed).
+inline std::string check_camera_refinement(const std::string& text) {
+  try {
+    parse_camera_parameters(text);
+    return {};
+  } catch (const std::exception& e) {
+    return e.what();
+  }
 }
 
 }  // namespace startrail::cli

@@ -49,6 +49,7 @@ void add_attitude_command(CLI::App& app) {
     double epoch = 0;
     double mag = 6.5, fov_tolerance = SolveOptions{}.fov_tolerance;
     double threshold = SolveOptions{}.false_match_threshold;
+    std::string refine = "focal";
   };
   auto a = std::make_shared<Args>();
   auto* cmd = app.add_subcommand(
@@ -86,6 +87,12 @@ void add_attitude_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--false-match-threshold", a->threshold,
                   "bound on the probability of a false identification per frame")
+      ->capture_default_str();
+  cmd->add_option("--refine", a->refine,
+                  "camera parameters refined with the attitude per frame: none, focal, or focal "
+                  "joined by '+' with center, k1, k2 (e.g. focal+center+k1); freed only when "
+                  "the frame's stars support them (the summary says how often)")
+      ->check(check_camera_refinement)
       ->capture_default_str();
   cmd->add_flag("--quiet", a->quiet, "no summary on stdout");
   cmd->callback([a] {
@@ -127,6 +134,9 @@ void add_attitude_command(CLI::App& app) {
     o.fov_tolerance = a->fov_tolerance;
     o.false_match_threshold = a->threshold;
     o.tracking = !a->no_tracking;
+    const CameraParameters refine = parse_camera_parameters(a->refine);
+    o.refine_focal_length = refine.focal;
+    o.camera_refinement.parameters = refine;
     std::string aberration = "none (mean catalog places)";
     if (scenario && scenario->imaging.aberration && !a->no_aberration) {
       o.observer_velocity_km_s = scenario_observer_velocity(*scenario);
@@ -149,6 +159,22 @@ void add_attitude_command(CLI::App& app) {
         sol.size(), solved, tracked, solved - tracked,
         sol.empty() ? 0.0 : ms / static_cast<double>(sol.size()), aberration.c_str(),
         a->out.c_str());
+    if (refine.beyond_focal()) {
+      int applied = 0;
+      const FrameSolution* last = nullptr;
+      for (const auto& s : sol)
+        if (s.solved && s.camera_refinement.valid) ++applied, last = &s;
+      std::printf("camera refinement (--refine %s): applied in %d of %d solved frames",
+                  a->refine.c_str(), applied, solved);
+      if (last)
+        std::printf(
+            "; last (frame %d, %s): focal %.2f px, principal point (%.2f, %.2f) px, "
+            "k1 %.5f, k2 %.5f",
+            last->frame, to_string(last->camera_refinement.freed).c_str(), last->camera.focal_px(),
+            last->camera.principal_x(), last->camera.principal_y(), last->camera.k1,
+            last->camera.k2);
+      std::printf("\n");
+    }
   });
 }
 

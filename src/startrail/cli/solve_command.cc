@@ -59,6 +59,7 @@ void add_solve_command(CLI::App& app) {
                   "parameters the stars cannot support (too few, too clustered, σ too large, "
                   "not significant) stay fixed, and the refined camera is used only if it "
                   "passes the same checks as the answer")
+      ->check(check_camera_refinement)
       ->capture_default_str();
   cmd->add_flag("--json", a->json, "print one JSON object on the last line of stdout");
   cmd->callback([a] {
