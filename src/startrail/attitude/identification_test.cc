@@ -340,6 +340,45 @@ TEST(StarIdentifier, CameraRefinementDoesNotHurtAnIdealCamera) {
   EXPECT_LT(e_joint, 1.15 * e_focal);
 }
 
+// A sequence through the distorted, off-centre lens with the joint refinement: tracking must
+// predict with the previous frame's refined camera, so frames after the first still track.
+TEST(StarIdentifier, SequenceTracksWithARefinedCamera) {
+  REQUIRE_CATALOG();
+  const PatternDatabase& db = database_20deg();
+  CameraModel truth = paper_camera();
+  truth.k1 = -0.1;
+  truth.cx = 511.5 + 12;
+  truth.cy = 511.5 - 8;
+  StarCatalog cat = db.catalog();
+  std::mt19937_64 rng(23);
+  Eigen::Quaterniond q0 = testing::random_attitude(rng);
+  Eigen::Vector3d w = Eigen::Vector3d(0.3, 1, 0.2).normalized() * 0.5 * kDegToRad;
+  std::vector<StarPoint> all;
+  std::vector<Eigen::Quaterniond> q_true;
+  testing::SyntheticFrameOptions o;
+  o.centroid_sigma_px = 0.2;
+  o.detect_vmag = 6.5;
+  for (int f = 0; f < 10; ++f) {
+    q_true.push_back(quaternion_from_rotation_vector(-w * f) * q0);
+    auto frame = testing::synthetic_frame(cat, truth, q_true.back(), f, o, rng);
+    for (auto& p : frame.points) p.time_s = f, all.push_back(p);
+  }
+  SolveOptions joint;
+  joint.camera_refinement.parameters = parse_camera_parameters("focal+center+k1");
+  auto sol = solve_sequence(all, paper_camera(), db, joint);
+  ASSERT_EQ(sol.size(), 10u);
+  for (int f = 0; f < 10; ++f) {
+    ASSERT_TRUE(sol[f].solved) << f << ": " << sol[f].reason;
+    // Frame 1 has no rate yet (0.5° ≈ 25 px off its prediction): lost-in-space.
+    if (f >= 2) {
+      EXPECT_EQ(sol[f].mode, SolveMode::kTracking) << f;
+    }
+    EXPECT_TRUE(sol[f].camera_refinement.valid && sol[f].camera_refinement.freed.k1) << f;
+    // Well below the 1030″ bias of a fixed centre (σ ≈ 2 px ≈ 150″ per axis when freed).
+    EXPECT_LT(attitude_error(sol[f].q, q_true[f]).cross_boresight_arcsec, 700) << f;
+  }
+}
+
 TEST(Pointing, RollConventionOnTheImage) {
   CameraModel cam;
   const double ra = 80, dec = 20, roll = 30;
