@@ -114,8 +114,20 @@ import json, sys
 j = json.loads(sys.stdin.read())
 assert j['solved'] and j['matched'] >= 10 and j['false_match_bound'] < 1e-6, j
 assert abs(j['fov_deg'] - 11.42) < 0.25, j
+# The default --refine focal+center+k1 frees k1 on both (the lens' pincushion, > 9 σ) and
+# lowers the residual.
+c = j['camera']
+assert 'k1' in c['refined'] and c['k1'] > 0 and c['rms_after_px'] < c['rms_before_px'], c
 " || fail "real frame $f: $(tail -1 "$dir/real.txt")"
   done
+  "$bin" solve "$f" --fov-deg 11.0 --database "$dir/db11.bin" --epoch 2019.57 --refine none \
+    --json | tail -1 | python3 -c "
+import json, sys
+j = json.loads(sys.stdin.read())
+assert j['solved'] and j['camera']['refined'] == 'none', j
+" || fail "solve --refine none"
+  "$bin" solve "$f" --fov-deg 11.0 --refine focal+k3 > /dev/null 2>&1
+  [ $? -eq 2 ] || fail "solve --refine focal+k3: exit status not 2"
 else
   echo "note: ../shared/data/real not found; real frames skipped"
 fi
