@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "startrail/core/error.h"
@@ -122,6 +123,11 @@ TEST(CameraRefinement, RecoversFocalCenterK1WithinTheirSigma) {
     err_joint += attitude_error(s.q, f.q_true).total_arcsec;
     err_focal += attitude_error(b.q, f.q_true).total_arcsec;
   }
+  std::printf(
+      "normalised error RMS: focal %.2f, cx %.2f, cy %.2f, k1 %.2f; mean attitude error "
+      "joint %.1f″, focal-only %.1f″\n",
+      std::sqrt(z2[0] / seeds), std::sqrt(z2[1] / seeds), std::sqrt(z2[2] / seeds),
+      std::sqrt(z2[3] / seeds), err_joint / seeds, err_focal / seeds);
   for (int k = 0; k < 4; ++k) {
     const double rms_z = std::sqrt(z2[k] / seeds);
     EXPECT_GT(rms_z, 0.5) << "parameter " << k;
