@@ -88,6 +88,22 @@ void BM_LostInSpace20deg(benchmark::State& state) {
 }
 BENCHMARK(BM_LostInSpace20deg)->Unit(benchmark::kMicrosecond);
 
+// The same frames with the joint camera refinement asked for (solve's default): its cost
+// over BM_LostInSpace20deg (the guards leave these ideal-camera frames at focal-only).
+void BM_LostInSpace20degRefineCamera(benchmark::State& state) {
+  SolveOptions o;
+  o.camera_refinement.parameters = parse_camera_parameters("focal+center+k1");
+  StarIdentifier id(db(), CameraModel{}, o);
+  std::size_t i = 0, solved = 0, n = 0;
+  for (auto _ : state) {
+    FrameSolution s = id.lost_in_space(frames()[i++ % frames().size()].points);
+    solved += s.solved;
+    ++n;
+  }
+  state.counters["solved_fraction"] = static_cast<double>(solved) / static_cast<double>(n);
+}
+BENCHMARK(BM_LostInSpace20degRefineCamera)->Unit(benchmark::kMicrosecond);
+
 void BM_Tracking20deg(benchmark::State& state) {
   StarIdentifier id(db(), CameraModel{});
   std::mt19937_64 rng(5);
