@@ -184,5 +184,21 @@ TEST(CameraRefinement, RefusesParametersTheStarsCannotSupport) {
   }
 }
 
+TEST(CameraRefinement, RefusesAnUnphysicalResult) {
+  // Real distortion of ≈ 7 % at the corner against a bound of 1 %: k1 is dropped with a note,
+  // the focal-only fit returned.
+  const CameraModel truth = camera_with(40, 511.5, 511.5, -0.25);
+  const Frame f = make_frame(truth, 150, 0.3, 8);
+  CameraRefinementOptions o;
+  o.parameters = parse_camera_parameters("focal+k1");
+  o.max_distortion_fraction = 0.01;
+  const auto s = refine_camera(f.obs, nominal_of(truth), perturbed(f.q_true), o);
+  ASSERT_TRUE(s.valid);
+  EXPECT_EQ(to_string(s.freed), "focal");
+  ASSERT_FALSE(s.notes.empty());
+  EXPECT_NE(s.notes.back().find("not physical"), std::string::npos) << s.notes.back();
+  EXPECT_EQ(s.camera.k1, 0);
+}
+
 }  // namespace
 }  // namespace startrail
