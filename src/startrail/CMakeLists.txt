@@ -92,7 +92,10 @@ set_target_properties(startrail_ceres PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${PROJ
   CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 target_link_options(startrail_ceres PRIVATE -Wl,--exclude-libs,ALL)  # export the entry point only
 add_dependencies(startrail_solver startrail_ceres)  # whoever links the solver gets the module
+file(RELATIVE_PATH startrail_module_from_bin ${CMAKE_INSTALL_FULL_BINDIR}
+  ${CMAKE_INSTALL_FULL_LIBDIR}/startrail)
 target_compile_definitions(startrail_solver PRIVATE
+  STARTRAIL_MODULE_FROM_EXE_DIR="${startrail_module_from_bin}"
   STARTRAIL_MODULE_BUILD_DIR="${PROJECT_BINARY_DIR}"
   STARTRAIL_MODULE_INSTALL_DIR="${CMAKE_INSTALL_FULL_LIBDIR}/startrail")
 install(TARGETS startrail RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

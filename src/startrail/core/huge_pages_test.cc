@@ -27,10 +27,14 @@ long anon_huge_kb() {
   return std::strtol(s.c_str() + at + 14, nullptr, 10);
 }
 
-TEST(HugePages, AFrameBufferWrittenAfterSetupIsInHugePages) {
 #if defined(__SANITIZE_ADDRESS__)
-  GTEST_SKIP() << "AddressSanitizer has its own allocator";
+constexpr bool kSanitizerAllocator = true;
 #else
+constexpr bool kSanitizerAllocator = false;
+#endif
+
+TEST(HugePages, AFrameBufferWrittenAfterSetupIsInHugePages) {
+  if (kSanitizerAllocator) GTEST_SKIP() << "AddressSanitizer has its own allocator";
   const std::string mode = read_text("/sys/kernel/mm/transparent_hugepage/enabled");
   if (mode.empty() || mode.find("[never]") != std::string::npos)
     GTEST_SKIP() << "transparent huge pages are off on this machine";
@@ -42,7 +46,6 @@ TEST(HugePages, AFrameBufferWrittenAfterSetupIsInHugePages) {
   std::vector<unsigned char> bytes(2 << 20, 7);
   EXPECT_GE(anon_huge_kb() - before, 4096) << "at least 2 of the 3 huge pages they span";
   EXPECT_EQ(image[12345] + static_cast<float>(bytes[54321]), 8.0f);
-#endif
 }
 
 }  // namespace

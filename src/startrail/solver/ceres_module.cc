@@ -11,6 +11,9 @@
 #include "startrail/core/error.h"
 #include "startrail/solver/least_squares.h"
 
+#ifndef STARTRAIL_MODULE_FROM_EXE_DIR
+#define STARTRAIL_MODULE_FROM_EXE_DIR "../lib/startrail"
+#endif
 #ifndef STARTRAIL_MODULE_BUILD_DIR
 #define STARTRAIL_MODULE_BUILD_DIR ""
 #endif
@@ -55,7 +58,7 @@ std::vector<std::string> ceres_module_candidates() {
   if (!ec) {
     const std::filesystem::path dir = exe.parent_path();
     out.push_back((dir / kModuleFile).string());
-    out.push_back((dir.parent_path() / "lib" / "startrail" / kModuleFile).string());
+    out.push_back((dir / STARTRAIL_MODULE_FROM_EXE_DIR / kModuleFile).lexically_normal().string());
   }
   for (const char* dir : {STARTRAIL_MODULE_BUILD_DIR, STARTRAIL_MODULE_INSTALL_DIR})
     if (*dir) out.push_back((std::filesystem::path(dir) / kModuleFile).string());

@@ -14,7 +14,8 @@
 // Where the module is looked for, first found wins (ceres_module_candidates()):
 //   1. $STARTRAIL_CERES_MODULE, if set (a file path; nothing else is tried then);
 //   2. the folder of the running executable (/proc/self/exe): the build folder's startrail;
-//   3. <executable folder>/../lib/startrail/ (an installed tree, moved or not);
+//   3. <executable folder>/../lib/startrail/ (an installed tree, moved or not; the relative
+//      path from the install's bin to its lib folder, e.g. ../lib/x86_64-linux-gnu/startrail);
 //   4. the build folder this library was compiled for (test and benchmark programs live in
 //      sub-folders of it);
 //   5. the installed library folder (CMAKE_INSTALL_FULL_LIBDIR/startrail).
