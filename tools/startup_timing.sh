@@ -31,8 +31,8 @@ done
 hyperfine "${opts[@]}" "${cmds[@]}" --export-json "$scratch/times.json" > /dev/null
 python3 - "$scratch/times.json" "$scratch/" "$exe" "$here/../shared/data/lost/" "${BASELINE:+$(realpath "$BASELINE")}" <<'PY'
 import json, sys
-print("| command | wall, mean ± σ (ms) | median (ms) | CPU user + sys (ms) |")
-print("|---|---|---|---|")
+print("| command | wall, mean ± σ (ms) | median (ms) | min (ms) | CPU user + sys (ms) |")
+print("|---|---|---|---|---|")
 for r in json.load(open(sys.argv[1]))["results"]:
     c = r["command"]
     for s, t in zip(sys.argv[2:], ["", "startrail", "", "baseline"]):
@@ -40,6 +40,7 @@ for r in json.load(open(sys.argv[1]))["results"]:
             c = c.replace(s, t)
     ms = lambda x: 1000 * x
     print(f"| `{c}` | {ms(r['mean']):.1f} ± {ms(r['stddev']):.1f} | {ms(r['median']):.1f} "
+          f"| {ms(r['min']):.1f} "
           f"| {ms(r['user']):.1f} + {ms(r['system']):.1f} |")
 PY
 uptime
