@@ -95,4 +95,11 @@ if "$bin" correct --method kinematic "$dir/tracks.csv" --out "$dir/bad.csv" > /d
   fail "missing --camera accepted"
 fi
 [ ! -e "$dir/bad.csv" ] || fail "output written without --camera"
+
+# The solver module (Ceres, loaded on the first fit) missing: exit 1 naming the path tried.
+STARTRAIL_CERES_MODULE="$dir/no/libstartrail_ceres.so" "$bin" correct --method kinematic \
+  "$dir/tracks.csv" --camera "$dir/sim/scenario.json" --out "$dir/bad.csv" 2> "$dir/err4.txt" > /dev/null
+[ $? -eq 1 ] || fail "missing solver module: exit status not 1"
+grep -q "$dir/no/libstartrail_ceres.so: no such file" "$dir/err4.txt" || { cat "$dir/err4.txt"; fail "missing module message"; }
+[ ! -e "$dir/bad.csv" ] || fail "output written without the solver module"
 echo "ok"
