@@ -123,10 +123,13 @@ Image read_pnm(const fs::path& path, const std::vector<std::uint8_t>& bytes) {
       samples[i] = static_cast<float>(v);
     }
   }
-  Image image(static_cast<int>(w), static_cast<int>(h));
+  Image image;  // not Image(w, h): a grey image takes the samples' buffer, no zero-filled other
+  image.width = static_cast<int>(w);
+  image.height = static_cast<int>(h);
   if (channels == 1) {
     image.data = std::move(samples);
   } else {
+    image.data.resize(static_cast<std::size_t>(w) * h);
     for (std::size_t i = 0; i < image.data.size(); ++i) {
       image.data[i] = luma601(samples[3 * i], samples[3 * i + 1], samples[3 * i + 2]);
     }
