@@ -44,7 +44,8 @@ TEST(HugePages, AFrameBufferWrittenAfterSetupIsInHugePages) {
   // A 1024² float image and a 16-bit file's bytes, written once as a reader does.
   std::vector<float> image(1024 * 1024, 1.0f);
   std::vector<unsigned char> bytes(2 << 20, 7);
-  EXPECT_GE(anon_huge_kb() - before, 4096) << "at least 2 of the 3 huge pages they span";
+  // All of their 6 MB (they span 4 huge pages from the first: the heap's top starts at one).
+  EXPECT_GE(anon_huge_kb() - before, 6144);
   EXPECT_EQ(image[12345] + static_cast<float>(bytes[54321]), 8.0f);
 }
 
