@@ -135,6 +135,30 @@ float sorted_mad(const float* s, std::size_t n, float med) {
   return n % 2 == 0 ? 0.5f * (cur + kth(mid - 1)) : cur;
 }
 
+// Variance of a unit Gaussian truncated to ±t, relative to the untruncated one.
+double truncated_variance_ratio(double t) {
+  if (!std::isfinite(t) || t > 12) return 1;
+  const double phi = std::exp(-0.5 * t * t) / std::sqrt(2 * M_PI);
+  const double mass = std::erf(t / std::sqrt(2.0));
+  return mass > 0 ? std::max(1e-3, 1 - 2 * t * phi / mass) : 1e-3;
+}
+
+// Standard deviation of s[0..n) about their mean, corrected for a clip at ±half_width about
+// the centre (fixed point of σ = s / √ratio(half_width / σ); a few passes converge).
+double clipped_standard_deviation(const float* s, std::size_t n, double half_width) {
+  if (n < 3) return 0;
+  double sum = 0;
+  for (std::size_t i = 0; i < n; ++i) sum += s[i];
+  const double mean = sum / static_cast<double>(n);
+  double sum2 = 0;
+  for (std::size_t i = 0; i < n; ++i) sum2 += (s[i] - mean) * (s[i] - mean);
+  const double sd = std::sqrt(sum2 / static_cast<double>(n - 1));
+  double sigma = sd;
+  for (int it = 0; it < 8 && sigma > 0; ++it)
+    sigma = sd / std::sqrt(truncated_variance_ratio(half_width / sigma));
+  return sigma;
+}
+
 }  // namespace
 
 // Sorted once; each clipping pass then narrows a range of the sorted samples (the values
@@ -149,6 +173,7 @@ RobustStats robust_stats(std::vector<float>& values, double clip_sigma, int iter
   sort_floats(v, n);
   std::size_t a = 0, b = n;  // the clipped set: v[a..b)
   double med = 0, sigma = 0, prev_med = 0;
+  double clip_half_width = INFINITY;  // half-width of the bounds v[a..b) was clipped to
   for (int it = 0; it <= iterations; ++it) {
     const std::size_t m = b - a;
     med = sorted_median(v + a, m);
@@ -170,7 +195,9 @@ RobustStats robust_stats(std::vector<float>& values, double clip_sigma, int iter
     if (kept == m || kept < 3) break;
     a = a1;
     b = b1;
+    clip_half_width = clip_sigma * sigma;
   }
+  s.clipped_std = clipped_standard_deviation(v + a, b - a, clip_half_width);
   if (a > 0) std::copy(v + a, v + b, v);  // the clipped samples first, sorted
   s.median = med;
   s.sigma = sigma;
@@ -195,6 +222,9 @@ BackgroundMap estimate_background(const Image& image, const BackgroundOptions& o
   const std::size_t ntiles = static_cast<std::size_t>(m.tiles_x) * m.tiles_y;
   m.level.assign(ntiles, 0.0f);
   m.noise.assign(ntiles, 0.0f);
+  m.pixel_noise.assign(ntiles, 0.0f);
+  std::vector<float> tile_count(ntiles, 0.0f);  // samples kept per tile
+  bool integer_valued = true;                   // every sample an integer (quantised data)
   std::vector<float> all;
   std::vector<float> tile;
   all.reserve(static_cast<std::size_t>(image.width / o.sample_step + 1) *
@@ -212,9 +242,10 @@ BackgroundMap estimate_background(const Image& image, const BackgroundOptions& o
         const float* row = image.data.data() + static_cast<std::size_t>(y) * image.width;
         for (int x = x0 + o.sample_step / 2; x < x1; x += o.sample_step) {
           float v = row[x];
-          if (std::isfinite(v))
+          if (std::isfinite(v)) {
             tile.push_back(v);
-          else
+            integer_valued = integer_valued && v == std::nearbyint(v);
+          } else
             ++m.invalid_pixels;
         }
       }
@@ -224,6 +255,8 @@ BackgroundMap estimate_background(const Image& image, const BackgroundOptions& o
         RobustStats s = robust_stats(tile, o.clip_sigma, o.clip_iterations);
         m.level[ti] = static_cast<float>(s.median);
         m.noise[ti] = static_cast<float>(s.sigma);
+        m.pixel_noise[ti] = static_cast<float>(s.clipped_std > 0 ? s.clipped_std : s.sigma);
+        tile_count[ti] = static_cast<float>(s.used);
         tile_valid[ti] = 1;
       }
     }
@@ -245,6 +278,8 @@ BackgroundMap estimate_background(const Image& image, const BackgroundOptions& o
     if (!tile_valid[i]) {
       m.level[i] = static_cast<float>(g.median);
       m.noise[i] = static_cast<float>(g.sigma);
+      m.pixel_noise[i] = static_cast<float>(g.clipped_std > 0 ? g.clipped_std : g.sigma);
+      tile_count[i] = static_cast<float>(g.used);
     }
   if (o.median_filter && ntiles > 1) {
     auto filter = [&](std::vector<float>& grid) {
@@ -274,6 +309,18 @@ BackgroundMap estimate_background(const Image& image, const BackgroundOptions& o
     };
     filter(m.level);
     filter(m.noise);
+    filter(m.pixel_noise);
+  }
+  // Error of the level (background.h): the median of n samples has variance (π/2)σ²/n, the
+  // 3 × 3 median filter divides it by ≈ 9·2/π; integer data add the median's rounding.
+  m.level_error.assign(ntiles, 0.0f);
+  const double filter_gain = o.median_filter && ntiles > 1 ? 9 * 2 / M_PI : 1.0;
+  const double quantum2 = integer_valued && !all.empty() ? 1.0 / 12.0 : 0.0;
+  for (std::size_t i = 0; i < ntiles; ++i) {
+    const double sd = m.pixel_noise[i];
+    const double n = std::max(1.0f, tile_count[i]);
+    m.level_error[i] =
+        static_cast<float>(std::sqrt(M_PI / 2 * sd * sd / (n * filter_gain) + quantum2));
   }
   m.build_lookup();
   return m;

@@ -10,6 +10,17 @@
 // The global level and noise are the same clipped statistics of the frame's samples (an evenly
 // strided subset of at most 8192 of them).
 // Non-finite pixels (NaN, ±inf) are ignored.
+//
+// For the centroid uncertainty (centroid.h) two more grids, built the same way: pixel_noise,
+// the standard deviation of the clipped samples corrected for the clipping (a Gaussian
+// truncated at ±c·σ), and level_error, the 1-σ error of the level itself. Why not the MAD:
+// on integer-valued frames it is quantised (1.4826 × a multiple of ½ ADU), so for a
+// background σ of 1–3 ADU it is off by −15 % to +50 % (paper preset, σ = 1.7 ADU: 1.48);
+// the standard deviation of the integers is √(σ² + 1/12), the pixel-to-pixel scatter the
+// centroid really sees, rounding included. Detection keeps the MAD (robust to faint stars
+// in a tile; its threshold is unchanged). level_error² = (π/2)²·σ²/(9·n) (the median of n
+// samples, then the median of 9 tiles) + q²/12 for integer data (q = 1 ADU: the median of
+// integers is an integer, an error common to the whole frame of up to ½ ADU).
 #include <vector>
 
 #include "startrail/image/image.h"
@@ -29,11 +40,13 @@ struct BackgroundMap {
   int width = 0, height = 0;  // image size
   int tile_size = 0;
   int tiles_x = 0, tiles_y = 0;
-  std::vector<float> level;      // per tile, row-major (tiles_x × tiles_y), ADU
-  std::vector<float> noise;      // per tile, 1-σ, ADU
-  double global_level = 0;       // clipped median of all samples, ADU
-  double global_noise = 0;       // clipped 1.4826·MAD of all samples, ADU
-  long long invalid_pixels = 0;  // non-finite pixels seen among the samples
+  std::vector<float> level;        // per tile, row-major (tiles_x × tiles_y), ADU
+  std::vector<float> noise;        // per tile, 1-σ, ADU
+  std::vector<float> pixel_noise;  // per tile, clipped standard deviation (see above), ADU
+  std::vector<float> level_error;  // per tile, 1-σ error of level (see above), ADU
+  double global_level = 0;         // clipped median of all samples, ADU
+  double global_noise = 0;         // clipped 1.4826·MAD of all samples, ADU
+  long long invalid_pixels = 0;    // non-finite pixels seen among the samples
   // Per image column: left tile-centre index and fraction toward the next (built by
   // estimate_background; row() computes them on the fly when empty).
   std::vector<int> x_index;
@@ -44,6 +57,8 @@ struct BackgroundMap {
   // Interpolated level / noise at pixel (x, y).
   double level_at(double x, double y) const { return interpolate(level, x, y); }
   double noise_at(double x, double y) const { return interpolate(noise, x, y); }
+  double pixel_noise_at(double x, double y) const { return interpolate(pixel_noise, x, y); }
+  double level_error_at(double x, double y) const { return interpolate(level_error, x, y); }
   // Fills out[0..width) with the interpolated values of row y (no allocation).
   void row(const std::vector<float>& grid, int y, float* out) const;
   // Row y of grid at the tile centres, c[0..tiles_x): row() is c[i] + x_frac[x]·(c[i + 1] −
@@ -61,6 +76,10 @@ struct RobustStats {
   double median = 0;
   double sigma = 0;
   std::size_t used = 0;  // samples left after clipping
+  // Standard deviation of the clipped samples, corrected for the truncation of a Gaussian
+  // at the final clip bounds (median ± clip_sigma·sigma): the pixel scatter including any
+  // quantisation of the values. 0 for fewer than 3 samples.
+  double clipped_std = 0;
 };
 RobustStats robust_stats(std::vector<float>& values, double clip_sigma, int iterations);
 

@@ -28,6 +28,88 @@ double pixel_variance(double noise, double signal, double gain) {
 
 }  // namespace
 
+double cog_sigma(const Image& image, const Component& c, const CentroidOptions& o, double x,
+                 double y, double flux) {
+  if (!(flux > 0)) return 0;
+  const double pixel_noise = c.pixel_noise > 0 ? c.pixel_noise : c.noise;
+  // 1. Pixel noise: ∂x̂/∂I_i = (x_i − x̂)/S. 2. The background level's error δb, common to
+  // the aperture: δx̂ = −δb Σ(x_i − x̂)/S.
+  double vx = 0, vy = 0, ax = 0, ay = 0;
+  for (const PixelRun& r : c.runs) {
+    const float* row = image.data.data() + static_cast<std::size_t>(r.y) * image.width;
+    const double dy = r.y - y;
+    for (int px = r.x0; px < r.x1; ++px) {
+      const double var = pixel_variance(pixel_noise, row[px] - c.background, o.gain);
+      const double dx = px - x;
+      vx += dx * dx * var;
+      vy += dy * dy * var;
+      ax += dx;
+      ay += dy;
+    }
+  }
+  const double level2 = c.level_error * c.level_error;
+  vx += level2 * ax * ax;
+  vy += level2 * ay * ay;
+  // 3. Truncation: the aperture (the pixels above the threshold) cuts the star's wings
+  // unevenly, pulling the centre of gravity towards the aperture's own centre by
+  //   b = Σ_A (x_i − x̂) P_i / Σ_A P_i,
+  // P_i a model of the star at the estimate: a Gaussian PSF of σ moved uniformly over a
+  // segment of length L (L = 0: a static star). Orientation and L from the aperture's second
+  // moments (major − minor = L²/12), the size from the window's flux and peak (det C = s⁴,
+  // s² = flux / (2π·peak), the moments of the truncated aperture alone are too small).
+  // Deterministic for a given sub-pixel phase, an error of RMS |b| over the phases the stars
+  // of a field take: added as b².
+  double mxx = 0, myy = 0, mxy = 0, mw = 0;
+  for (const PixelRun& r : c.runs) {
+    const float* row = image.data.data() + static_cast<std::size_t>(r.y) * image.width;
+    const double dy = r.y - y;
+    for (int px = r.x0; px < r.x1; ++px) {
+      const double v = std::max(0.0, static_cast<double>(row[px]) - c.background);
+      const double dx = px - x;
+      mxx += v * dx * dx;
+      myy += v * dy * dy;
+      mxy += v * dx * dy;
+      mw += v;
+    }
+  }
+  double bias2 = 0;
+  const double sw = estimate_psf_sigma(image, c, o);
+  const double s2 = sw * sw + 1.0 / 12.0;
+  if (mw > 0) {
+    mxx /= mw;
+    myy /= mw;
+    mxy /= mw;
+    const double tr = mxx + myy, det = mxx * myy - mxy * mxy;
+    const double disc = std::sqrt(std::max(0.0, 0.25 * tr * tr - det));
+    const double major = 0.5 * tr + disc, minor = std::max(1e-6, 0.5 * tr - disc);
+    const double angle = 0.5 * std::atan2(2 * mxy, mxx - myy);
+    const double ux = std::cos(angle), uy = std::sin(angle);
+    const double k = s2 / std::sqrt(std::max(1e-12, major * minor));
+    const double sig2 = k * minor;  // PSF σ² (pixel-integrated)
+    const double len = std::sqrt(std::max(0.0, 12 * k * (major - minor)));
+    const double inv = 1.0 / std::sqrt(2 * sig2);
+    double pm = 0, bx = 0, by = 0;
+    for (const PixelRun& r : c.runs) {
+      const double dy = r.y - y;
+      for (int px = r.x0; px < r.x1; ++px) {
+        const double dx = px - x;
+        const double a = dx * ux + dy * uy, t = -dx * uy + dy * ux;
+        double along;
+        if (len > 0.5)
+          along = (std::erf((a + 0.5 * len) * inv) - std::erf((a - 0.5 * len) * inv)) / len;
+        else
+          along = std::exp(-a * a * inv * inv);
+        const double p = along * std::exp(-t * t * inv * inv);
+        pm += p;
+        bx += p * dx;
+        by += p * dy;
+      }
+    }
+    if (pm > 0) bias2 = (bx * bx + by * by) / (pm * pm);
+  }
+  return std::sqrt(0.5 * (vx + vy) / (flux * flux) + 0.5 * bias2);
+}
+
 std::optional<CentroidMethod> parse_centroid_method(std::string_view name) {
   for (const auto& m : kMethods)
     if (m.name == name) return m.method;
@@ -91,18 +173,7 @@ CentroidEstimate centre_of_gravity(const Image& image, const Component& c,
   e.x = sx / s;
   e.y = sy / s;
   e.flux = s;
-  // Linear error propagation: ∂x̂/∂I_i = (x_i − x̂)/S.
-  double vx = 0, vy = 0;
-  for (const PixelRun& r : c.runs) {
-    const float* row = image.data.data() + static_cast<std::size_t>(r.y) * image.width;
-    const double dy2 = (r.y - e.y) * (r.y - e.y);
-    for (int x = r.x0; x < r.x1; ++x) {
-      const double var = pixel_variance(c.noise, row[x] - c.background, o.gain);
-      vx += (x - e.x) * (x - e.x) * var;
-      vy += dy2 * var;
-    }
-  }
-  e.sigma_xy = std::sqrt(0.5 * (vx + vy)) / s;
+  e.sigma_xy = cog_sigma(image, c, o, e.x, e.y, s);
   return e;
 }
 

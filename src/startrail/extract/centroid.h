@@ -15,12 +15,22 @@
 //           see streak_fit.h.
 // Fits that fail fall back to the centre of gravity and set kFlagFitFailed.
 //
-// Uncertainty (sigma_xy, pixels per axis): for CoG and IWCoG linear error propagation of the
-// pixel noise (background σ, plus photon noise when gain > 0) through the estimator; for the
-// fits the covariance (JᵀWJ)⁻¹ scaled by max(1, χ²/dof). Measured against truth
-// (accuracy_test.cc) IWCoG and Gaussian-fit values are calibrated (reported/actual ≈ 1.0);
-// the CoG value misses the error from the threshold truncation of the pixel set and is a
-// lower limit (0.4–0.8 of the actual error, lowest for faint stars).
+// Uncertainty (sigma_xy, pixels per axis): for the fits the covariance (JᵀWJ)⁻¹ scaled by
+// max(1, χ²/dof); for IWCoG linear error propagation of the pixel noise (background σ, plus
+// photon noise when gain > 0) through the fixed point. For the CoG (cog_sigma) three terms:
+//   1. the pixel noise, propagated linearly: Σ (x_i − x̂)² σ_i² / S², with σ the background's
+//      pixel scatter (BackgroundMap::pixel_noise: the standard deviation, rounding included,
+//      not the MAD, which is quantised on integer frames: −15 % … +50 % at σ = 1–3 ADU);
+//   2. the background level's error, common to the aperture: σ_b² (Σ (x_i − x̂))² / S²;
+//   3. the truncation of the star's wings by the aperture (see cog_sigma).
+// Measured against the simulator's truth (bench/centroid_sigma_experiment, paper preset and
+// variants, 3 seeds × 20 frames each): RMS of error/σ 1.00 (paper), 1.00–1.07 (PSF σ 0.5–1.5
+// px), 1.19 (PSF 2.5 px), 1.03 / 0.97 (smear 2.5 / 10 px), 1.14 (20× the paper's noise),
+// 1.13 (physical noise, gain given); before: 1.22 (paper), 0.85–1.26 by PSF, the MAD's
+// quantisation. Under-predicted still: the faintest stars (error/σ 1.2–1.3 at peak SNR < 20:
+// the noise moves the aperture's edge, not modelled) and faint long streaks (1.46).
+// accuracy_test.cc: IWCoG and Gaussian-fit values are calibrated (reported/actual ≈ 1.0),
+// the CoG's 0.87–1.03 (it was 0.44–0.78 before the truncation term).
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -88,6 +98,10 @@ CentroidEstimate centre_of_gravity(const Image& image, const Component& c,
                                    const CentroidOptions& o = {});
 CentroidEstimate weighted_centre_of_gravity(const Image& image, const Component& c,
                                             const CentroidOptions& o = {});
+// The centre of gravity's 1-σ uncertainty per axis, pixels, at the estimate (x, y) with the
+// background-subtracted flux `flux` of component c's pixels (see the header).
+double cog_sigma(const Image& image, const Component& c, const CentroidOptions& o, double x,
+                 double y, double flux);
 // PSF σ guess from the window: σ² ≈ flux / (2π·peak) − 1/12 for a pixel-integrated
 // Gaussian, clamped to [0.4, 10] pixels.
 double estimate_psf_sigma(const Image& image, const Component& c, const CentroidOptions& o);

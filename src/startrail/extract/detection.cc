@@ -516,6 +516,8 @@ DetectionResult detect_components(const Image& image, const BackgroundMap& bg,
     }
     c.background = bg.level_at(c.peak_x, c.peak_y);
     c.noise = bg.noise_at(c.peak_x, c.peak_y);
+    c.pixel_noise = bg.pixel_noise.empty() ? c.noise : bg.pixel_noise_at(c.peak_x, c.peak_y);
+    c.level_error = bg.level_error.empty() ? 0.0 : bg.level_error_at(c.peak_x, c.peak_y);
     const double peak = c.peak_value - c.background;
     c.detection_snr = psf ? filtered_peak[ci] / (noise_factor * c.noise) : peak / c.noise;
     if (small && !(c.detection_snr >= o.small_component_sigma)) {

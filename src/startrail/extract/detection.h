@@ -116,6 +116,8 @@ struct Component {
   float peak_value = 0;        // its raw value, ADU
   double background = 0;       // local background level at the peak, ADU
   double noise = 0;            // local background σ at the peak, ADU
+  double pixel_noise = 0;      // local pixel scatter σ for error propagation, ADU (background.h)
+  double level_error = 0;      // 1-σ error of `background`, ADU (background.h)
   bool touches_edge = false;   // bounding box on the image border
   bool saturated = false;      // some pixel >= image.info.saturation
   bool blended = false;        // see above
