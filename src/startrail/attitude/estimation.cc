@@ -45,6 +45,7 @@ AttitudeEstimate finish(const DirectionPair* pairs, std::size_t n, const Eigen::
     loss += 0.5 * (pairs[i].sensor - A * pairs[i].inertial).squaredNorm() /
             (pairs[i].sigma_rad * pairs[i].sigma_rad);
   e.loss = loss;
+  e.pairs = static_cast<int>(n);
   e.covariance_rad2 = attitude_covariance(pairs, n);
   e.valid = !e.covariance_rad2.isZero(0);
   return e;
@@ -57,6 +58,17 @@ double AttitudeEstimate::sigma_cross_arcsec() const {
 }
 double AttitudeEstimate::sigma_roll_arcsec() const {
   return std::sqrt(std::max(0.0, covariance_rad2(2, 2))) * kRadToArcsec;
+}
+double AttitudeEstimate::reduced_chi2() const {
+  const int dof = 2 * pairs - 3;
+  if (pairs < 2 || dof <= 0) return std::numeric_limits<double>::quiet_NaN();
+  return 2 * loss / dof;
+}
+double AttitudeEstimate::sigma_cross_posterior_arcsec() const {
+  return sigma_cross_arcsec() * std::sqrt(reduced_chi2());
+}
+double AttitudeEstimate::sigma_roll_posterior_arcsec() const {
+  return sigma_roll_arcsec() * std::sqrt(reduced_chi2());
 }
 
 Eigen::Matrix3d attitude_covariance(const DirectionPair* pairs, std::size_t n) {
@@ -93,6 +105,7 @@ AttitudeEstimate triad(const DirectionPair& first, const DirectionPair& second) 
   for (const auto& d : p)
     loss += 0.5 * (d.sensor - e.q * d.inertial).squaredNorm() / (d.sigma_rad * d.sigma_rad);
   e.loss = loss;
+  e.pairs = 2;
   e.valid = true;
   return e;
 }

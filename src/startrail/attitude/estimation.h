@@ -13,8 +13,15 @@
 //   P = [Σ w_i (I − b_i b_iᵀ)]⁻¹   (rad², sensor axes),
 // so σ_cross = √(P_xx + P_yy) is the RMS angle between the estimated and true boresights
 // and σ_roll = √P_zz the RMS twist about the boresight.
+//
+// P is the a-priori covariance: right when the σ_i are. The a-posteriori one scales it by the
+// fit's reduced χ², P_post = P · χ²/ν with χ² = 2L (the weighted squared residual angles,
+// two components per star) and ν = 2n − 3 degrees of freedom: it follows the residuals when
+// the σ_i are off by a common factor (or a point is wrong), at the price of its own scatter
+// (χ²/ν has a relative σ of √(2/ν), 24 % for 20 stars), and is undefined for n = 2.
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <limits>
 #include <vector>
 
 namespace startrail {
@@ -30,8 +37,15 @@ struct AttitudeEstimate {
   Eigen::Matrix3d covariance_rad2 = Eigen::Matrix3d::Zero();  // sensor axes, rad²
   double loss = 0;                    // Wahba's loss ½ Σ w |b − A r|² at the solution (χ²/2)
   bool valid = false;                 // false for < 2 non-parallel pairs or a degenerate geometry
+  int pairs = 0;                      // direction pairs used
   double sigma_cross_arcsec() const;  // √(P_xx + P_yy), arcsec
   double sigma_roll_arcsec() const;   // √P_zz, arcsec
+  // χ²/ν = 2·loss / (2·pairs − 3); NaN for fewer than 2 pairs (ν ≤ 0 … 1: two pairs, ν = 1).
+  double reduced_chi2() const;
+  // A-posteriori covariance P · χ²/ν (rad², sensor axes); NaN where reduced_chi2() is.
+  Eigen::Matrix3d covariance_posterior_rad2() const { return covariance_rad2 * reduced_chi2(); }
+  double sigma_cross_posterior_arcsec() const;  // sigma_cross_arcsec() · √(χ²/ν)
+  double sigma_roll_posterior_arcsec() const;   // sigma_roll_arcsec() · √(χ²/ν)
 };
 
 // TRIAD: the first pair is trusted exactly, the second fixes the rotation about it.

@@ -145,5 +145,55 @@ TEST(Estimation, CovarianceMatchesMonteCarloError) {
   EXPECT_GT(proll, 10 * pcross);
 }
 
+// The a-posteriori covariance follows the residuals: with the σ right, χ²/ν averages 1 and
+// the posterior σ is the prior's; with every σ reported half the real noise, the prior
+// predicts half the error and the posterior still the right one (within 20 %).
+TEST(Estimation, PosteriorCovarianceFollowsTheResiduals) {
+  for (const double real_over_reported : {1.0, 2.0}) {
+    std::mt19937_64 rng(6);
+    std::uniform_real_distribution<double> sig(5, 20);  // arcsec
+    const int trials = 2000;
+    double cross2 = 0, roll2 = 0, prior_c = 0, prior_r = 0, post_c = 0, post_r = 0, chi2 = 0;
+    for (int t = 0; t < trials; ++t) {
+      Eigen::Quaterniond q = random_attitude(rng);
+      std::vector<DirectionPair> pairs;
+      for (const auto& b : field_directions(12, 10 * kDegToRad, rng)) {
+        DirectionPair p;
+        p.sigma_rad = sig(rng) * kArcsecToRad;
+        p.inertial = q.conjugate() * b;
+        p.sensor = perturb(b, real_over_reported * p.sigma_rad, rng);
+        pairs.push_back(p);
+      }
+      const AttitudeEstimate e = quest(pairs);
+      ASSERT_TRUE(e.valid);
+      ASSERT_EQ(e.pairs, 12);
+      const AttitudeError err = attitude_error(e.q, q);
+      cross2 += err.cross_boresight_arcsec * err.cross_boresight_arcsec;
+      roll2 += err.roll_arcsec * err.roll_arcsec;
+      prior_c += std::pow(e.sigma_cross_arcsec(), 2);
+      prior_r += std::pow(e.sigma_roll_arcsec(), 2);
+      post_c += std::pow(e.sigma_cross_posterior_arcsec(), 2);
+      post_r += std::pow(e.sigma_roll_posterior_arcsec(), 2);
+      chi2 += e.reduced_chi2();
+      EXPECT_NEAR(e.covariance_posterior_rad2()(2, 2), e.covariance_rad2(2, 2) * e.reduced_chi2(),
+                  1e-30);
+    }
+    const double k = real_over_reported;
+    EXPECT_NEAR(chi2 / trials, k * k, 0.05 * k * k);
+    EXPECT_NEAR(std::sqrt(cross2 / prior_c), k, 0.2 * k);
+    EXPECT_NEAR(std::sqrt(roll2 / prior_r), k, 0.2 * k);
+    EXPECT_NEAR(std::sqrt(cross2 / post_c), 1.0, 0.2);
+    EXPECT_NEAR(std::sqrt(roll2 / post_r), 1.0, 0.2);
+  }
+  // Two exact pairs: ν = 1, χ² ≈ 0; no pairs: undefined.
+  std::mt19937_64 rng(7);
+  const Eigen::Quaterniond q = random_attitude(rng);
+  const AttitudeEstimate two = quest(make_pairs(q, 2, 0, rng));
+  ASSERT_TRUE(two.valid);
+  EXPECT_EQ(two.pairs, 2);
+  EXPECT_LT(two.reduced_chi2(), 1e-6);
+  EXPECT_TRUE(std::isnan(AttitudeEstimate{}.reduced_chi2()));
+}
+
 }  // namespace
 }  // namespace startrail
