@@ -142,6 +142,19 @@ DatasetAttitude compare_attitude(const ChainResult& chain,
   const double focal_px = camera.focal_px();
   out.focal_px = focal_px;
   std::vector<IdentifiedFrame> frames;
+  // Catalog stars with a neighbour within unresolved_radius_px (computed once per star).
+  std::map<std::uint32_t, bool> unresolved;
+  const double unresolved_rad = options.unresolved_radius_px / focal_px;
+  auto is_unresolved = [&](std::uint32_t star) {
+    if (!(options.unresolved_radius_px > 0)) return false;
+    auto [it, fresh] = unresolved.emplace(star, false);
+    if (fresh) {
+      const std::vector<std::size_t> near = database.catalog().cone_search(
+          database.unit(star), unresolved_rad, std::numeric_limits<double>::infinity());
+      it->second = near.size() > 1;  // the star itself and another
+    }
+    return it->second;
+  };
   for (const FrameSolution& s : out.identification) {
     if (!s.solved) continue;
     ++out.frames_identified;
@@ -154,6 +167,10 @@ DatasetAttitude compare_attitude(const ChainResult& chain,
       if (m.point >= in_frame.size())
         throw Error(fmt::format("attitude comparison: frame {}: match of point {} of {} (internal)",
                                 s.frame, m.point, in_frame.size()));
+      if (is_unresolved(m.star)) {
+        ++out.stars_dropped_unresolved;
+        continue;
+      }
       MatchedStar st;
       st.point = in_frame[m.point];
       const Eigen::Vector3d& u = database.unit(m.star);
@@ -202,8 +219,8 @@ DatasetAttitude compare_attitude(const ChainResult& chain,
   for (const Positions& pv : variants) {
     AttitudeVariant av;
     av.name = pv.name;
-    double err2 = 0, common2 = 0, sigma2 = 0;
-    int err_n = 0, common_n = 0;
+    double err2 = 0, common2 = 0, sigma2 = 0, post_c2 = 0, post_r2 = 0, chi2_sum = 0;
+    int err_n = 0, common_n = 0, post_n = 0;
     for (const IdentifiedFrame& f : frames) {
       pairs.clear();
       Eigen::Vector2d err_sum = Eigen::Vector2d::Zero();
@@ -247,6 +264,12 @@ DatasetAttitude compare_attitude(const ChainResult& chain,
       r.sigma_cross_arcsec = est.sigma_cross_arcsec();
       r.sigma_roll_arcsec = est.sigma_roll_arcsec();
       r.mode = "matched";
+      if (est.valid && std::isfinite(est.reduced_chi2())) {
+        post_c2 += std::pow(est.sigma_cross_posterior_arcsec(), 2);
+        post_r2 += std::pow(est.sigma_roll_posterior_arcsec(), 2);
+        chi2_sum += est.reduced_chi2();
+        ++post_n;
+      }
       if (est.valid) {
         double sum2 = 0;
         for (const DirectionPair& d : pairs) {
@@ -260,6 +283,9 @@ DatasetAttitude compare_attitude(const ChainResult& chain,
     av.star_error_rms_px = err_n ? std::sqrt(err2 / err_n) : kNaN;
     av.star_error_common_rms_px = common_n ? std::sqrt(common2 / common_n) : kNaN;
     av.star_sigma_rms_px = av.stars ? std::sqrt(sigma2 / av.stars) : kNaN;
+    av.posterior_cross_rms_arcsec = post_n ? std::sqrt(post_c2 / post_n) : kNaN;
+    av.posterior_roll_rms_arcsec = post_n ? std::sqrt(post_r2 / post_n) : kNaN;
+    av.reduced_chi2_mean = post_n ? chi2_sum / post_n : kNaN;
     av.evaluation = evaluate_attitude(av.frames, out.truth);
     out.variants.push_back(std::move(av));
   }
@@ -338,6 +364,16 @@ std::vector<std::pair<std::string, double>> attitude_values(const DatasetAttitud
   out.emplace_back("cross_rms_change_arcsec", paired ? e.cross.rms - b->cross.rms : kNaN);
   out.emplace_back("roll_rms_change_arcsec", paired ? e.roll.rms - b->roll.rms : kNaN);
   out.emplace_back("mean_abs_q_change", paired ? mean_q - before_q : kNaN);
+  // The covariance against the measured error: a-posteriori σ (reduced-χ² scaled), mean
+  // χ²/ν, and measured RMS / predicted RMS for both (1 = the covariance is right).
+  auto ratio = [](double num, double den) { return den > 0 ? num / den : kNaN; };
+  out.emplace_back("posterior_cross_rms_arcsec", def(v.posterior_cross_rms_arcsec));
+  out.emplace_back("posterior_roll_rms_arcsec", def(v.posterior_roll_rms_arcsec));
+  out.emplace_back("reduced_chi2_mean", def(v.reduced_chi2_mean));
+  out.emplace_back("cross_over_predicted", def(ratio(e.cross.rms, e.predicted_cross_rms)));
+  out.emplace_back("roll_over_predicted", def(ratio(e.roll.rms, e.predicted_roll_rms)));
+  out.emplace_back("cross_over_posterior", def(ratio(e.cross.rms, v.posterior_cross_rms_arcsec)));
+  out.emplace_back("roll_over_posterior", def(ratio(e.roll.rms, v.posterior_roll_rms_arcsec)));
   return out;
 }
 

@@ -52,6 +52,14 @@ struct AttitudeComparisonOptions {
   // ≈ 0.9 px in the paper preset (30 × the typical error), and those few stars dominated the
   // RMS attitude error of every row. A star sensor discards them too.
   bool drop_edge_points = true;
+  // Leave out of the re-estimation (every variant alike) the matched stars that have another
+  // catalog star of the database within this many pixels (0 = keep all): the extractor sees
+  // such a pair as one point at their photocentre, up to half the separation from either
+  // star — in the paper preset HIP 115125/115126 (0.2 px apart) gave a 0.11 px error with a
+  // σ of 0.006 px (18 σ) in a third of the frames and doubled the RMS attitude error. Star
+  // sensors' guide catalogs drop such pairs too. 8 px: the matched filter merges pairs up to
+  // ≈ 8 px apart into one component (detection.h).
+  double unresolved_radius_px = 8.0;
   // Identification options; observer_velocity_km_s is replaced by the scenario's (when it
   // renders aberration), as `startrail attitude --camera scenario.json` does.
   SolveOptions solve;
@@ -97,6 +105,10 @@ struct AttitudeVariant {
   // average down with more stars); the RMS of the σ the stars are weighted with (the
   // covariance's input). NaN where no star has a truth entry.
   double star_error_rms_px = 0, star_error_common_rms_px = 0, star_sigma_rms_px = 0;
+  // The a-posteriori covariance (attitude/estimation.h: the a-priori one scaled by each
+  // frame's reduced χ²): RMS over the solved frames of its σ cross-boresight and roll
+  // (arcsec), and the mean χ²/ν. NaN when no frame has ν > 0.
+  double posterior_cross_rms_arcsec = 0, posterior_roll_rms_arcsec = 0, reduced_chi2_mean = 0;
   // Solved frames whose error angle is below the uncorrected one's (paired, frame by frame);
   // NaN for the uncorrected variant itself.
   double fraction_frames_improved = 0;
@@ -107,10 +119,11 @@ struct DatasetAttitude {
   std::vector<FrameSolution> identification;  // every frame with points, frame order
   std::vector<AttitudeVariant> variants;      // uncorrected, the methods in order, true-positions
   int frames_identified = 0;
-  double focal_px = 0;          // focal length of every re-estimation (the camera's), px
-  int points_dropped_edge = 0;  // extracted points left out (drop_edge_points)
-  int corrected_unmatched = 0;  // corrected points not found among the extracted (0 expected)
-  int true_missing = 0;         // matched stars without a truth entry (dropped, 0 expected)
+  double focal_px = 0;               // focal length of every re-estimation (the camera's), px
+  int points_dropped_edge = 0;       // extracted points left out (drop_edge_points)
+  int stars_dropped_unresolved = 0;  // matched stars left out (unresolved_radius_px)
+  int corrected_unmatched = 0;       // corrected points not found among the extracted (0 expected)
+  int true_missing = 0;              // matched stars without a truth entry (dropped, 0 expected)
   double seconds_identify = 0, seconds_estimate = 0;            // wall
   const AttitudeVariant* variant(std::string_view name) const;  // nullptr if absent
 };

@@ -372,14 +372,22 @@ std::string ExperimentResult::to_text() const {
     }
     std::map<std::string, StatisticOverSeeds> b;
     for (auto& [k, x] : attitude_statistics(d, kUncorrectedVariant)) b[k] = x;
+    auto pm = [](const StatisticOverSeeds& x, int digits) {
+      return fmt::format("{:.{}f} ± {:.{}f}", x.mean, digits, x.std, digits);
+    };
     s += fmt::format(
         "{:<11} uncorrected: predicted by the covariance cross {:.3f}, roll {:.3f} arcsec RMS "
-        "(measured / predicted {:.2f}, {:.2f}; the weights' sigma RMS {:.4f} px, the matched "
+        "(measured / predicted {}, {} over seeds; the weights' sigma RMS {:.4f} px, the matched "
         "stars' error RMS {:.4f} px)\n",
         d, b["predicted_cross_rms_arcsec"].mean, b["predicted_roll_rms_arcsec"].mean,
-        b["cross_rms_arcsec"].mean / b["predicted_cross_rms_arcsec"].mean,
-        b["roll_rms_arcsec"].mean / b["predicted_roll_rms_arcsec"].mean,
+        pm(b["cross_over_predicted"], 3), pm(b["roll_over_predicted"], 3),
         b["star_sigma_rms_px"].mean, b["star_error_rms_px"].mean);
+    s += fmt::format(
+        "{:<11} uncorrected: a-posteriori (reduced chi2 {:.2f}) cross {:.3f}, roll {:.3f} "
+        "arcsec RMS (measured / predicted {}, {})\n",
+        d, b["reduced_chi2_mean"].mean, b["posterior_cross_rms_arcsec"].mean,
+        b["posterior_roll_rms_arcsec"].mean, pm(b["cross_over_posterior"], 3),
+        pm(b["roll_over_posterior"], 3));
     s += fmt::format("{:<11} matched stars' position error, px (RMS; common shift per frame RMS):",
                      d);
     for (const std::string& v : attitude_variants) {
