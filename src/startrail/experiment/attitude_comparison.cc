@@ -171,6 +171,10 @@ DatasetAttitude compare_attitude(const ChainResult& chain,
         ++out.stars_dropped_unresolved;
         continue;
       }
+      if (options.drop_blended_points && (chain.points[in_frame[m.point]].flags & kFlagBlended)) {
+        ++out.stars_dropped_blended;
+        continue;
+      }
       MatchedStar st;
       st.point = in_frame[m.point];
       const Eigen::Vector3d& u = database.unit(m.star);
@@ -183,6 +187,36 @@ DatasetAttitude compare_attitude(const ChainResult& chain,
       f.stars.push_back(st);
     }
     frames.push_back(std::move(f));
+  }
+
+  // Outliers: matched stars whose residual from the fit of the measured positions exceeds
+  // reject_sigma × their σ, removed one at a time (the worst first, then refit), the same
+  // stars left out of every variant.
+  if (options.reject_sigma > 0) {
+    std::vector<DirectionPair> fit;
+    for (IdentifiedFrame& f : frames) {
+      while (f.stars.size() > 3) {
+        fit.clear();
+        for (const MatchedStar& st : f.stars) {
+          const StarPoint& p = chain.points[st.point];
+          fit.push_back({camera.pixel_to_direction({p.x, p.y}), st.inertial, st.sigma_rad});
+        }
+        const AttitudeEstimate est = quest(fit);
+        if (!est.valid) break;
+        std::size_t worst = 0;
+        double worst_z = 0;
+        for (std::size_t i = 0; i < fit.size(); ++i) {
+          const double z = angle_between(fit[i].sensor, est.q * fit[i].inertial) / fit[i].sigma_rad;
+          if (z > worst_z) {
+            worst_z = z;
+            worst = i;
+          }
+        }
+        if (worst_z <= options.reject_sigma) break;
+        f.stars.erase(f.stars.begin() + static_cast<std::ptrdiff_t>(worst));
+        ++out.stars_rejected;
+      }
+    }
   }
 
   // Positions of every variant, per extracted point.

@@ -60,6 +60,18 @@ struct AttitudeComparisonOptions {
   // sensors' guide catalogs drop such pairs too. 8 px: the matched filter merges pairs up to
   // ≈ 8 px apart into one component (detection.h).
   double unresolved_radius_px = 8.0;
+  // Leave out of the re-estimation the matched points the extractor flagged blended (two
+  // maxima in one component, kFlagBlended): their centroid is the pair's, not the star's.
+  // Streaks merge with neighbours farther apart than static stars (smear + 8 px); in a
+  // 2°/s slew (10 px streaks) they were 9 % of the points, at 2.5 × their σ RMS.
+  bool drop_blended_points = true;
+  // Leave out of the re-estimation (every variant alike) the matched stars whose residual from
+  // the attitude of the measured positions exceeds this many times their σ (the worst first,
+  // refitted after each; 0 = keep all). A residual of 5 σ has a chance of 4e-6 for a star whose
+  // σ is right; what it removes are gross centroid errors the σ does not describe: faint stars
+  // merged with noise, stars on the wings of a very bright one (2°/s slew, frames with a
+  // V ≈ 0 star: errors of 0.5–2.5 px at σ 0.06–0.2 px).
+  double reject_sigma = 5.0;
   // Identification options; observer_velocity_km_s is replaced by the scenario's (when it
   // renders aberration), as `startrail attitude --camera scenario.json` does.
   SolveOptions solve;
@@ -122,6 +134,8 @@ struct DatasetAttitude {
   double focal_px = 0;               // focal length of every re-estimation (the camera's), px
   int points_dropped_edge = 0;       // extracted points left out (drop_edge_points)
   int stars_dropped_unresolved = 0;  // matched stars left out (unresolved_radius_px)
+  int stars_dropped_blended = 0;     // matched stars left out (drop_blended_points)
+  int stars_rejected = 0;            // matched stars left out (reject_sigma)
   int corrected_unmatched = 0;       // corrected points not found among the extracted (0 expected)
   int true_missing = 0;              // matched stars without a truth entry (dropped, 0 expected)
   double seconds_identify = 0, seconds_estimate = 0;            // wall
