@@ -55,8 +55,8 @@ double cog_sigma(const Image& image, const Component& c, const CentroidOptions& 
   //   b = Σ_A (x_i − x̂) P_i / Σ_A P_i,
   // P_i a model of the star at the estimate: a Gaussian PSF of σ moved uniformly over a
   // segment of length L (L = 0: a static star). Orientation and L from the aperture's second
-  // moments (major − minor = L²/12), the size from the window's flux and peak (det C = s⁴,
-  // s² = flux / (2π·peak), the moments of the truncated aperture alone are too small).
+  // moments (major − minor = L²/12), σ from the window's flux and peak (for L = 0,
+  // σ² = flux / (2π·peak); the moments of the truncated aperture alone are too small).
   // Deterministic for a given sub-pixel phase, an error of RMS |b| over the phases the stars
   // of a field take: added as b².
   double mxx = 0, myy = 0, mxy = 0, mw = 0;
@@ -84,9 +84,22 @@ double cog_sigma(const Image& image, const Component& c, const CentroidOptions& 
     const double major = 0.5 * tr + disc, minor = std::max(1e-6, 0.5 * tr - disc);
     const double angle = 0.5 * std::atan2(2 * mxy, mxx - myy);
     const double ux = std::cos(angle), uy = std::sin(angle);
-    const double k = s2 / std::sqrt(std::max(1e-12, major * minor));
-    const double sig2 = k * minor;  // PSF σ² (pixel-integrated)
-    const double len = std::sqrt(std::max(0.0, 12 * k * (major - minor)));
+    // Length from the moments; then the PSF σ for which the segment model has the measured
+    // peak-to-flux ratio 1 / (2π s²): erf(L / (2√2 σ)) / (√(2π) σ L) (→ 1 / (2π σ²) as
+    // L → 0), decreasing in σ, solved by bisection.
+    const double len = std::sqrt(std::max(0.0, 12 * (major - minor)));
+    double sig2 = s2;
+    if (len > 0.5) {
+      const double target = 1 / (2 * M_PI * s2);
+      double lo = 0.2, hi = 20;
+      for (int it = 0; it < 40; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        const double h =
+            std::erf(len / (2 * std::sqrt(2.0) * mid)) / (std::sqrt(2 * M_PI) * mid * len);
+        (h > target ? lo : hi) = mid;
+      }
+      sig2 = 0.25 * (lo + hi) * (lo + hi);
+    }
     const double inv = 1.0 / std::sqrt(2 * sig2);
     double pm = 0, bx = 0, by = 0;
     for (const PixelRun& r : c.runs) {
