@@ -1,12 +1,14 @@
 // The attitude before / after correction (attitude_comparison.h) against the simulator's
 // truth: the true positions give the true attitude; a known shift of the points turns the
 // boresight by the known angle; independent centroid noise of a known σ gives the error the
-// covariance predicts. Small settings (a small database, a few rendered frames).
+// covariance predicts, and so does the extractor's σ through the real chain. Small settings
+// (a small database, a few rendered frames).
 #include "startrail/experiment/attitude_comparison.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "startrail/core/error.h"
@@ -181,6 +183,49 @@ TEST(AttitudeComparison, CovariancePredictsTheErrorOfIndependentCentroidNoise) {
   EXPECT_NEAR(e.roll.rms / e.predicted_roll_rms, 1.0, 0.2);
   // And the true positions of the same stars still give the true attitude.
   EXPECT_LT(a.variant(kTruePositionsVariant)->evaluation.total.max, 0.01);
+}
+
+TEST(AttitudeComparison, CovarianceFromTheExtractedSigmaPredictsTheRealChainError) {
+  // The real chain (render → extract → identify → estimate) on the paper preset: the attitude
+  // error against the truth must be what the covariance of the extractor's σ predicts, within
+  // 20 % (issue 7), a-priori and a-posteriori. 120 frames of one seed (the ratio's scatter
+  // over seeds at 300 frames is ±0.03 cross, ±0.04 roll: bench/attitude_covariance_experiment).
+  ScenarioConfig c = scenario_preset("paper");
+  c.seed = c.attitude.seed = 7;
+  c.imaging.frames = 120;
+  AttitudeComparisonOptions o = small_database();
+  AttitudeDatabaseCache cache(o);
+  ChainResult chain;
+  const PatternDatabase* db = nullptr;
+  try {
+    chain = run_chain(c);
+    db = &cache.for_scenario(c);
+  } catch (const Error& e) {
+    if (catalog_missing(e)) GTEST_SKIP() << e.what();
+    throw;
+  }
+  const DatasetAttitude a = compare_attitude(chain, {}, *db, o);
+  EXPECT_EQ(a.frames_identified, c.imaging.frames);
+  const AttitudeVariant& v = *a.variant(kUncorrectedVariant);
+  const AttitudeEvaluation& e = v.evaluation;
+  ASSERT_EQ(e.solved, c.imaging.frames);
+  EXPECT_EQ(e.worse_than_1_deg, 0);
+  EXPECT_GT(static_cast<double>(v.stars) / e.solved, 35);  // ≈ 44 stars per frame used
+  ASSERT_GT(e.predicted_cross_rms, 0);
+  ASSERT_GT(e.predicted_roll_rms, 0);
+  std::printf(
+      "measured / predicted: cross %.3f (a-posteriori %.3f), roll %.3f (%.3f); "
+      "chi2/dof %.3f\n",
+      e.cross.rms / e.predicted_cross_rms, e.cross.rms / v.posterior_cross_rms_arcsec,
+      e.roll.rms / e.predicted_roll_rms, e.roll.rms / v.posterior_roll_rms_arcsec,
+      v.reduced_chi2_mean);
+  EXPECT_NEAR(e.cross.rms / e.predicted_cross_rms, 1.0, 0.2);
+  EXPECT_NEAR(e.roll.rms / e.predicted_roll_rms, 1.0, 0.2);
+  EXPECT_NEAR(e.cross.rms / v.posterior_cross_rms_arcsec, 1.0, 0.2);
+  EXPECT_NEAR(e.roll.rms / v.posterior_roll_rms_arcsec, 1.0, 0.2);
+  EXPECT_NEAR(v.reduced_chi2_mean, 1.0, 0.2);
+  // Hardly any star is an outlier when the σ is right (5 σ: 4e-6 per star).
+  EXPECT_LT(a.stars_rejected, v.stars / 200);
 }
 
 }  // namespace
