@@ -5,7 +5,9 @@
 //     from frame to frame, lost-in-space when tracking fails) on the extracted points of the
 //     data set (those touching the image border left out, see drop_edge_points), against a
 //     pattern database built once per camera (AttitudeDatabaseCache);
-//  2. re-estimation of every identified frame from the SAME matched stars, once per variant of
+//  2. re-estimation of every identified frame from the SAME matched stars (less those with an
+//     unresolved catalog neighbour, flagged blended, or a > 5 σ residual: see the options),
+//     once per variant of
 //     their positions: QUEST with its Shuster covariance (attitude/estimation.h), each star
 //     weighted by its extracted centroid σ (the same weights in every variant), the camera's
 //     focal length (known in simulation; not refined from the points), catalog directions

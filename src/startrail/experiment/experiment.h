@@ -138,7 +138,10 @@ struct ExperimentResult {
   // star_sigma_rms_px (the matched stars' position errors and weights, attitude_comparison.h),
   // and, paired per seed (this variant − uncorrected):
   // total_rms_change_arcsec, cross_rms_change_arcsec, roll_rms_change_arcsec,
-  // mean_abs_q_change. Empty when the attitude was not compared.
+  // mean_abs_q_change; then posterior_cross_rms_arcsec, posterior_roll_rms_arcsec (RMS of
+  // the a-posteriori σ, reduced-χ² scaled), reduced_chi2_mean, and measured RMS / predicted
+  // RMS: cross_over_predicted, roll_over_predicted, cross_over_posterior, roll_over_posterior.
+  // Empty when the attitude was not compared.
   std::vector<std::pair<std::string, StatisticOverSeeds>> attitude_statistics(
       const std::string& dataset, const std::string& variant) const;
   // summary.json: format startrail.experiment-summary v1; top-level rms_before_px,

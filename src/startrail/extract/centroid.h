@@ -23,12 +23,13 @@
 //      not the MAD, which is quantised on integer frames: −15 % … +50 % at σ = 1–3 ADU);
 //   2. the background level's error, common to the aperture: σ_b² (Σ (x_i − x̂))² / S²;
 //   3. the truncation of the star's wings by the aperture (see cog_sigma).
-// Measured against the simulator's truth (bench/centroid_sigma_experiment, paper preset and
-// variants, 3 seeds × 20 frames each): RMS of error/σ 1.00 (paper), 1.00–1.07 (PSF σ 0.5–1.5
-// px), 1.19 (PSF 2.5 px), 1.03 / 0.97 (smear 2.5 / 10 px), 1.14 (20× the paper's noise),
-// 1.13 (physical noise, gain given); before: 1.22 (paper), 0.85–1.26 by PSF, the MAD's
-// quantisation. Under-predicted still: the faintest stars (error/σ 1.2–1.3 at peak SNR < 20:
-// the noise moves the aperture's edge, not modelled) and faint long streaks (1.46).
+// Measured against the simulator's truth (bench/centroid_sigma_experiment, the paper preset
+// with one change each, 3 seeds × 20 frames): RMS of error/σ per axis 1.00 (paper), 1.00–1.06
+// (PSF σ 0.5–1.5 px), 1.19 (PSF 2.5 px), 1.03 / 1.05 (streaks of 2.5 / 10 px), 1.14 (5.6× the
+// paper's noise), 1.15 (physical noise, gain given); with the MAD instead, before: 1.22
+// (paper), 0.85–1.16 by PSF and smear. Still low: the faintest third at low SNR (1.20–1.24
+// at 5.6× noise and physical noise; the noise moving the aperture's edge is not modelled).
+// sigma_calibration_test.cc asserts 0.8–1.25 on synthetic frames.
 // accuracy_test.cc: IWCoG and Gaussian-fit values are calibrated (reported/actual ≈ 1.0),
 // the CoG's 0.87–1.03 (it was 0.44–0.78 before the truncation term).
 #include <cstdint>
