@@ -271,7 +271,7 @@ CentroidEstimate weighted_centre_of_gravity(const Image& image, const Component&
       const double v = raw - c.background;
       gx += wt * v * (dx * dx / (sw * sw) - 1);
       gy += wt * v * (dy * dy / (sw * sw) - 1);
-      const double var = pixel_variance(c.noise, v, o.gain);
+      const double var = pixel_variance(c.pixel_noise > 0 ? c.pixel_noise : c.noise, v, o.gain);
       vx += wt * wt * dx * dx * var;
       vy += wt * wt * dy * dy * var;
     }
