@@ -53,6 +53,11 @@ std::vector<Condition> conditions() {
       {"slew 2 deg/s (10 px streaks)", slew(2.0)},
       {"noise x 5.6 (snr -10 dB)",
        [](ScenarioConfig& c, ExtractOptions&) { c.noise.snr_db = -10; }},
+      {"noise x 5.6, PSF sigma given (1 px)",
+       [](ScenarioConfig& c, ExtractOptions& o) {
+         c.noise.snr_db = -10;
+         o.centroid.psf_sigma = 1.0;
+       }},
       {"physical noise, gain given",
        [](ScenarioConfig& c, ExtractOptions& o) {
          c.noise.mode = NoiseMode::kPhysical;

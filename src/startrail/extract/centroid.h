@@ -28,7 +28,8 @@
 // (PSF σ 0.5–1.5 px), 1.19 (PSF 2.5 px), 1.03 / 1.05 (streaks of 2.5 / 10 px), 1.14 (5.6× the
 // paper's noise), 1.15 (physical noise, gain given); with the MAD instead, before: 1.22
 // (paper), 0.85–1.16 by PSF and smear. Still low: the faintest third at low SNR (1.20–1.24
-// at 5.6× noise and physical noise; the noise moving the aperture's edge is not modelled).
+// at 5.6× noise and physical noise; the same with the PSF σ given, so not the truncation
+// term's PSF estimate; a term missing at low SNR, e.g. the noise moving the aperture's edge).
 // sigma_calibration_test.cc asserts 0.8–1.25 on synthetic frames.
 // accuracy_test.cc: IWCoG and Gaussian-fit values are calibrated (reported/actual ≈ 1.0),
 // the CoG's 0.87–1.03 (it was 0.44–0.78 before the truncation term).
