@@ -5,11 +5,17 @@
 //   build/bench/bench_extract --benchmark_repetitions=10 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
+#include <unistd.h>
+
 #include <cmath>
+#include <filesystem>
+#include <string>
 
 #include "startrail/core/random.h"
 #include "startrail/extract/extractor.h"
+#include "startrail/extract/overlay.h"
 #include "startrail/extract/synthetic_test_frames.h"
+#include "startrail/image/render_png.h"
 
 namespace {
 
@@ -60,7 +66,66 @@ void BM_Background(benchmark::State& state) {
   }
 }
 
+// `extract --overlay` on the same frame and its points, to compare with BM_ExtractCog in the
+// same run (target: BM_OverlayFrame ≤ BM_ExtractCog): the picture (render_extraction_overlay:
+// display stretch, grey levels, rings), its PNG encoding, and both with the file written.
+// BM_OverlayFrameRgbBaseline is the path before (RGB render_grey, rings, write_png_rgb:
+// libpng + zlib level 1, Z_RLE, palette found by a scan of the RGB pixels).
+const std::vector<StarPoint>& frame_points() {
+  static const std::vector<StarPoint> pts = extract_star_points(frame()).points;
+  return pts;
+}
+
+std::filesystem::path overlay_path(const char* name) {
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("startrail_extract_bench_" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  return dir / name;
+}
+
+void BM_OverlayRender(benchmark::State& state) {
+  for (auto _ : state) {
+    IndexedImage pic = render_extraction_overlay(frame(), frame_points());
+    benchmark::DoNotOptimize(pic.index.data());
+  }
+}
+
+void BM_OverlayEncode(benchmark::State& state) {
+  const IndexedImage pic = render_extraction_overlay(frame(), frame_points());
+  std::size_t bytes = 0;
+  for (auto _ : state) {
+    std::vector<std::uint8_t> png = encode_png_indexed(pic);
+    bytes = png.size();
+    benchmark::DoNotOptimize(png.data());
+  }
+  state.counters["bytes"] = static_cast<double>(bytes);
+}
+
+void BM_OverlayFrame(benchmark::State& state) {
+  const auto path = overlay_path("overlay.png");
+  for (auto _ : state) write_png_indexed(path, render_extraction_overlay(frame(), frame_points()));
+  state.counters["bytes"] = static_cast<double>(std::filesystem::file_size(path));
+}
+
+void BM_OverlayFrameRgbBaseline(benchmark::State& state) {
+  const auto path = overlay_path("overlay_rgb.png");
+  for (auto _ : state) {
+    RgbImage rgb = render_grey(frame());
+    for (const auto& p : frame_points()) {
+      const double r = std::max(4.0, 2.0 * std::sqrt(p.pixels / M_PI) + 2.0);
+      draw_circle(rgb, p.x, p.y, r, kGreen);
+      draw_circle(rgb, p.x, p.y, r + 1.0, kGreen);
+    }
+    write_png_rgb(path, rgb);
+  }
+  state.counters["bytes"] = static_cast<double>(std::filesystem::file_size(path));
+}
+
 BENCHMARK(BM_Background)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_OverlayRender)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_OverlayEncode)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_OverlayFrame)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_OverlayFrameRgbBaseline)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ExtractCog)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ExtractCogNoFilter)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ExtractIwcog)->Unit(benchmark::kMillisecond);

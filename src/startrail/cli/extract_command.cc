@@ -26,6 +26,7 @@
 #include "startrail/core/star_point.h"
 #include "startrail/extract/extractor.h"
 #include "startrail/extract/frame_sequence.h"
+#include "startrail/extract/overlay.h"
 #include "startrail/image/frame_times.h"
 #include "startrail/image/image_io.h"
 #include "startrail/image/render_png.h"
@@ -95,21 +96,7 @@ std::vector<fs::path> expand_inputs(const std::vector<std::string>& inputs) {
 }
 
 void write_overlay(const fs::path& path, const Image& image, const std::vector<StarPoint>& pts) {
-  RgbImage rgb = render_grey(image);
-  for (const auto& p : pts) {
-    const double r = std::max(4.0, 2.0 * std::sqrt(p.pixels / M_PI) + 2.0);
-    Rgb colour = kGreen;
-    if (p.flags & kFlagSaturated) colour = kYellow;
-    if (p.flags & kFlagBlended) colour = kMagenta;
-    draw_circle(rgb, p.x, p.y, r, colour);
-    draw_circle(rgb, p.x, p.y, r + 1.0, colour);  // 2 px thick: visible when scaled down
-    if (p.flags & kFlagStreak) {
-      const double dx = 0.5 * p.streak_length * std::cos(p.streak_angle);
-      const double dy = 0.5 * p.streak_length * std::sin(p.streak_angle);
-      draw_line(rgb, p.x - dx, p.y - dy, p.x + dx, p.y + dy, kCyan);
-    }
-  }
-  write_png_rgb(path, rgb);
+  write_png_indexed(path, render_extraction_overlay(image, pts));
 }
 
 void run_extract(const ExtractArgs& a) {

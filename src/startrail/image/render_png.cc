@@ -171,6 +171,69 @@ RgbImage render_grey(const Image& image, const StretchOptions& options) {
   return out;
 }
 
+namespace {
+
+int round_px(double v) {
+  if (!std::isfinite(v)) return -1000000000;
+  v = std::clamp(v, -1e9, 1e9);
+  return static_cast<int>(std::lround(v));
+}
+
+// The geometry of the markers, once for both picture types: `plot(x, y)` is called for each
+// pixel (it clips).
+template <class Plot>
+void line_pixels(int width, int height, double x0, double y0, double x1, double y1, Plot plot) {
+  if (!std::isfinite(x0) || !std::isfinite(y0) || !std::isfinite(x1) || !std::isfinite(y1)) {
+    return;
+  }
+  const double len = std::max(std::abs(x1 - x0), std::abs(y1 - y0));
+  // Clip absurdly long lines to a sane number of steps (they are mostly off-picture).
+  const double limit = 4.0 * (width + height) + 4.0;
+  const int steps = static_cast<int>(std::ceil(std::min(len, limit)));
+  if (steps == 0) {
+    plot(round_px(x0), round_px(y0));
+    return;
+  }
+  for (int i = 0; i <= steps; ++i) {
+    const double t = static_cast<double>(i) / steps;
+    plot(round_px(x0 + t * (x1 - x0)), round_px(y0 + t * (y1 - y0)));
+  }
+}
+
+// Points at angles 2π i / n, n ≈ 1.5 per pixel of circumference. The angle advances by a
+// rotation (four products a point) rather than a sine and cosine per point: a frame's
+// overlay draws thousands of them, and the rotation's rounding drift over a few hundred
+// steps (~1e-14) is far below a pixel.
+template <class Plot>
+void circle_pixels(int width, int height, double cx, double cy, double radius, Plot plot) {
+  if (!std::isfinite(cx) || !std::isfinite(cy) || !std::isfinite(radius) || radius < 0) return;
+  radius = std::min(radius, 4.0 * (width + height));
+  const int n = std::max(8, static_cast<int>(std::ceil(2.0 * std::numbers::pi * radius * 1.5)));
+  const double step = 2.0 * std::numbers::pi / n;
+  const double cs = std::cos(step), sn = std::sin(step);
+  double c = 1.0, s = 0.0;
+  for (int i = 0; i < n; ++i) {
+    plot(round_px(cx + radius * c), round_px(cy + radius * s));
+    const double c_next = c * cs - s * sn;
+    s = s * cs + c * sn;
+    c = c_next;
+  }
+}
+
+template <class Plot>
+void cross_pixels(int w, int h, double cx, double cy, double size, Plot plot) {
+  line_pixels(w, h, cx - size, cy, cx + size, cy, plot);
+  line_pixels(w, h, cx, cy - size, cx, cy + size, plot);
+}
+
+template <class Plot>
+void x_pixels(int w, int h, double cx, double cy, double size, Plot plot) {
+  line_pixels(w, h, cx - size, cy - size, cx + size, cy + size, plot);
+  line_pixels(w, h, cx - size, cy + size, cx + size, cy - size, plot);
+}
+
+}  // namespace
+
 void draw_pixel(RgbImage& img, int x, int y, Rgb c) {
   if (x < 0 || y < 0 || x >= img.width || y >= img.height) return;
   std::uint8_t* p = img.at(x, y);
@@ -179,50 +242,195 @@ void draw_pixel(RgbImage& img, int x, int y, Rgb c) {
   p[2] = c.b;
 }
 
-namespace {
-int round_px(double v) {
-  if (!std::isfinite(v)) return -1000000000;
-  v = std::clamp(v, -1e9, 1e9);
-  return static_cast<int>(std::lround(v));
-}
-}  // namespace
-
 void draw_line(RgbImage& img, double x0, double y0, double x1, double y1, Rgb c) {
-  if (!std::isfinite(x0) || !std::isfinite(y0) || !std::isfinite(x1) || !std::isfinite(y1)) {
-    return;
-  }
-  const double len = std::max(std::abs(x1 - x0), std::abs(y1 - y0));
-  // Clip absurdly long lines to a sane number of steps (they are mostly off-picture).
-  const double limit = 4.0 * (img.width + img.height) + 4.0;
-  const int steps = static_cast<int>(std::ceil(std::min(len, limit)));
-  if (steps == 0) {
-    draw_pixel(img, round_px(x0), round_px(y0), c);
-    return;
-  }
-  for (int i = 0; i <= steps; ++i) {
-    const double t = static_cast<double>(i) / steps;
-    draw_pixel(img, round_px(x0 + t * (x1 - x0)), round_px(y0 + t * (y1 - y0)), c);
-  }
+  line_pixels(img.width, img.height, x0, y0, x1, y1,
+              [&](int x, int y) { draw_pixel(img, x, y, c); });
 }
 
 void draw_circle(RgbImage& img, double cx, double cy, double radius, Rgb c) {
-  if (!std::isfinite(cx) || !std::isfinite(cy) || !std::isfinite(radius) || radius < 0) return;
-  radius = std::min(radius, 4.0 * (img.width + img.height));
-  const int n = std::max(8, static_cast<int>(std::ceil(2.0 * std::numbers::pi * radius * 1.5)));
-  for (int i = 0; i < n; ++i) {
-    const double a = 2.0 * std::numbers::pi * i / n;
-    draw_pixel(img, round_px(cx + radius * std::cos(a)), round_px(cy + radius * std::sin(a)), c);
-  }
+  circle_pixels(img.width, img.height, cx, cy, radius,
+                [&](int x, int y) { draw_pixel(img, x, y, c); });
 }
 
 void draw_cross(RgbImage& img, double cx, double cy, double size, Rgb c) {
-  draw_line(img, cx - size, cy, cx + size, cy, c);
-  draw_line(img, cx, cy - size, cx, cy + size, c);
+  cross_pixels(img.width, img.height, cx, cy, size,
+               [&](int x, int y) { draw_pixel(img, x, y, c); });
 }
 
 void draw_x(RgbImage& img, double cx, double cy, double size, Rgb c) {
-  draw_line(img, cx - size, cy - size, cx + size, cy + size, c);
-  draw_line(img, cx - size, cy + size, cx + size, cy - size, c);
+  x_pixels(img.width, img.height, cx, cy, size, [&](int x, int y) { draw_pixel(img, x, y, c); });
+}
+
+void draw_pixel(IndexedImage& img, int x, int y, std::uint8_t index) {
+  if (x < 0 || y < 0 || x >= img.width || y >= img.height) return;
+  img.at(x, y) = index;
+}
+
+void draw_line(IndexedImage& img, double x0, double y0, double x1, double y1, std::uint8_t index) {
+  line_pixels(img.width, img.height, x0, y0, x1, y1,
+              [&](int x, int y) { draw_pixel(img, x, y, index); });
+}
+
+void draw_circle(IndexedImage& img, double cx, double cy, double radius, std::uint8_t index) {
+  circle_pixels(img.width, img.height, cx, cy, radius,
+                [&](int x, int y) { draw_pixel(img, x, y, index); });
+}
+
+void draw_cross(IndexedImage& img, double cx, double cy, double size, std::uint8_t index) {
+  cross_pixels(img.width, img.height, cx, cy, size,
+               [&](int x, int y) { draw_pixel(img, x, y, index); });
+}
+
+void draw_x(IndexedImage& img, double cx, double cy, double size, std::uint8_t index) {
+  x_pixels(img.width, img.height, cx, cy, size,
+           [&](int x, int y) { draw_pixel(img, x, y, index); });
+}
+
+namespace {
+
+struct DisplayRange {
+  double lo = 0, hi = 0;
+};
+
+// Pixels above `bound` (finite ones) collected, and the finite pixels counted, in one pass
+// of blocks: a block is compared and counted with vector instructions, and only a block
+// holding a pixel above the bound is walked again to collect it (a star field: a few
+// thousand pixels of a million).
+__attribute__((target_clones("avx2", "default"))) std::size_t collect_above(
+    const float* data, std::size_t n, float bound, std::vector<float>& above) {
+  std::size_t finite = 0;
+  constexpr std::size_t kBlock = 64;
+  for (std::size_t b = 0; b < n; b += kBlock) {
+    const std::size_t e = std::min(n, b + kBlock);
+    int hits = 0, ok = 0;
+    for (std::size_t i = b; i < e; ++i) {
+      const float v = data[i];
+      const int fin = std::fabs(v) <= FLT_MAX;
+      ok += fin;
+      hits += fin & (v > bound);
+    }
+    finite += static_cast<std::size_t>(ok);
+    if (hits == 0) continue;
+    for (std::size_t i = b; i < e; ++i)
+      if (data[i] > bound && std::fabs(data[i]) <= FLT_MAX) above.push_back(data[i]);
+  }
+  return finite;
+}
+
+DisplayRange display_range(const Image& image, const StretchOptions& options) {
+  const std::size_t w = static_cast<std::size_t>(image.width);
+  const std::size_t h = static_cast<std::size_t>(image.height);
+  // Whole rows, evenly spaced: ≥ 8,192 samples put a star field's sky level within 2 % of
+  // its noise σ of the full image's.
+  constexpr std::size_t kMinSamples = 8192;
+  const std::size_t rows_wanted = (kMinSamples + w - 1) / w;
+  const std::size_t step = std::max<std::size_t>(1, h / std::max<std::size_t>(1, rows_wanted));
+  std::vector<float> sample;
+  sample.reserve(((h + step - 1) / step) * w);
+  for (std::size_t y = 0; y < h; y += step) {
+    const float* row = image.data.data() + y * w;
+    for (std::size_t x = 0; x < w; ++x)
+      if (std::fabs(row[x]) <= FLT_MAX) sample.push_back(row[x]);
+  }
+  DisplayRange r;
+  if (sample.empty()) return r;
+  auto rank_of = [](double p, std::size_t n) {
+    const double q = std::clamp(p, 0.0, 100.0) / 100.0;
+    return static_cast<std::size_t>(std::lround(q * static_cast<double>(n - 1)));
+  };
+  auto select = [&](std::size_t from, std::size_t k, std::size_t to) {
+    const auto it = sample.begin();
+    std::nth_element(it + static_cast<std::ptrdiff_t>(from), it + static_cast<std::ptrdiff_t>(k),
+                     it + static_cast<std::ptrdiff_t>(to));
+    return sample[k];
+  };
+  const std::size_t m = sample.size();
+  const double tail = 100.0 - std::clamp(options.high_percentile, 0.0, 100.0);
+  // The high end exactly when it is a small tail (the top 0.1 % or less: star cores), from
+  // the pixels above a bound taken from the sample where ~8 times that tail lies above.
+  const bool exact_high = step > 1 && tail <= 0.1;
+  const std::size_t k_bound = rank_of(100.0 - 8.0 * tail, m);
+  const std::size_t k_hi = rank_of(options.high_percentile, m);
+  const std::size_t k_lo = rank_of(options.low_percentile, m);
+  float bound = 0;
+  if (exact_high && k_bound < k_hi && k_lo < k_bound) {  // three selections on shrinking ranges
+    bound = select(0, k_bound, m);
+    r.hi = select(k_bound, k_hi, m);
+    r.lo = select(0, k_lo, k_bound);
+  } else {
+    r.hi = select(0, k_hi, m);
+    r.lo = select(0, k_lo, k_hi + 1);
+    bound = static_cast<float>(r.lo);
+  }
+  if (exact_high) {
+    std::vector<float> above;
+    const std::size_t n = collect_above(image.data.data(), image.data.size(), bound, above);
+    const std::size_t rank = rank_of(options.high_percentile, n);
+    if (n > 0 && n - above.size() <= rank) {
+      const std::size_t k = rank - (n - above.size());
+      std::nth_element(above.begin(), above.begin() + static_cast<std::ptrdiff_t>(k), above.end());
+      r.hi = above[k];
+    }  // else (the sampled rows held the brightest pixels) the sample's value stays
+  }
+  if (!(r.hi > r.lo)) {
+    // Mostly-flat image: up to the brightest pixel, so isolated bright pixels still show.
+    float mx = -INFINITY;
+    for (float v : image.data)
+      if (std::fabs(v) <= FLT_MAX && v > mx) mx = v;
+    r.hi = mx;
+  }
+  return r;
+}
+
+// Ramp level of every pixel from a table of `lut` (steps of (hi − lo) / steps), vectorised
+// (gathers) where the CPU has AVX2.
+__attribute__((target_clones("avx2", "default"))) void levels_from_table(
+    const float* __restrict data, std::size_t n, float lo, float scale, float top,
+    const std::int32_t* __restrict lut, std::uint8_t* __restrict out) {
+  for (std::size_t i = 0; i < n; ++i) {
+    float t = (data[i] - lo) * scale;
+    t = t > 0.0f ? t : 0.0f;  // NaN: 0 (black)
+    t = t < top ? t : top;
+    out[i] = static_cast<std::uint8_t>(lut[static_cast<int>(t)]);
+  }
+}
+
+}  // namespace
+
+IndexedImage render_grey_indexed(const Image& image, const StretchOptions& options) {
+  if (image.empty()) throw Error("render_grey_indexed: the image is empty");
+  if (!(options.low_percentile < options.high_percentile)) {
+    throw Error("render_grey_indexed: low_percentile must be below high_percentile");
+  }
+  const DisplayRange dr = display_range(image, options);
+  IndexedImage out(image.width, image.height, kUninitialized);
+  out.palette.resize(kGreyRampLevels);
+  for (int k = 0; k < kGreyRampLevels; ++k) {
+    const auto g = static_cast<std::uint8_t>(std::lround(255.0 * k / (kGreyRampLevels - 1)));
+    out.palette[static_cast<std::size_t>(k)] = {g, g, g};
+  }
+  constexpr int kSteps = 8192;
+  const double a = options.asinh_softness > 0 ? options.asinh_softness : 0.02;
+  const double norm = std::asinh(1.0 / a);
+  // Ramp level k starts where the stretch reaches (k − ½) / (levels − 1); each table step
+  // holds the level at its middle.
+  std::vector<double> starts;
+  for (int k = 1; k < kGreyRampLevels; ++k) {
+    const double u = (k - 0.5) / (kGreyRampLevels - 1);
+    starts.push_back(options.stretch == Stretch::kAsinh ? a * std::sinh(u * norm) : u);
+  }
+  std::vector<std::int32_t> lut(kSteps);
+  std::int32_t level = 0;
+  for (int j = 0; j < kSteps; ++j) {
+    const double t = (j + 0.5) / kSteps;
+    while (level < kGreyRampLevels - 1 && starts[static_cast<std::size_t>(level)] <= t) ++level;
+    lut[static_cast<std::size_t>(j)] = level;
+  }
+  const double range = dr.hi - dr.lo;
+  const float scale = range > 0 ? static_cast<float>(kSteps / range) : 0.0f;
+  levels_from_table(image.data.data(), image.data.size(), static_cast<float>(dr.lo), scale,
+                    static_cast<float>(kSteps - 1), lut.data(), out.index.data());
+  return out;
 }
 
 }  // namespace startrail

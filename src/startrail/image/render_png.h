@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <vector>
 
+#include "startrail/core/uninitialized.h"
 #include "startrail/image/image.h"
 
 namespace startrail {
@@ -75,5 +76,62 @@ void draw_line(RgbImage& img, double x0, double y0, double x1, double y1, Rgb co
 
 // 8-bit RGB PNG, atomic. Throws Error for an empty or inconsistent image.
 void write_png_rgb(const std::filesystem::path& path, const RgbImage& image);
+
+// An 8-bit palette picture: one byte per pixel, the index of its colour in `palette`. The
+// fast path for pictures of frames (`extract --overlay`): a grey ramp for the frame and a
+// few marker colours fit in 256 entries, and a third of an RGB picture's bytes are drawn,
+// stored and compressed.
+struct IndexedImage {
+  int width = 0;
+  int height = 0;
+  std::vector<std::uint8_t, DefaultInitAllocator<std::uint8_t>> index;  // row-major
+  std::vector<Rgb> palette;  // at most 256 colours; indices beyond it show black
+
+  IndexedImage() = default;
+  IndexedImage(int w, int h, std::uint8_t fill = 0)
+      : width(w),
+        height(h),
+        index(static_cast<std::size_t>(w) * static_cast<std::size_t>(h), fill) {}
+  // Pixels left unset: for a renderer that writes every one of them.
+  IndexedImage(int w, int h, Uninitialized) : width(w), height(h) {
+    index.resize(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
+  }
+  std::uint8_t& at(int x, int y) { return index[static_cast<std::size_t>(y) * width + x]; }
+  std::uint8_t at(int x, int y) const { return index[static_cast<std::size_t>(y) * width + x]; }
+  // Index of `colour`, appended to the palette if it is not there yet. Throws Error when the
+  // palette is full.
+  std::uint8_t colour_index(Rgb colour);
+};
+
+// Grey levels of render_grey_indexed's ramp: palette entries 0..kGreyRampLevels-1, level k
+// the grey round(255 k / (kGreyRampLevels - 1)); the entries above are left for markers.
+inline constexpr int kGreyRampLevels = 248;
+
+// Grey picture of `image` for looking at, as palette indices 0..kGreyRampLevels-1 (palette:
+// the grey ramp). The same stretch as render_grey (the options' percentiles, asinh or
+// linear), made for speed on frames of a million pixels, with two differences from it:
+//  - the low percentile (the sky level of a star field) is taken from a subsample of at
+//    least 8,192 pixels on a regular grid of rows (exact for smaller images); the high one
+//    is exact (nearest rank) when it lies above the subsample's median + 3 robust σ (the
+//    star pixels of a star field), else it too comes from the subsample;
+//  - the stretch is tabulated at 8192 steps between them: a pixel's grey is within one ramp
+//    level of the per-pixel definition.
+// Non-finite pixels are black (+inf white).
+IndexedImage render_grey_indexed(const Image& image, const StretchOptions& options = {});
+
+void draw_pixel(IndexedImage& img, int x, int y, std::uint8_t index);
+void draw_circle(IndexedImage& img, double cx, double cy, double radius, std::uint8_t index);
+void draw_cross(IndexedImage& img, double cx, double cy, double size, std::uint8_t index);
+void draw_x(IndexedImage& img, double cx, double cy, double size, std::uint8_t index);
+void draw_line(IndexedImage& img, double x0, double y0, double x1, double y1, std::uint8_t index);
+
+// The PNG file of an indexed picture (8-bit palette, the palette padded to 256 entries with
+// black), compressed for speed: one deflate block of Huffman-coded literals (no string
+// matching, no row filter; code lengths from a histogram of a subsample of rows) — a star
+// frame's picture is mostly sky noise, which string matching barely shortens. Throws Error
+// for an empty or inconsistent image or a palette of more than 256 colours.
+std::vector<std::uint8_t> encode_png_indexed(const IndexedImage& image);
+// The same, written atomically to `path`.
+void write_png_indexed(const std::filesystem::path& path, const IndexedImage& image);
 
 }  // namespace startrail
