@@ -84,8 +84,9 @@ std::filesystem::path overlay_path(const char* name) {
 }
 
 void BM_OverlayRender(benchmark::State& state) {
+  IndexedImage pic;
   for (auto _ : state) {
-    IndexedImage pic = render_extraction_overlay(frame(), frame_points());
+    render_extraction_overlay(frame(), frame_points(), pic);
     benchmark::DoNotOptimize(pic.index.data());
   }
 }
@@ -103,7 +104,11 @@ void BM_OverlayEncode(benchmark::State& state) {
 
 void BM_OverlayFrame(benchmark::State& state) {
   const auto path = overlay_path("overlay.png");
-  for (auto _ : state) write_png_indexed(path, render_extraction_overlay(frame(), frame_points()));
+  IndexedImage pic;  // reused, as `extract --overlay` does per thread
+  for (auto _ : state) {
+    render_extraction_overlay(frame(), frame_points(), pic);
+    write_png_indexed(path, pic);
+  }
   state.counters["bytes"] = static_cast<double>(std::filesystem::file_size(path));
 }
 

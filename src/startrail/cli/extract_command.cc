@@ -96,7 +96,9 @@ std::vector<fs::path> expand_inputs(const std::vector<std::string>& inputs) {
 }
 
 void write_overlay(const fs::path& path, const Image& image, const std::vector<StarPoint>& pts) {
-  write_png_indexed(path, render_extraction_overlay(image, pts));
+  thread_local IndexedImage picture;  // one per worker thread, reused frame after frame
+  render_extraction_overlay(image, pts, picture);
+  write_png_indexed(path, picture);
 }
 
 void run_extract(const ExtractArgs& a) {

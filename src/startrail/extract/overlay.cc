@@ -7,7 +7,14 @@
 namespace startrail {
 
 IndexedImage render_extraction_overlay(const Image& image, const std::vector<StarPoint>& points) {
-  IndexedImage pic = render_grey_indexed(image);
+  IndexedImage pic;
+  render_extraction_overlay(image, points, pic);
+  return pic;
+}
+
+void render_extraction_overlay(const Image& image, const std::vector<StarPoint>& points,
+                               IndexedImage& pic) {
+  render_grey_indexed(image, pic);
   const std::uint8_t green = pic.colour_index(kGreen);
   const std::uint8_t yellow = pic.colour_index(kYellow);
   const std::uint8_t magenta = pic.colour_index(kMagenta);
@@ -25,7 +32,6 @@ IndexedImage render_extraction_overlay(const Image& image, const std::vector<Sta
       draw_line(pic, p.x - dx, p.y - dy, p.x + dx, p.y + dy, cyan);
     }
   }
-  return pic;
 }
 
 }  // namespace startrail

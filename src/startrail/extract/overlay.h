@@ -13,5 +13,8 @@
 namespace startrail {
 
 IndexedImage render_extraction_overlay(const Image& image, const std::vector<StarPoint>& points);
+// The same into `out`, reusing its storage (render_grey_indexed).
+void render_extraction_overlay(const Image& image, const std::vector<StarPoint>& points,
+                               IndexedImage& out);
 
 }  // namespace startrail

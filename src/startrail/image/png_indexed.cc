@@ -252,28 +252,6 @@ std::uint8_t* deflate_rows(const IndexedImage& img, std::uint8_t* out) {
   const auto len = huffman_lengths(freq, kMaxCodeBits);
   const auto code = canonical_codes(len);
 
-  *out++ = 0x78;  // zlib header: deflate, 32 KiB window
-  *out++ = 0x01;  // no dictionary, "fastest" level; (0x78 · 256 + 0x01) % 31 = 0
-  BitWriter bw{out};
-  // Block header: final block, dynamic codes; 257 literal/length codes, 2 distance codes
-  // (never used; two one-bit codes make a complete code, as zlib writes them), 19 code
-  // length codes.
-  bw.put(1 | (2 << 1), 3);
-  bw.put(257 - 257, 5);
-  bw.put(2 - 1, 5);
-  bw.put(19 - 4, 4);
-  // The code lengths are sent as symbols 0..15 of the code length alphabet, each with a
-  // 4-bit code (16 × 4 bits: a complete code); the repeat symbols 16–18 are not used.
-  static constexpr int kOrder[19] = {16, 17, 18, 0, 8,  7, 9,  6, 10, 5,
-                                     11, 4,  12, 3, 13, 2, 14, 1, 15};
-  for (int s : kOrder) bw.put_flush(s <= 15 ? 4 : 0, 3);
-  std::array<std::uint8_t, 16> cl_len{};
-  cl_len.fill(4);
-  const auto cl_code = canonical_codes(cl_len);
-  for (int s = 0; s < kSymbols; ++s) bw.put_flush(cl_code[len[static_cast<std::size_t>(s)]], 4);
-  bw.put(cl_code[1], 4);  // distance code lengths: 1, 1
-  bw.put_flush(cl_code[1], 4);
-
   // Two literals per look-up: entry = (code of a | code of b << length of a) << 5 | total
   // length, indexed by a | b << 8 (two bytes read as a little-endian uint16).
   std::array<std::uint32_t, 256> code32{}, len32{};
@@ -281,7 +259,10 @@ std::uint8_t* deflate_rows(const IndexedImage& img, std::uint8_t* out) {
     code32[a] = code[a];
     len32[a] = len[a];
   }
-  std::vector<std::uint32_t, DefaultInitAllocator<std::uint32_t>> pair;
+  // Scratch kept per thread between pictures (as are the side buffer and the file's bytes
+  // below): a frame's picture needs ~3 MB of them, and fresh pages cost a fault each (on
+  // this VM ~20 % of the encoding when they were allocated per picture).
+  thread_local std::vector<std::uint32_t, DefaultInitAllocator<std::uint32_t>> pair;
   pair.resize(65536);
   for (std::size_t b = 0; b < 256; ++b) {
     const std::uint32_t cb = code32[b], lb = len32[b];
@@ -289,10 +270,29 @@ std::uint8_t* deflate_rows(const IndexedImage& img, std::uint8_t* out) {
     for (std::size_t a = 0; a < 256; ++a)  // vectorised (variable shifts)
       dst[a] = ((code32[a] | (cb << len32[a])) << 5) | (len32[a] + lb);
   }
+
+  // Block header: dynamic codes; 257 literal/length codes, 2 distance codes (never used;
+  // two one-bit codes make a complete code, as zlib writes them), 19 code length codes. The
+  // code lengths are sent as symbols 0..15 of the code length alphabet, each with a 4-bit
+  // code (16 × 4 bits: a complete code); the repeat symbols 16–18 are not used.
+  std::array<std::uint8_t, 16> cl_len{};
+  cl_len.fill(4);
+  const auto cl_code = canonical_codes(cl_len);
+  auto block_header = [&](BitWriter& bw, bool final) {
+    bw.put((final ? 1 : 0) | (2 << 1), 3);
+    bw.put(257 - 257, 5);
+    bw.put(2 - 1, 5);
+    bw.put(19 - 4, 4);
+    static constexpr int kOrder[19] = {16, 17, 18, 0, 8,  7, 9,  6, 10, 5,
+                                       11, 4,  12, 3, 13, 2, 14, 1, 15};
+    for (int s : kOrder) bw.put_flush(s <= 15 ? 4 : 0, 3);
+    for (int s = 0; s < kSymbols; ++s) bw.put_flush(cl_code[len[static_cast<std::size_t>(s)]], 4);
+    bw.put(cl_code[1], 4);  // distance code lengths: 1, 1
+    bw.put_flush(cl_code[1], 4);
+  };
   const std::uint32_t filter_code = code[0];
   const int filter_len = len[0];
-  for (std::size_t y = 0; y < h; ++y) {
-    const std::uint8_t* row = pixels + y * w;
+  auto encode_row = [&](BitWriter& bw, const std::uint8_t* row) {
     bw.put_flush(filter_code, filter_len);
     std::size_t x = 0;
     for (; x + 4 <= w; x += 4) {  // ≤ 48 bits + 7 held: one flush per four pixels
@@ -305,9 +305,69 @@ std::uint8_t* deflate_rows(const IndexedImage& img, std::uint8_t* out) {
       bw.flush();
     }
     for (; x < w; ++x) bw.put_flush(code[row[x]], len[row[x]]);
+  };
+  // Two rows at once into two independent bit streams: each stream's next position depends
+  // on the one before (a chain of shifts and adds), so two chains run twice as fast.
+  auto encode_two_rows = [&](BitWriter& b0, const std::uint8_t* r0, BitWriter& b1,
+                             const std::uint8_t* r1) {
+    b0.put_flush(filter_code, filter_len);
+    b1.put_flush(filter_code, filter_len);
+    std::size_t x = 0;
+    for (; x + 4 <= w; x += 4) {
+      std::uint16_t p0, q0, p1, q1;
+      std::memcpy(&p0, r0 + x, 2);
+      std::memcpy(&q0, r0 + x + 2, 2);
+      std::memcpy(&p1, r1 + x, 2);
+      std::memcpy(&q1, r1 + x + 2, 2);
+      const std::uint32_t e0 = pair[p0], f0 = pair[q0], e1 = pair[p1], f1 = pair[q1];
+      b0.put(e0 >> 5, static_cast<int>(e0 & 31u));
+      b1.put(e1 >> 5, static_cast<int>(e1 & 31u));
+      b0.put(f0 >> 5, static_cast<int>(f0 & 31u));
+      b1.put(f1 >> 5, static_cast<int>(f1 & 31u));
+      b0.flush();
+      b1.flush();
+    }
+    for (; x < w; ++x) {
+      b0.put_flush(code[r0[x]], len[r0[x]]);
+      b1.put_flush(code[r1[x]], len[r1[x]]);
+    }
+  };
+  auto end_of_block = [&](BitWriter& bw) {
+    bw.put_flush(code[kEndOfBlock], len[kEndOfBlock]);
+    return bw.out + (bw.count > 0 ? 1 : 0);  // the last partial byte, zero-padded
+  };
+
+  *out++ = 0x78;  // zlib header: deflate, 32 KiB window
+  *out++ = 0x01;  // no dictionary, "fastest" level; (0x78 · 256 + 0x01) % 31 = 0
+  // The rows in two blocks, each with the same codes: the first half's block, closed by an
+  // empty stored block (3 bits, padding to a byte, LEN 0, NLEN 0xffff: what zlib's
+  // Z_SYNC_FLUSH writes) so that the second, final block starts on a byte and can be coded
+  // at the same time into a buffer of its own, then appended.
+  const std::size_t h0 = h >= 2 ? (h + 1) / 2 : h;  // rows of the first block
+  BitWriter first{out};
+  block_header(first, h0 == h);
+  if (h0 == h) {
+    for (std::size_t y = 0; y < h; ++y) encode_row(first, pixels + y * w);
+    out = end_of_block(first);
+  } else {
+    thread_local std::vector<std::uint8_t, DefaultInitAllocator<std::uint8_t>> side;
+    side.resize(256 + ((h - h0) * (w + 1) * kMaxCodeBits) / 8 + 16);
+    BitWriter second{side.data()};
+    block_header(second, true);
+    for (std::size_t y = 0; y < h - h0; ++y)
+      encode_two_rows(first, pixels + y * w, second, pixels + (h0 + y) * w);
+    for (std::size_t y = h - h0; y < h0; ++y) encode_row(first, pixels + y * w);  // h odd
+    first.put_flush(code[kEndOfBlock], len[kEndOfBlock]);
+    first.put_flush(0, 3);  // stored block, not final
+    out = first.out + (first.count > 0 ? 1 : 0);
+    *out++ = 0x00;
+    *out++ = 0x00;
+    *out++ = 0xff;
+    *out++ = 0xff;
+    const std::uint8_t* side_end = end_of_block(second);
+    std::memcpy(out, side.data(), static_cast<std::size_t>(side_end - side.data()));
+    out += side_end - side.data();
   }
-  bw.put_flush(code[kEndOfBlock], len[kEndOfBlock]);
-  out = bw.out + (bw.count > 0 ? 1 : 0);  // the last partial byte, zero-padded
 
   // Adler-32 of the uncompressed stream: each row's filter byte, then the row.
   std::uint32_t adler = 1;
@@ -348,14 +408,16 @@ namespace {
 
 using PngBytes = std::vector<std::uint8_t, DefaultInitAllocator<std::uint8_t>>;
 
-PngBytes encode(const IndexedImage& image) {
+// The file's bytes, in a buffer of the calling thread, valid until its next call.
+const PngBytes& encode(const IndexedImage& image) {
   const std::size_t w = static_cast<std::size_t>(image.width);
   const std::size_t h = static_cast<std::size_t>(image.height);
-  // Bound: signature, IHDR, PLTE, IDAT (zlib header, block header ≤ 180 bytes, ≤ 12 bits a
+  // Bound: signature, IHDR, PLTE, IDAT (zlib header, two block headers ≤ 180 bytes each, an
+  // empty stored block, ≤ 12 bits a
   // symbol, Adler-32), IEND, and 8 bytes of slack for the bit writer's 8-byte stores.
   const std::size_t bound =
-      8 + 25 + (12 + 768) + 12 + 2 + 256 + (h * (w + 1) * 12) / 8 + 8 + 4 + 12 + 16;
-  PngBytes buf;
+      8 + 25 + (12 + 768) + 12 + 2 + 2 * 256 + 8 + (h * (w + 1) * 12) / 8 + 8 + 4 + 12 + 16;
+  thread_local PngBytes buf;
   buf.resize(bound);
   std::uint8_t* const begin = buf.data();
   std::uint8_t* p = begin;
@@ -396,13 +458,13 @@ PngBytes encode(const IndexedImage& image) {
 
 std::vector<std::uint8_t> encode_png_indexed(const IndexedImage& image) {
   check_indexed(image, "encode_png_indexed");
-  const PngBytes bytes = encode(image);
+  const PngBytes& bytes = encode(image);
   return std::vector<std::uint8_t>(bytes.begin(), bytes.end());
 }
 
 void write_png_indexed(const fs::path& path, const IndexedImage& image) {
   check_indexed(image, fmt::format("cannot write '{}'", path.string()));
-  const PngBytes bytes = encode(image);
+  const PngBytes& bytes = encode(image);
   AtomicFile out(path);
   std::FILE* f = std::fopen(out.path().c_str(), "wb");
   if (!f) {

@@ -7,6 +7,11 @@
 #include <cstring>
 #include <numbers>
 
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#define STARTRAIL_LEVELS_AVX2 1
+#endif
+
 #include "startrail/core/error.h"
 
 namespace startrail {
@@ -395,15 +400,101 @@ __attribute__((target_clones("avx2", "default"))) void levels_from_table(
   }
 }
 
+// The stretch as 8 cubic pieces in t ∈ [0, 1] (piece k on [k/8, (k+1)/8), local u ∈ [0, 1)):
+// level = c0 + u (c1 + u (c2 + u c3)), coefficients per piece in c[order][piece]. With
+// AVX2 the piece's coefficients are picked by a register permute, not a memory gather:
+// about twice as fast as the table on this machine.
+struct CubicPieces {
+  alignas(32) float c[4][8];
+};
+
+// Interpolates `level(t)` at 4 Chebyshev nodes per piece; false when the cubics miss it
+// anywhere by more than 0.2 of a level (a very hard asinh knee), for the table instead.
+template <class Level>
+bool fit_cubic_pieces(Level level, CubicPieces& out) {
+  for (int k = 0; k < 8; ++k) {
+    double a[4][5];
+    for (int j = 0; j < 4; ++j) {
+      const double u = 0.5 - 0.5 * std::cos((2 * j + 1) * std::numbers::pi / 8);
+      a[j][0] = 1;
+      for (int e = 1; e < 4; ++e) a[j][e] = a[j][e - 1] * u;
+      a[j][4] = level((k + u) / 8);
+    }
+    for (int col = 0; col < 4; ++col) {  // Gauss-Jordan with partial pivoting
+      int piv = col;
+      for (int r = col + 1; r < 4; ++r)
+        if (std::abs(a[r][col]) > std::abs(a[piv][col])) piv = r;
+      for (int e = 0; e < 5; ++e) std::swap(a[col][e], a[piv][e]);
+      for (int r = 0; r < 4; ++r) {
+        if (r == col) continue;
+        const double f = a[r][col] / a[col][col];
+        for (int e = col; e < 5; ++e) a[r][e] -= f * a[col][e];
+      }
+    }
+    for (int e = 0; e < 4; ++e) out.c[e][k] = static_cast<float>(a[e][4] / a[e][e]);
+    for (int i = 0; i <= 64; ++i) {
+      const double u = i / 64.0;
+      const double p = out.c[0][k] + u * (out.c[1][k] + u * (out.c[2][k] + u * out.c[3][k]));
+      if (!(std::abs(p - level((k + u) / 8)) <= 0.2)) return false;
+    }
+  }
+  return true;
+}
+
+#ifdef STARTRAIL_LEVELS_AVX2
+__attribute__((target("avx2,fma"))) inline __m256i cubic_levels8(const float* p, __m256 lo,
+                                                                 __m256 scale, __m256 top,
+                                                                 const CubicPieces& c) {
+  __m256 t = _mm256_mul_ps(_mm256_sub_ps(_mm256_loadu_ps(p), lo), scale);
+  t = _mm256_min_ps(_mm256_max_ps(t, _mm256_setzero_ps()), top);  // max(NaN, 0) = 0: black
+  const __m256i piece = _mm256_cvttps_epi32(t);
+  const __m256 u = _mm256_sub_ps(t, _mm256_cvtepi32_ps(piece));
+  __m256 r = _mm256_permutevar8x32_ps(_mm256_load_ps(c.c[3]), piece);
+  r = _mm256_fmadd_ps(r, u, _mm256_permutevar8x32_ps(_mm256_load_ps(c.c[2]), piece));
+  r = _mm256_fmadd_ps(r, u, _mm256_permutevar8x32_ps(_mm256_load_ps(c.c[1]), piece));
+  r = _mm256_fmadd_ps(r, u, _mm256_permutevar8x32_ps(_mm256_load_ps(c.c[0]), piece));
+  return _mm256_cvtps_epi32(r);  // to nearest
+}
+
+// Levels of n pixels (n a multiple of 32) from the cubic pieces; t = (v − lo) · scale ∈ [0, 8).
+__attribute__((target("avx2,fma"))) void levels_from_cubics(const float* data, std::size_t n,
+                                                            float lo, float scale,
+                                                            const CubicPieces& c,
+                                                            std::uint8_t* out) {
+  const __m256 vlo = _mm256_set1_ps(lo), vscale = _mm256_set1_ps(scale);
+  const __m256 top = _mm256_set1_ps(7.99999f);
+  const __m256i order = _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7);
+  for (std::size_t i = 0; i + 32 <= n; i += 32) {
+    const __m256i a = cubic_levels8(data + i, vlo, vscale, top, c);
+    const __m256i b = cubic_levels8(data + i + 8, vlo, vscale, top, c);
+    const __m256i d = cubic_levels8(data + i + 16, vlo, vscale, top, c);
+    const __m256i e = cubic_levels8(data + i + 24, vlo, vscale, top, c);
+    // int32 → uint8 with saturation; the packs work per 128-bit lane, the permute restores
+    // the order.
+    const __m256i bytes = _mm256_permutevar8x32_epi32(
+        _mm256_packus_epi16(_mm256_packs_epi32(a, b), _mm256_packs_epi32(d, e)), order);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + i), bytes);
+  }
+}
+#endif
+
 }  // namespace
 
 IndexedImage render_grey_indexed(const Image& image, const StretchOptions& options) {
+  IndexedImage out;
+  render_grey_indexed(image, out, options);
+  return out;
+}
+
+void render_grey_indexed(const Image& image, IndexedImage& out, const StretchOptions& options) {
   if (image.empty()) throw Error("render_grey_indexed: the image is empty");
   if (!(options.low_percentile < options.high_percentile)) {
     throw Error("render_grey_indexed: low_percentile must be below high_percentile");
   }
   const DisplayRange dr = display_range(image, options);
-  IndexedImage out(image.width, image.height, kUninitialized);
+  out.width = image.width;
+  out.height = image.height;
+  out.index.resize(image.data.size());  // not zeroed: every pixel is written below
   out.palette.resize(kGreyRampLevels);
   for (int k = 0; k < kGreyRampLevels; ++k) {
     const auto g = static_cast<std::uint8_t>(std::lround(255.0 * k / (kGreyRampLevels - 1)));
@@ -427,10 +518,24 @@ IndexedImage render_grey_indexed(const Image& image, const StretchOptions& optio
     lut[static_cast<std::size_t>(j)] = level;
   }
   const double range = dr.hi - dr.lo;
+  const float lo = static_cast<float>(dr.lo);
+  std::size_t done = 0;
+#ifdef STARTRAIL_LEVELS_AVX2
+  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  CubicPieces cubic;
+  auto stretch_level = [&](double t) {
+    return (kGreyRampLevels - 1) *
+           (options.stretch == Stretch::kAsinh ? std::asinh(t / a) / norm : t);
+  };
+  if (avx2 && fit_cubic_pieces(stretch_level, cubic)) {
+    done = image.data.size() / 32 * 32;
+    levels_from_cubics(image.data.data(), done, lo,
+                       range > 0 ? static_cast<float>(8 / range) : 0.0f, cubic, out.index.data());
+  }
+#endif
   const float scale = range > 0 ? static_cast<float>(kSteps / range) : 0.0f;
-  levels_from_table(image.data.data(), image.data.size(), static_cast<float>(dr.lo), scale,
-                    static_cast<float>(kSteps - 1), lut.data(), out.index.data());
-  return out;
+  levels_from_table(image.data.data() + done, image.data.size() - done, lo, scale,
+                    static_cast<float>(kSteps - 1), lut.data(), out.index.data() + done);
 }
 
 }  // namespace startrail

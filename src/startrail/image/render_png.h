@@ -118,6 +118,9 @@ inline constexpr int kGreyRampLevels = 248;
 //    level of the per-pixel definition.
 // Non-finite pixels are black (+inf white).
 IndexedImage render_grey_indexed(const Image& image, const StretchOptions& options = {});
+// The same into `out`, reusing its storage: a caller drawing frame after frame (e.g. one
+// picture per thread) allocates, and faults in, the pixels once.
+void render_grey_indexed(const Image& image, IndexedImage& out, const StretchOptions& options = {});
 
 void draw_pixel(IndexedImage& img, int x, int y, std::uint8_t index);
 void draw_circle(IndexedImage& img, double cx, double cy, double radius, std::uint8_t index);
