@@ -371,7 +371,7 @@ Image read_fits(const fs::path& path) {
   image.width = w;
   image.height = h;
   if (!compressed && bitpix == 16 && read_int16_direct(path, file.f, image)) return image;
-  image.data.assign(static_cast<std::size_t>(w) * static_cast<std::size_t>(h), 0.0f);
+  image.data.resize(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));  // rows read below
   // Integer images with a BLANK card: undefined pixels come back as NaN and are refused
   // below, like NaN in float images.
   float nulval = std::numeric_limits<float>::quiet_NaN();

@@ -5,6 +5,7 @@
 // an Error after decoding.
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <csetjmp>
 #include <cstdio>
 #include <cstring>
@@ -122,8 +123,8 @@ Image read_jpeg(const fs::path& path, const std::vector<std::uint8_t>& bytes) {
     throw Error(fmt::format("cannot read JPEG '{}': corrupt or truncated data: {}", path.string(),
                             st->warning));
   }
-  Image image(static_cast<int>(st->width), static_cast<int>(st->height));
-  for (std::size_t i = 0; i < st->pixels.size(); ++i) image.data[i] = st->pixels[i];
+  Image image(static_cast<int>(st->width), static_cast<int>(st->height), kUninitialized);
+  std::copy(st->pixels.begin(), st->pixels.end(), image.data.begin());
   image.info.bit_depth = 8;
   image.info.saturation = 255.0;
   return image;

@@ -221,6 +221,19 @@ std::uint8_t* close_chunk(std::uint8_t* begin, const char* type, std::uint8_t* d
   return p;
 }
 
+// Two literals per look-up: entry = (code of a | code of b << length of a) << 5 | total
+// length, indexed by a | b << 8 (two bytes read as a little-endian uint16).
+__attribute__((target_clones("avx2", "default"))) void build_pair_table(
+    const std::uint32_t* __restrict code, const std::uint32_t* __restrict len,
+    std::uint32_t* __restrict pair) {
+  for (std::size_t b = 0; b < 256; ++b) {
+    const std::uint32_t cb = code[b], lb = len[b];
+    std::uint32_t* dst = pair + (b << 8);
+    for (std::size_t a = 0; a < 256; ++a)  // vectorised with AVX2 (variable shifts)
+      dst[a] = ((code[a] | (cb << len[a])) << 5) | (len[a] + lb);
+  }
+}
+
 // The zlib stream of the picture's rows, each behind its filter byte 0 (none), as one final
 // dynamic-Huffman block of literals. Returns the end of what was written.
 std::uint8_t* deflate_rows(const IndexedImage& img, std::uint8_t* out) {
@@ -252,8 +265,6 @@ std::uint8_t* deflate_rows(const IndexedImage& img, std::uint8_t* out) {
   const auto len = huffman_lengths(freq, kMaxCodeBits);
   const auto code = canonical_codes(len);
 
-  // Two literals per look-up: entry = (code of a | code of b << length of a) << 5 | total
-  // length, indexed by a | b << 8 (two bytes read as a little-endian uint16).
   std::array<std::uint32_t, 256> code32{}, len32{};
   for (std::size_t a = 0; a < 256; ++a) {
     code32[a] = code[a];
@@ -264,12 +275,7 @@ std::uint8_t* deflate_rows(const IndexedImage& img, std::uint8_t* out) {
   // this VM ~20 % of the encoding when they were allocated per picture).
   thread_local std::vector<std::uint32_t, DefaultInitAllocator<std::uint32_t>> pair;
   pair.resize(65536);
-  for (std::size_t b = 0; b < 256; ++b) {
-    const std::uint32_t cb = code32[b], lb = len32[b];
-    std::uint32_t* dst = pair.data() + (b << 8);
-    for (std::size_t a = 0; a < 256; ++a)  // vectorised (variable shifts)
-      dst[a] = ((code32[a] | (cb << len32[a])) << 5) | (len32[a] + lb);
-  }
+  build_pair_table(code32.data(), len32.data(), pair.data());
 
   // Block header: dynamic codes; 257 literal/length codes, 2 distance codes (never used;
   // two one-bit codes make a complete code, as zlib writes them), 19 code length codes. The

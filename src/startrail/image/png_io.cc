@@ -139,7 +139,7 @@ bool decode_png(PngReadState* st) {
     for (std::uint32_t y = 0; y < st->height; ++y) st->rows[y] = st->pixels.data() + y * rowbytes;
     png_read_image(png, st->rows.data());
   } else {  // row by row straight into the image: no frame-sized intermediate buffer
-    st->image = Image(static_cast<int>(st->width), static_cast<int>(st->height));
+    st->image = Image(static_cast<int>(st->width), static_cast<int>(st->height), kUninitialized);
     st->row.resize(rowbytes);
     for (std::uint32_t y = 0; y < st->height; ++y) {
       png_read_row(png, st->row.data(), nullptr);
@@ -234,7 +234,7 @@ Image read_png(const fs::path& path, const std::vector<std::uint8_t>& bytes) {
                             path.string(), st.channels, st.bit_depth));
   }
   if (st.interlaced) {
-    st.image = Image(static_cast<int>(st.width), static_cast<int>(st.height));
+    st.image = Image(static_cast<int>(st.width), static_cast<int>(st.height), kUninitialized);
     for (std::uint32_t y = 0; y < st.height; ++y)
       convert_png_row(st.rows[y], st.channels, st.bit_depth, st.width,
                       st.image.data.data() + static_cast<std::size_t>(y) * st.width);

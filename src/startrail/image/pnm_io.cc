@@ -83,7 +83,7 @@ Image read_pnm(const fs::path& path, const std::vector<std::uint8_t>& bytes) {
   const unsigned long maxval = p.number("maxval", 65535);
   if (maxval == 0) throw Error(fmt::format("cannot read PNM '{}': maxval is 0", path.string()));
   const std::size_t n = static_cast<std::size_t>(w) * h * static_cast<std::size_t>(channels);
-  std::vector<float> samples;
+  PixelBuffer samples;  // resize() leaves them unset: each is written below
   if (ascii) {
     // Each sample takes at least one digit and one separator: refuse short files before
     // allocating.
@@ -123,7 +123,7 @@ Image read_pnm(const fs::path& path, const std::vector<std::uint8_t>& bytes) {
       samples[i] = static_cast<float>(v);
     }
   }
-  Image image(static_cast<int>(w), static_cast<int>(h));
+  Image image(static_cast<int>(w), static_cast<int>(h), kUninitialized);
   if (channels == 1) {
     image.data = std::move(samples);
   } else {

@@ -155,7 +155,7 @@ TEST(RenderPng, FastStretchEqualsThePerPixelDefinition) {
                     : static_cast<float>(std::exp(12 * next()) - 50);
     }
     img.data[5] = -1e6f;  // far below the rest
-    std::vector<float> sorted = img.data;
+    std::vector<float> sorted(img.data.begin(), img.data.end());
     std::sort(sorted.begin(), sorted.end());
     StretchOptions o;
     o.stretch = trial % 2 == 0 ? Stretch::kAsinh : Stretch::kLinear;

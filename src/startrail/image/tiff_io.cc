@@ -221,7 +221,7 @@ Image read_tiff(const fs::path& path) {
 
   const std::size_t W = w, H = h;
   const std::size_t bytes = bps / 8u;
-  Image image(static_cast<int>(w), static_cast<int>(h));
+  Image image(static_cast<int>(w), static_cast<int>(h), kUninitialized);  // every pixel set below
   std::vector<std::vector<float>> extra_planes(static_cast<std::size_t>(ncolour - 1));
   for (auto& plane : extra_planes) plane.resize(W * H);
   auto plane_data = [&](int c) -> float* {
