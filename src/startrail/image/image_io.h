@@ -36,8 +36,8 @@
 // Limits: width and height must be 1..65536 and width*height <= 2^28; checked before any
 // pixel memory is allocated.
 // Non-finite pixels (NaN/inf in float FITS or TIFF, and BLANK pixels of integer FITS) are
-// refused with an Error naming the file, the number of such pixels and the first one's (x, y):
-// downstream stages assume finite data. Replace blanks before handing such files to startrail.
+// refused with an Error naming the file, the number of such pixels and the first one's (x, y): downstream stages assume
+// finite data. Replace blanks before handing such files to startrail.
 #include <cstddef>
 #include <filesystem>
 
