@@ -370,7 +370,7 @@ DisplayRange display_range(const Image& image, const StretchOptions& options) {
   if (exact_high) {
     std::vector<float> above;
     const std::size_t n = collect_above(image.data.data(), image.data.size(), bound, above);
-    const std::size_t rank = rank_of(options.high_percentile, n);
+    const std::size_t rank = n > 0 ? rank_of(options.high_percentile, n) : 0;
     if (n > 0 && n - above.size() <= rank) {
       const std::size_t k = rank - (n - above.size());
       std::nth_element(above.begin(), above.begin() + static_cast<std::ptrdiff_t>(k), above.end());
