@@ -106,6 +106,12 @@ void BM_OverlayFrame(benchmark::State& state) {
   const auto path = overlay_path("overlay.png");
   IndexedImage pic;  // reused, as `extract --overlay` does per thread
   for (auto _ : state) {
+    // A new file each time, as `extract --overlay` writes into a new folder: replacing a file
+    // by rename makes ext4 start writing it back at once (auto_da_alloc), which the batch
+    // does not pay.
+    state.PauseTiming();
+    std::filesystem::remove(path);
+    state.ResumeTiming();
     render_extraction_overlay(frame(), frame_points(), pic);
     write_png_indexed(path, pic);
   }
@@ -115,6 +121,9 @@ void BM_OverlayFrame(benchmark::State& state) {
 void BM_OverlayFrameRgbBaseline(benchmark::State& state) {
   const auto path = overlay_path("overlay_rgb.png");
   for (auto _ : state) {
+    state.PauseTiming();
+    std::filesystem::remove(path);
+    state.ResumeTiming();
     RgbImage rgb = render_grey(frame());
     for (const auto& p : frame_points()) {
       const double r = std::max(4.0, 2.0 * std::sqrt(p.pixels / M_PI) + 2.0);
