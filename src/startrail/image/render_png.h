@@ -114,9 +114,10 @@ inline constexpr int kGreyRampLevels = 248;
 //    least 8,192 pixels on a regular grid of rows (exact for smaller images); the high one
 //    is exact (nearest rank) when it lies above the subsample's median + 3 robust σ (the
 //    star pixels of a star field), else it too comes from the subsample;
-//  - the stretch is tabulated at 8192 steps between them: a pixel's grey is within one ramp
-//    level of the per-pixel definition.
-// Non-finite pixels are black (+inf white).
+//  - the stretch between them is evaluated as 8 cubic pieces (AVX2 + FMA; within 0.2 of a
+//    ramp level, else and on other CPUs a table of 8192 steps): a pixel's grey is within one
+//    ramp level of the per-pixel definition.
+// Non-finite pixels are black (+inf white when the range is not flat).
 IndexedImage render_grey_indexed(const Image& image, const StretchOptions& options = {});
 // The same into `out`, reusing its storage: a caller drawing frame after frame (e.g. one
 // picture per thread) allocates, and faults in, the pixels once.
