@@ -83,7 +83,7 @@ Image read_pnm(const fs::path& path, const std::vector<std::uint8_t>& bytes) {
   const unsigned long maxval = p.number("maxval", 65535);
   if (maxval == 0) throw Error(fmt::format("cannot read PNM '{}': maxval is 0", path.string()));
   const std::size_t n = static_cast<std::size_t>(w) * h * static_cast<std::size_t>(channels);
-  std::vector<float> samples;
+  PixelBuffer samples;  // resize() leaves them unset: each is written below
   if (ascii) {
     // Each sample takes at least one digit and one separator: refuse short files before
     // allocating.
