@@ -15,6 +15,8 @@
 
 #include "startrail/core/atomic_output.h"
 #include "startrail/core/error.h"
+#include "startrail/image/fits_direct.h"
+#include "startrail/image/fits_header.h"
 #include "startrail/image/image_io.h"
 #include "startrail/image/image_io_detail.h"
 
@@ -54,78 +56,6 @@ struct FitsCloser {
   }
 };
 
-std::string trim(std::string_view s) {
-  std::size_t b = 0, e = s.size();
-  while (b < e && s[b] == ' ') ++b;
-  while (e > b && s[e - 1] == ' ') --e;
-  return std::string(s.substr(b, e - b));
-}
-
-// 'It''s  ' -> It's (trailing blanks are not significant in FITS strings).
-bool unquote(const std::string& value, std::string& out) {
-  std::string v = trim(value);
-  if (v.size() < 2 || v.front() != '\'') return false;
-  out.clear();
-  for (std::size_t i = 1; i < v.size(); ++i) {
-    if (v[i] == '\'') {
-      if (i + 1 < v.size() && v[i + 1] == '\'') {
-        out += '\'';
-        ++i;
-      } else {
-        break;
-      }
-    } else {
-      out += v[i];
-    }
-  }
-  while (!out.empty() && out.back() == ' ') out.pop_back();
-  return true;
-}
-
-bool parse_fits_number(const std::string& text, double& out) {
-  std::string t = trim(text);
-  if (t.empty()) return false;
-  for (char& c : t) {
-    if (c == 'D' || c == 'd') c = 'E';
-  }
-  char* end = nullptr;
-  errno = 0;
-  out = std::strtod(t.c_str(), &end);
-  return end == t.c_str() + t.size() && errno == 0 && std::isfinite(out);
-}
-
-double card_number(const fs::path& path, const std::string& key, const std::string& value) {
-  double v = 0;
-  if (!parse_fits_number(value, v)) {
-    throw Error(fmt::format("'{}': header card {}: expected a finite number, got '{}'",
-                            path.string(), key, trim(value)));
-  }
-  return v;
-}
-
-bool is_structural(const std::string& key, bool compressed) {
-  static const std::set<std::string> kSkip = {
-      "",         "SIMPLE",   "BITPIX",  "NAXIS",   "EXTEND",   "BZERO",   "BSCALE",
-      "BLANK",    "XTENSION", "PCOUNT",  "GCOUNT",  "END",      "COMMENT", "HISTORY",
-      "CONTINUE", "CHECKSUM", "DATASUM", "EXTNAME", "LONGSTRN", "TFIELDS", "THEAP"};
-  if (kSkip.count(key)) return true;
-  if (key.rfind("NAXIS", 0) == 0) return true;
-  if (compressed) {
-    if (key.rfind("TTYPE", 0) == 0 || key.rfind("TFORM", 0) == 0 || key.rfind("TUNIT", 0) == 0 ||
-        key.rfind("TDIM", 0) == 0) {
-      return true;
-    }
-    static const char* kZ[] = {"ZIMAGE",   "ZCMPTYPE", "ZBITPIX",  "ZNAXIS",  "ZTILE",
-                               "ZNAME",    "ZVAL",     "ZQUANTIZ", "ZDITHER", "ZSIMPLE",
-                               "ZEXTEND",  "ZBLOCKED", "ZTENSION", "ZPCOUNT", "ZGCOUNT",
-                               "ZHECKSUM", "ZDATASUM", "ZSCALE",   "ZZERO",   "ZBLANK"};
-    for (const char* z : kZ) {
-      if (key.rfind(z, 0) == 0) return true;
-    }
-  }
-  return false;
-}
-
 // Cards startrail writes itself (never copied from info.keywords).
 bool is_startrail_card(const std::string& key) {
   static const std::set<std::string> kOwn = {"TIME_S", "DATE-OBS", "EXPTIME",  "Q0",      "Q1",
@@ -133,101 +63,33 @@ bool is_startrail_card(const std::string& key) {
   return kOwn.count(key) > 0;
 }
 
+// The header's cards as cfitsio reads them (long strings assembled), then interpreted.
 void read_header(const fs::path& path, fitsfile* f, bool compressed, FrameInfo& info,
                  bool& have_saturate, bool& have_bitdepth) {
   int status = 0;
   int nkeys = 0;
   fits_get_hdrspace(f, &nkeys, nullptr, &status);
   if (status) throw_fits(path, "reading the header", status);
-  double q[4] = {0, 0, 0, 0};
-  bool have_q[4] = {false, false, false, false};
+  std::vector<detail::FitsCard> cards(static_cast<std::size_t>(nkeys));
   for (int i = 1; i <= nkeys; ++i) {
     char name[FLEN_KEYWORD] = {0}, value[FLEN_VALUE] = {0}, comment[FLEN_COMMENT] = {0};
     fits_read_keyn(f, i, name, value, comment, &status);
     if (status) throw_fits(path, fmt::format("reading header card {}", i), status);
-    const std::string key = name;
+    detail::FitsCard& card = cards[static_cast<std::size_t>(i - 1)];
+    card.name = name;
+    card.value = value;
     std::string text;
-    const bool is_string = unquote(value, text);
-    if (is_string && !text.empty() && text.back() == '&') {
+    if (detail::fits_unquote(value, text) && !text.empty() && text.back() == '&') {
       // Long string continued on CONTINUE cards: let cfitsio assemble it.
       char* longstr = nullptr;
       int s = 0;
       fits_read_key_longstr(f, name, &longstr, nullptr, &s);
-      if (s == 0 && longstr) text = longstr;
+      if (s == 0 && longstr) card.long_text = std::string(longstr);
       if (longstr) fits_free_memory(longstr, &s);
       fits_clear_errmsg();
     }
-    if (is_structural(key, compressed)) continue;
-    if (key == "TIME_S") {
-      info.time_s = card_number(path, key, value);
-    } else if (key == "EXPTIME") {
-      info.exposure_s = card_number(path, key, value);
-    } else if (key == "DATE-OBS") {
-      info.date_obs = is_string ? text : trim(value);
-    } else if (key == "SATURATE") {
-      info.saturation = card_number(path, key, value);
-      have_saturate = true;
-    } else if (key == "BITDEPTH") {
-      double b = card_number(path, key, value);
-      if (b < 1 || b > 64 || b != std::floor(b)) {
-        throw Error(fmt::format("'{}': header card BITDEPTH: expected an integer 1..64, got '{}'",
-                                path.string(), trim(value)));
-      }
-      info.bit_depth = static_cast<int>(b);
-      have_bitdepth = true;
-    } else if (key.size() == 2 && key[0] == 'Q' && key[1] >= '0' && key[1] <= '3') {
-      const int k = key[1] - '0';
-      q[k] = card_number(path, key, value);
-      have_q[k] = true;
-    } else {
-      info.keywords[key] = is_string ? text : trim(value);
-    }
   }
-  const int nq = have_q[0] + have_q[1] + have_q[2] + have_q[3];
-  if (nq == 4) {
-    const double n = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
-    if (!(n > 0.5 && n < 2.0)) {
-      throw Error(
-          fmt::format("'{}': header cards Q0..Q3 ({}, {}, {}, {}) are not a unit "
-                      "quaternion",
-                      path.string(), q[0], q[1], q[2], q[3]));
-    }
-    info.attitude = Eigen::Quaterniond(q[0], q[1], q[2], q[3]);
-  } else if (nq != 0) {
-    throw Error(
-        fmt::format("'{}': header has {} of the attitude cards Q0..Q3; expected all four "
-                    "or none",
-                    path.string(), nq));
-  }
-}
-
-double raw_type_max(int bitpix) {
-  switch (bitpix) {
-    case BYTE_IMG:
-      return 255.0;
-    case SHORT_IMG:
-      return 32767.0;
-    case LONG_IMG:
-      return 2147483647.0;
-    case LONGLONG_IMG:
-      return 9223372036854775807.0;
-    default:
-      return FLT_MAX;
-  }
-}
-double raw_type_min(int bitpix) {
-  switch (bitpix) {
-    case BYTE_IMG:
-      return 0.0;
-    case SHORT_IMG:
-      return -32768.0;
-    case LONG_IMG:
-      return -2147483648.0;
-    case LONGLONG_IMG:
-      return -9223372036854775807.0;
-    default:
-      return -FLT_MAX;
-  }
+  detail::apply_fits_cards(path, cards, compressed, info, have_saturate, have_bitdepth);
 }
 
 // The pixels of an uncompressed BITPIX 16 image without a BLANK card (the common sensor
@@ -294,6 +156,12 @@ bool read_int16_direct(const fs::path& path, fitsfile* f, Image& image) {
 namespace detail {
 
 Image read_fits(const fs::path& path) {
+  Image image;
+  if (read_fits_direct(path, image)) return image;
+  return read_fits_cfitsio(path);
+}
+
+Image read_fits_cfitsio(const fs::path& path) {
   FitsCloser file;
   int status = 0;
   fits_open_diskfile(&file.f, path.c_str(), READONLY, &status);
@@ -361,11 +229,8 @@ Image read_fits(const fs::path& path) {
       fits_read_key(file.f, TDOUBLE, "BZERO", &bzero, nullptr, &s);
       if (s) bzero = 0.0;
       fits_clear_errmsg();
-      image.info.saturation =
-          (bscale >= 0 ? raw_type_max(bitpix) : raw_type_min(bitpix)) * bscale + bzero;
-    } else {
-      image.info.saturation = FLT_MAX;
     }
+    image.info.saturation = detail::fits_default_saturation(bitpix, bscale, bzero);
   }
 
   image.width = w;
@@ -409,7 +274,7 @@ void put_keyword(fitsfile* f, const std::string& key, const std::string& value, 
     return;
   }
   double d = 0;
-  if (parse_fits_number(value, d)) {
+  if (detail::parse_fits_number(value, d)) {
     const bool integer = value.find_first_of(".eEdD") == std::string::npos;
     char* end = nullptr;
     errno = 0;
@@ -488,7 +353,8 @@ void write_fits_u16(const fs::path& path, const Image& image) {
                      &status);
   if (status) throw_fits(path, "writing header", status);
   for (const auto& [key, value] : info.keywords) {
-    if (is_structural(key, false) || is_startrail_card(key) || key.rfind("NAXIS", 0) == 0) {
+    if (detail::is_structural_fits_key(key, false) || is_startrail_card(key) ||
+        key.rfind("NAXIS", 0) == 0) {
       continue;
     }
     put_keyword(file.f, key, value, status);
