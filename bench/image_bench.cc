@@ -6,6 +6,7 @@
 #include <cstring>
 #include <filesystem>
 
+#include "startrail/image/fits_direct.h"
 #include "startrail/image/image_io.h"
 #include "startrail/image/render_png.h"
 
@@ -74,6 +75,13 @@ void BM_ReadFits1024(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(startrail::read_image(f));
 }
 BENCHMARK(BM_ReadFits1024)->Unit(benchmark::kMillisecond);
+
+// The same file through cfitsio (what read_image did before the direct reader).
+void BM_ReadFits1024Cfitsio(benchmark::State& state) {
+  const fs::path f = fits_file();
+  for (auto _ : state) benchmark::DoNotOptimize(startrail::detail::read_fits_cfitsio(f));
+}
+BENCHMARK(BM_ReadFits1024Cfitsio)->Unit(benchmark::kMillisecond);
 
 void BM_ReadTiff1024(benchmark::State& state) {
   const fs::path f = tiff_file();

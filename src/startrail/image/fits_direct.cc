@@ -288,27 +288,100 @@ inline std::int64_t raw_int(const std::uint8_t* p, std::size_t i) {
   }
 }
 
-// raw (bytes, at the end of out's storage or in place) -> float, index order kept, as
-// cfitsio's TFLOAT read computes it: (float) raw without scaling, else
-// (float)(raw·BSCALE + BZERO) in double; raw == BLANK -> NaN. Reads element i before
-// writing it and writes only bytes of elements already read.
-template <int kBitpix>
-bool convert_int(const std::uint8_t* raw, float* out, std::size_t n, const Header& h) {
-  const bool unscaled = h.bscale == 1.0 && h.bzero == 0.0;
-  const bool check_blank = h.blank.has_value();
+// raw -> float as cfitsio's TFLOAT read computes it: (float) raw without scaling, else
+// (float)(raw·BSCALE + BZERO) in double; raw == BLANK -> NaN (returns whether any was).
+template <int kBitpix, bool kScaled, bool kBlank>
+bool convert_ints(const std::uint8_t* raw, float* out, std::size_t n, const Header& h) {
+  const double scale = h.bscale, zero = h.bzero;
   const std::int64_t blank = h.blank.value_or(0);
   bool any_blank = false;
   for (std::size_t i = 0; i < n; ++i) {
     const std::int64_t v = raw_int<kBitpix>(raw, i);
-    float f = unscaled ? static_cast<float>(v)
-                       : static_cast<float>(static_cast<double>(v) * h.bscale + h.bzero);
-    if (check_blank && v == blank) {
-      f = std::numeric_limits<float>::quiet_NaN();
-      any_blank = true;
+    float f =
+        kScaled ? static_cast<float>(static_cast<double>(v) * scale + zero) : static_cast<float>(v);
+    if constexpr (kBlank) {
+      if (v == blank) {
+        f = std::numeric_limits<float>::quiet_NaN();
+        any_blank = true;
+      }
     }
     out[i] = f;
   }
   return any_blank;
+}
+
+// BITPIX 16 with BSCALE 1 and an integer BZERO (32768 for unsigned sensor data, what
+// write_fits_u16 writes): raw + BZERO is exact in int32 and in double, so (float) of either
+// is the same number; the int32 form vectorises.
+void convert_offset16(const std::uint8_t* raw, float* out, std::size_t n, std::int32_t offset) {
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto v = static_cast<std::int16_t>((raw[2 * i] << 8) | raw[2 * i + 1]);
+    out[i] = static_cast<float>(v + offset);
+  }
+}
+
+template <int kBitpix>
+bool convert_chunk(const std::uint8_t* raw, float* out, std::size_t n, const Header& h) {
+  const bool scaled = !(h.bscale == 1.0 && h.bzero == 0.0);
+  if constexpr (kBitpix == 16) {
+    if (!h.blank && h.bscale == 1.0 && h.bzero == std::round(h.bzero) && std::abs(h.bzero) < 1e7) {
+      convert_offset16(raw, out, n, static_cast<std::int32_t>(h.bzero));
+      return false;
+    }
+  }
+  if (h.blank) {
+    return scaled ? convert_ints<kBitpix, true, true>(raw, out, n, h)
+                  : convert_ints<kBitpix, false, true>(raw, out, n, h);
+  }
+  return scaled ? convert_ints<kBitpix, true, false>(raw, out, n, h)
+                : convert_ints<kBitpix, false, false>(raw, out, n, h);
+}
+
+// -32: NaN/Inf -> NaN (undefined, as cfitsio), zero and subnormals -> +0 (cfitsio's
+// underflow rule), else the value.
+bool convert_floats(const std::uint8_t* raw, float* out, std::size_t n) {
+  bool any = false;
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint32_t bits = be32(raw + 4 * i);
+    const std::uint32_t exponent = bits & 0x7F800000U;
+    if (exponent == 0x7F800000U) {
+      bits = 0x7FC00000U;  // quiet NaN
+      any = true;
+    } else if (exponent == 0) {
+      bits = 0;
+    }
+    std::memcpy(out + i, &bits, sizeof bits);
+  }
+  return any;
+}
+
+// The image's n raw values lie at the end of out's own storage (`raw`); converts them in
+// place, in chunks copied out first: writing floats [i0, i1) only overwrites raw bytes of
+// values < i1, all copied already, and the copy lets the compiler vectorise.
+bool convert_in_place(const std::uint8_t* raw, float* out, std::size_t n, const Header& h) {
+  constexpr std::size_t kChunk = 2048;
+  alignas(64) std::uint8_t buf[4 * kChunk];
+  const std::size_t bytes = static_cast<std::size_t>(std::abs(h.bitpix) / 8);
+  bool any = false;
+  for (std::size_t i0 = 0; i0 < n; i0 += kChunk) {
+    const std::size_t m = std::min(kChunk, n - i0);
+    std::memcpy(buf, raw + bytes * i0, bytes * m);
+    switch (h.bitpix) {
+      case 8:
+        any = convert_chunk<8>(buf, out + i0, m, h) || any;
+        break;
+      case 16:
+        any = convert_chunk<16>(buf, out + i0, m, h) || any;
+        break;
+      case 32:
+        any = convert_chunk<32>(buf, out + i0, m, h) || any;
+        break;
+      default:
+        any = convert_floats(buf, out + i0, m) || any;
+        break;
+    }
+  }
+  return any;
 }
 
 }  // namespace
@@ -347,50 +420,35 @@ bool read_fits_direct(const fs::path& path, Image& image) {
     std::vector<std::uint8_t> raw(static_cast<std::size_t>(data_bytes));
     if (!read_at(file.fd, raw.data(), raw.size(), h.data_start)) return false;
     for (std::size_t i = 0; i < n; ++i) {
+      // FITS rows run bottom first, ours top first.
+      float* to = dst + (ht - 1 - i / w) * w + i % w;
       const std::uint64_t bits =
           (std::uint64_t{be32(raw.data() + 8 * i)} << 32) | be32(raw.data() + 8 * i + 4);
       const std::uint64_t exponent = bits & 0x7FF0000000000000ULL;
       double d = 0;
       std::memcpy(&d, &bits, sizeof d);
       if (exponent == 0x7FF0000000000000ULL) {
-        dst[i] = std::numeric_limits<float>::quiet_NaN();  // NaN/Inf -> undefined
+        *to = std::numeric_limits<float>::quiet_NaN();  // NaN/Inf -> undefined
         check = true;
       } else if (exponent == 0) {
-        dst[i] = 0.0f;  // zero and subnormals read as +0 (cfitsio's underflow rule)
+        *to = 0.0f;  // zero and subnormals read as +0 (cfitsio's underflow rule)
       } else if (std::abs(d) > static_cast<double>(FLT_MAX)) {
         return false;  // cfitsio reports an overflow
       } else {
-        dst[i] = static_cast<float>(d);
+        *to = static_cast<float>(d);
       }
     }
   } else {
-    // One read straight into the image's storage, at its end, converted in place.
+    // One read straight into the image's storage, at its end; FITS rows run bottom first
+    // (ours top first): the raw rows are swapped, then converted in place.
     auto* base = reinterpret_cast<std::uint8_t*>(dst);
     std::uint8_t* raw = base + (4 * n - static_cast<std::size_t>(data_bytes));
     if (!read_at(file.fd, raw, static_cast<std::size_t>(data_bytes), h.data_start)) return false;
-    if (h.bitpix == 8) {
-      check = convert_int<8>(raw, dst, n, h);
-    } else if (h.bitpix == 16) {
-      check = convert_int<16>(raw, dst, n, h);
-    } else if (h.bitpix == 32) {
-      check = convert_int<32>(raw, dst, n, h);
-    } else {  // -32
-      for (std::size_t i = 0; i < n; ++i) {
-        std::uint32_t bits = be32(raw + 4 * i);
-        const std::uint32_t exponent = bits & 0x7F800000U;
-        if (exponent == 0x7F800000U) {
-          dst[i] = std::numeric_limits<float>::quiet_NaN();
-          check = true;
-        } else {
-          if (exponent == 0) bits = 0;  // zero and subnormals read as +0
-          std::memcpy(dst + i, &bits, sizeof bits);
-        }
-      }
+    const std::size_t row = w * bytes;
+    for (std::size_t j = 0; j < ht / 2; ++j) {
+      std::swap_ranges(raw + j * row, raw + (j + 1) * row, raw + (ht - 1 - j) * row);
     }
-  }
-  // FITS rows run bottom first; ours top first.
-  for (std::size_t j = 0; j < ht / 2; ++j) {
-    std::swap_ranges(dst + j * w, dst + (j + 1) * w, dst + (ht - 1 - j) * w);
+    check = convert_in_place(raw, dst, n, h);
   }
   if (check) check_finite(path, out);
   image = std::move(out);
