@@ -385,6 +385,25 @@ TEST(FitsDirect, MutatedHeadersAgree) {
                             << " declined";
 }
 
+// A frame of `startrail simulate` (64 x 48, committed as a fuzz seed): TIME_S, DATE-OBS,
+// EXPTIME, Q0..Q3, SATURATE, BITDEPTH and the scenario's cards.
+TEST(FitsDirect, SimulatorFrameAgrees) {
+  const fs::path p =
+      fs::path(STARTRAIL_SOURCE_DIR) / "fuzz" / "corpus" / "fits" / "simulate_64x48.fits";
+  ASSERT_EQ(expect_same(p), Direct::kRead);
+  Image img;
+  ASSERT_TRUE(detail::read_fits_direct(p, img));
+  EXPECT_EQ(img.width, 64);
+  EXPECT_EQ(img.height, 48);
+  EXPECT_EQ(img.info.time_s, 1.0);
+  EXPECT_EQ(img.info.date_obs, "2016-06-22T10:00:01.000Z");
+  EXPECT_EQ(img.info.saturation, 60000.0);
+  ASSERT_TRUE(img.info.attitude.has_value());
+  EXPECT_EQ(img.info.attitude->w(), 0.5842366754003715);
+  EXPECT_EQ(img.info.keywords.at("SCENARIO"), "paper");
+  EXPECT_EQ(img.info.keywords.at("BIAS"), "10000");
+}
+
 TEST(FitsDirect, FuzzCorpusAgrees) {
   const fs::path corpus = fs::path(STARTRAIL_SOURCE_DIR) / "fuzz" / "corpus" / "fits";
   int files = 0;
