@@ -110,8 +110,12 @@ constexpr FilterName kFilters[] = {{DetectionFilter::kNone, "none"},
 // only at pixels above it. Needs the map's lookup (BackgroundMap::build_lookup).
 class MapRow {
  public:
-  MapRow(const BackgroundMap& bg, const std::vector<float>& grid)
-      : bg_(bg), grid_(grid), c_(static_cast<std::size_t>(bg.tiles_x) + 1) {
+  // with_minima: also the segments' lower bounds (for a threshold map; not for the level).
+  MapRow(const BackgroundMap& bg, const std::vector<float>& grid, bool with_minima = true)
+      : bg_(bg),
+        grid_(grid),
+        c_(static_cast<std::size_t>(bg.tiles_x) + 1),
+        with_minima_(with_minima) {
     if (bg.x_segment_begin.empty())  // one tile column: one segment, constant
       segments_ = {0, bg.width};
     else
@@ -121,8 +125,12 @@ class MapRow {
   void set_row(int y) {
     bg_.row_profile(grid_, y, c_.data());
     if (bg_.tiles_x == 1) c_[1] = c_[0];  // c0 + frac·0 = c0
-    for (std::size_t s = 0; s + 1 < segments_.size(); ++s)
+    if (!with_minima_) return;
+    row_min_ = INFINITY;
+    for (std::size_t s = 0; s + 1 < segments_.size(); ++s) {
       segment_min_[s] = std::min(at(segments_[s]), at(segments_[s + 1] - 1));
+      row_min_ = std::min(row_min_, segment_min_[s]);
+    }
   }
   float at(int x) const {
     const int i = bg_.x_index[static_cast<std::size_t>(x)];
@@ -131,6 +139,7 @@ class MapRow {
   const float* profile() const { return c_.data(); }
   const std::vector<int>& segments() const { return segments_; }  // begins, then width
   float segment_min(std::size_t s) const { return segment_min_[s]; }
+  float row_min() const { return row_min_; }  // a lower bound of the whole row
 
  private:
   const BackgroundMap& bg_;
@@ -138,6 +147,8 @@ class MapRow {
   std::vector<float> c_;
   std::vector<int> segments_;
   std::vector<float> segment_min_;
+  float row_min_ = INFINITY;
+  bool with_minima_;
 };
 
 // First x in [x, end) with row[x] > t (NaN never is), or end. Blocks of 16 pixels are tested
@@ -206,6 +217,8 @@ class RunCollector {
     prev_begin_ = cur_begin;
     prev_end_ = cur_end;
   }
+  // A row with no pixel above its threshold: what add_row does for it, without the scan.
+  void add_empty_row() { prev_begin_ = prev_end_ = runs.size(); }
 
   std::vector<PixelRun> runs;
   std::vector<int> parent;
@@ -232,6 +245,48 @@ template <int R>
     for (int k = 1; k <= R; ++k) v += g[k] * (lo[k - 1][x] + hi[k - 1][x]);
     out[x] = v;
   }
+}
+
+// symmetric_taps, also telling whether some out[x] > t_min (NaN never is): one compare per
+// pixel while the value is in a register, instead of a scan of the stored row, which is
+// then needed only for the few rows with a pixel above the row's lowest threshold.
+template <int R>
+[[gnu::always_inline]] inline bool symmetric_taps_above_fixed(const float* g, const float* const* t,
+                                                              float* __restrict out, int w,
+                                                              float t_min) {
+  const float* __restrict c = t[0];
+  const float* __restrict lo[R];
+  const float* __restrict hi[R];
+  for (int k = 1; k <= R; ++k) lo[k - 1] = t[2 * k], hi[k - 1] = t[2 * k + 1];
+  int above = 0;
+  for (int x = 0; x < w; ++x) {
+    float v = g[0] * c[x];
+    for (int k = 1; k <= R; ++k) v += g[k] * (lo[k - 1][x] + hi[k - 1][x]);
+    out[x] = v;
+    above |= v > t_min;
+  }
+  return above != 0;
+}
+
+void symmetric_taps(const float* g, int r, const float* const* t, float* __restrict out, int w);
+
+STARTRAIL_PIXEL_KERNEL
+bool symmetric_taps_above(const float* g, int r, const float* const* t, float* __restrict out,
+                          int w, float t_min) {
+  switch (r) {
+    case 1:
+      return symmetric_taps_above_fixed<1>(g, t, out, w, t_min);
+    case 2:
+      return symmetric_taps_above_fixed<2>(g, t, out, w, t_min);
+    case 3:
+      return symmetric_taps_above_fixed<3>(g, t, out, w, t_min);
+    case 4:
+      return symmetric_taps_above_fixed<4>(g, t, out, w, t_min);
+    default:
+      break;
+  }
+  symmetric_taps(g, r, t, out, w);
+  return true;  // the scan decides
 }
 
 STARTRAIL_PIXEL_KERNEL
@@ -291,7 +346,7 @@ void filtered_rows(const Image& image, const BackgroundMap& bg, const std::vecto
   float* out = zero + ws;          // filtered row
   float* padded = out + ws;        // w + 2r: r zeros, the row, r zeros
   const float* gc = g.data() + r;  // gc[-r..r]
-  MapRow level(bg, bg.level), thr(bg, thr_grid);
+  MapRow level(bg, bg.level, false), thr(bg, thr_grid);
   const std::vector<int>& seg = level.segments();
   std::vector<const float*> rows(static_cast<std::size_t>(n));
   std::vector<const float*> htaps(static_cast<std::size_t>(2 * r + 2)),
@@ -322,9 +377,11 @@ void filtered_rows(const Image& image, const BackgroundMap& bg, const std::vecto
       vtaps[2 * k] = rows[static_cast<std::size_t>(r - k)];
       vtaps[2 * k + 1] = rows[static_cast<std::size_t>(r + k)];
     }
-    symmetric_taps(gc, r, vtaps.data(), out, w);
     thr.set_row(y);
-    collect.add_row(y, w, out, thr);
+    if (symmetric_taps_above(gc, r, vtaps.data(), out, w, thr.row_min()))
+      collect.add_row(y, w, out, thr);
+    else
+      collect.add_empty_row();
   }
 }
 
