@@ -59,6 +59,9 @@ target_link_libraries(test_image PRIVATE PkgConfig::CFITSIO)  # the tests write 
 target_link_libraries(test_image PRIVATE TIFF::TIFF)  # and TIFFs (image/test_writers.h)
 startrail_area(simulate DEPS startrail_catalog startrail_image)
 startrail_area(extract DEPS startrail_image)
+# The pixel kernels have AVX-512 clones (a target with FMA): no contraction of a*b+c, so
+# every CPU computes the same bits.
+target_compile_options(startrail_extract PRIVATE -ffp-contract=off)
 startrail_area(track DEPS startrail_core startrail_image)
 startrail_area(evaluate DEPS startrail_track startrail_correct)
 startrail_area(correct DEPS startrail_track)

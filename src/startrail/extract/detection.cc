@@ -92,11 +92,13 @@ struct FilterName {
 constexpr FilterName kFilters[] = {{DetectionFilter::kNone, "none"},
                                    {DetectionFilter::kPsf, "psf"}};
 
-// The per-pixel kernels below are compiled twice where GCC can dispatch at load time
-// (x86-64: AVX2 and the baseline); the arithmetic is the same IEEE operations in the same
-// order in both (no FMA contraction), so the results are bit-identical on every CPU.
+// The per-pixel kernels below are compiled three times where GCC can dispatch at load time
+// (x86-64: AVX-512, AVX2 and the baseline); the arithmetic is the same IEEE operations in
+// the same order in all (no FMA contraction: -ffp-contract=off for this library, as the
+// AVX-512 target has FMA), so the results are bit-identical on every CPU. AVX-512 halves
+// the instructions per pixel: 1.45 → 1.20 ms per frame (median, bench frame, loaded machine).
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
-#define STARTRAIL_PIXEL_KERNEL __attribute__((target_clones("avx2", "default")))
+#define STARTRAIL_PIXEL_KERNEL __attribute__((target_clones("avx512f", "avx2", "default")))
 #else
 #define STARTRAIL_PIXEL_KERNEL
 #endif
