@@ -200,6 +200,7 @@ BackgroundMap estimate_background(const Image& image, const BackgroundOptions& o
   all.reserve(static_cast<std::size_t>(image.width / o.sample_step + 1) *
               static_cast<std::size_t>(image.height / o.sample_step + 1));
   std::vector<char> tile_valid(ntiles, 0);
+  const float saturation = static_cast<float>(image.info.saturation);
   for (int ty = 0; ty < m.tiles_y; ++ty) {
     // The last tile row/column takes the remainder of the image.
     const int y0 = ty * m.tile_size;
@@ -208,16 +209,21 @@ BackgroundMap estimate_background(const Image& image, const BackgroundOptions& o
       const int x0 = tx * m.tile_size;
       const int x1 = tx == m.tiles_x - 1 ? image.width : x0 + m.tile_size;
       tile.clear();
+      long long saturated = 0, invalid = 0;  // local: kept in registers
       for (int y = y0 + o.sample_step / 2; y < y1; y += o.sample_step) {
         const float* row = image.data.data() + static_cast<std::size_t>(y) * image.width;
         for (int x = x0 + o.sample_step / 2; x < x1; x += o.sample_step) {
           float v = row[x];
+          saturated += v >= saturation;
           if (std::isfinite(v))
             tile.push_back(v);
           else
-            ++m.invalid_pixels;
+            ++invalid;
         }
       }
+      m.invalid_pixels += invalid;
+      m.saturated_samples += saturated;
+      m.samples += static_cast<long long>(tile.size()) + invalid;
       all.insert(all.end(), tile.begin(), tile.end());
       const std::size_t ti = static_cast<std::size_t>(ty) * m.tiles_x + tx;
       if (tile.size() >= 3) {

@@ -29,11 +29,13 @@ struct BackgroundMap {
   int width = 0, height = 0;  // image size
   int tile_size = 0;
   int tiles_x = 0, tiles_y = 0;
-  std::vector<float> level;      // per tile, row-major (tiles_x × tiles_y), ADU
-  std::vector<float> noise;      // per tile, 1-σ, ADU
-  double global_level = 0;       // clipped median of all samples, ADU
-  double global_noise = 0;       // clipped 1.4826·MAD of all samples, ADU
-  long long invalid_pixels = 0;  // non-finite pixels seen among the samples
+  std::vector<float> level;         // per tile, row-major (tiles_x × tiles_y), ADU
+  std::vector<float> noise;         // per tile, 1-σ, ADU
+  double global_level = 0;          // clipped median of all samples, ADU
+  double global_noise = 0;          // clipped 1.4826·MAD of all samples, ADU
+  long long invalid_pixels = 0;     // non-finite pixels seen among the samples
+  long long samples = 0;            // pixels sampled, finite or not
+  long long saturated_samples = 0;  // of them, >= image.info.saturation
   // Per image column: left tile-centre index and fraction toward the next (built by
   // estimate_background; row() computes them on the fly when empty).
   std::vector<int> x_index;

@@ -54,17 +54,10 @@ ExtractResult extract_star_points(const Image& input, const ExtractOptions& o) {
   d.background = bg.global_level;
   d.noise = bg.global_noise;
   d.invalid_pixels = bg.invalid_pixels;
-  {
-    long long n = 0, sat = 0;
-    const int step = std::max(1, o.background.sample_step);
-    const float level = static_cast<float>(image->info.saturation);
-    for (int y = step / 2; y < image->height; y += step)
-      for (int x = step / 2; x < image->width; x += step) {
-        ++n;
-        if (image->at(x, y) >= level) ++sat;
-      }
-    d.saturated_fraction = n > 0 ? static_cast<double>(sat) / static_cast<double>(n) : 0;
-  }
+  // Counted while the background is sampled: the frame's rows are not read again for it.
+  d.saturated_fraction =
+      bg.samples > 0 ? static_cast<double>(bg.saturated_samples) / static_cast<double>(bg.samples)
+                     : 0;
   DetectionResult det = detect_components(*image, bg, o.detection);
   d.components_found = det.found;
   d.rejected_small = det.rejected_small;
