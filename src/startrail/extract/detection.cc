@@ -270,7 +270,53 @@ template <int R>
   return above != 0;
 }
 
+// The vertical pass for two output rows at once, y (out0) and y + 1 (out1), from the rows
+// t[0..2R+1] = y − R .. y + 1 + R: each value the same operations as symmetric_taps_above,
+// with 2R + 2 row loads per two outputs instead of 2 × (2R + 1) (the ring of rows does not
+// fit in L1). above[i]: some out_i[x] > t_min[i].
+template <int R>
+[[gnu::always_inline]] inline void symmetric_taps_above_pair_fixed(
+    const float* g, const float* const* t, float* __restrict out0, float* __restrict out1, int w,
+    const float* t_min, bool* above) {
+  const float* __restrict row[2 * R + 2];
+  for (int i = 0; i < 2 * R + 2; ++i) row[i] = t[i];
+  const float t0 = t_min[0], t1 = t_min[1];
+  int a0 = 0, a1 = 0;
+  for (int x = 0; x < w; ++x) {
+    float v0 = g[0] * row[R][x];
+    for (int k = 1; k <= R; ++k) v0 += g[k] * (row[R - k][x] + row[R + k][x]);
+    float v1 = g[0] * row[R + 1][x];
+    for (int k = 1; k <= R; ++k) v1 += g[k] * (row[R + 1 - k][x] + row[R + 1 + k][x]);
+    out0[x] = v0;
+    out1[x] = v1;
+    a0 |= v0 > t0;
+    a1 |= v1 > t1;
+  }
+  above[0] = a0 != 0;
+  above[1] = a1 != 0;
+}
+
 void symmetric_taps(const float* g, int r, const float* const* t, float* __restrict out, int w);
+bool symmetric_taps_above(const float* g, int r, const float* const* t, float* __restrict out,
+                          int w, float t_min);
+
+// Returns false (nothing written) for radii without a fixed version.
+STARTRAIL_PIXEL_KERNEL
+bool symmetric_taps_above_pair(const float* g, int r, const float* const* t, float* __restrict out0,
+                               float* __restrict out1, int w, const float* t_min, bool* above) {
+  switch (r) {
+    case 1:
+      return symmetric_taps_above_pair_fixed<1>(g, t, out0, out1, w, t_min, above), true;
+    case 2:
+      return symmetric_taps_above_pair_fixed<2>(g, t, out0, out1, w, t_min, above), true;
+    case 3:
+      return symmetric_taps_above_pair_fixed<3>(g, t, out0, out1, w, t_min, above), true;
+    case 4:
+      return symmetric_taps_above_pair_fixed<4>(g, t, out0, out1, w, t_min, above), true;
+    default:
+      return false;
+  }
+}
 
 STARTRAIL_PIXEL_KERNEL
 bool symmetric_taps_above(const float* g, int r, const float* const* t, float* __restrict out,
@@ -339,16 +385,17 @@ void filtered_rows(const Image& image, const BackgroundMap& bg, const std::vecto
                    const std::vector<float>& thr_grid, RunCollector& collect) {
   const int w = image.width, h = image.height;
   const int r = static_cast<int>(g.size() / 2);
-  const int n = 2 * r + 1;
+  const int n = 2 * r + 2;  // ring rows: the 2r + 1 of an output row, and one more for pairs
   const std::size_t ws = static_cast<std::size_t>(w);
   thread_local std::vector<float> scratch;
-  scratch.assign(ws * static_cast<std::size_t>(n + 3) + 2 * static_cast<std::size_t>(r), 0.0f);
-  float* ring = scratch.data();    // n rows of w
-  float* zero = ring + ws * n;     // a row of zeros (outside the image)
-  float* out = zero + ws;          // filtered row
-  float* padded = out + ws;        // w + 2r: r zeros, the row, r zeros
+  scratch.assign(ws * static_cast<std::size_t>(n + 4) + 2 * static_cast<std::size_t>(r), 0.0f);
+  float* ring = scratch.data();  // n rows of w
+  float* zero = ring + ws * n;   // a row of zeros (outside the image)
+  float* out0 = zero + ws;       // filtered rows y, y + 1
+  float* out1 = out0 + ws;
+  float* padded = out1 + ws;       // w + 2r: r zeros, the row, r zeros
   const float* gc = g.data() + r;  // gc[-r..r]
-  MapRow level(bg, bg.level, false), thr(bg, thr_grid);
+  MapRow level(bg, bg.level, false), thr0(bg, thr_grid), thr1(bg, thr_grid);
   const std::vector<int>& seg = level.segments();
   std::vector<const float*> rows(static_cast<std::size_t>(n));
   std::vector<const float*> htaps(static_cast<std::size_t>(2 * r + 2)),
@@ -367,21 +414,43 @@ void filtered_rows(const Image& image, const BackgroundMap& bg, const std::vecto
     for (int k = 0; k <= r; ++k) htaps[2 * k] = s - k, htaps[2 * k + 1] = s + k;
     symmetric_taps(gc, r, htaps.data(), dst, w);
   };
-  for (int y = 0; y < std::min(r, h); ++y) horizontal(y);
-  for (int y = 0; y < h; ++y) {
-    if (y + r < h) horizontal(y + r);
-    for (int k = -r; k <= r; ++k) {
-      const int yy = y + k;
-      rows[static_cast<std::size_t>(k + r)] =
-          yy < 0 || yy >= h ? zero : ring + static_cast<std::size_t>(yy % n) * ws;
-    }
+  auto ring_row = [&](int yy) {
+    return yy < 0 || yy >= h ? zero : ring + static_cast<std::size_t>(yy % n) * ws;
+  };
+  auto single = [&](int y, float* out, MapRow& thr) {  // output row y alone
     for (int k = 0; k <= r; ++k) {
-      vtaps[2 * k] = rows[static_cast<std::size_t>(r - k)];
-      vtaps[2 * k + 1] = rows[static_cast<std::size_t>(r + k)];
+      vtaps[2 * k] = ring_row(y - k);
+      vtaps[2 * k + 1] = ring_row(y + k);
     }
     thr.set_row(y);
     if (symmetric_taps_above(gc, r, vtaps.data(), out, w, thr.row_min()))
       collect.add_row(y, w, out, thr);
+    else
+      collect.add_empty_row();
+  };
+  int next = 0;  // the next row to filter along x
+  for (int y = 0; y < h; y += 2) {
+    for (; next < h && next <= y + 1 + r; ++next) horizontal(next);
+    if (y + 1 >= h) {
+      single(y, out0, thr0);
+      break;
+    }
+    for (int k = -r; k <= r + 1; ++k) rows[static_cast<std::size_t>(k + r)] = ring_row(y + k);
+    thr0.set_row(y);
+    thr1.set_row(y + 1);
+    const float t_min[2] = {thr0.row_min(), thr1.row_min()};
+    bool above[2];
+    if (!symmetric_taps_above_pair(gc, r, rows.data(), out0, out1, w, t_min, above)) {
+      single(y, out0, thr0);
+      single(y + 1, out1, thr1);
+      continue;
+    }
+    if (above[0])
+      collect.add_row(y, w, out0, thr0);
+    else
+      collect.add_empty_row();
+    if (above[1])
+      collect.add_row(y + 1, w, out1, thr1);
     else
       collect.add_empty_row();
   }
