@@ -19,7 +19,7 @@
 //          needing min_pixels of them above k·σ each: completeness at peak SNR 3/4/5 is
 //          0.67/0.99/1.00 instead of 0.00/0.00/0.04 (σ = 1.2 px stars, accuracy_test.cc).
 //          Cost: close pairs merge more often (a 6:1 pair 7.8 px apart becomes one blended
-//          component), and ~1.0 ms more CPU per 1024² frame (bench_extract: 1.85 vs 0.82 ms
+//          component), and ~0.65 ms more CPU per 1024² frame (bench_extract: 1.25 vs 0.58 ms
 //          with kNone, machine under load).
 //          The component's pixels (runs, bounding box, pixel count) are the filtered-image
 //          pixels above max(k·σ_f, measure_fraction·filtered peak): the centroid methods then
