@@ -207,7 +207,13 @@ if [ "$have_catalog" = 1 ]; then
   expect 1 "simulate --out holds --config" -- simulate --config frames30/scenario.json --out frames30
   msg "simulate --out holds --config" "holds the input"
   set -m
-  interrupt TERM 'ovl.tmp-*' extract frames30 --out p.csv --overlay ovl --method gauss --threads 1
+  # 30 frames extract in ~0.2 s now: the same frames 16 times over (links), ~3 s, to be
+  # interrupted mid-run however fast the machine.
+  mkdir frames480
+  for k in $(seq 10 25); do
+    for f in frames30/*.fits; do ln "$f" "frames480/${k}_${f##*/}" 2> /dev/null || cp "$f" "frames480/${k}_${f##*/}"; done
+  done
+  interrupt TERM 'ovl.tmp-*' extract frames480 --frame-rate 4 --out p.csv --overlay ovl --method gauss --threads 1
   [ -e p.csv ] || [ -e ovl ] && bad "interrupted extract left an output"
   interrupt KILL 'sim.tmp-*' simulate --frames 400 --threads 1 --out sim
   compgen -G 'sim.tmp-*' > /dev/null || bad "SIGKILL left no staging folder to clean (test is void)"
