@@ -9,12 +9,12 @@
 // loaded machine): 38 ms in 4 KB pages, 19 ms pre-faulted with MAP_POPULATE, 0.8–1.3 ms in
 // 2 MB pages.
 //
-// How (glibc without AddressSanitizer; elsewhere a no-op): allocations of any size come from the main heap (no
-// per-block mmap, one arena for all threads, no trimming), and the heap is grown once by
-// `reserve_bytes` of address space marked MADV_HUGEPAGE, not touched: pages are only made
-// when written, so memory use grows only by what is used (in 2 MB steps). Where the kernel's
-// THP mode is "never", or the heap cannot be grown, nothing changes but the malloc settings.
-// Call it first in main(), before any thread starts; never from library code.
+// How (glibc without AddressSanitizer; elsewhere a no-op): allocations of any size come from the
+// main heap (no per-block mmap, one arena for all threads, no trimming), and the heap is grown once
+// by `reserve_bytes` of address space marked MADV_HUGEPAGE, not touched: pages are only made when
+// written, so memory use grows only by what is used (in 2 MB steps). Where the kernel's THP mode is
+// "never", or the heap cannot be grown, nothing changes but the malloc settings. Call it first in
+// main(), before any thread starts; never from library code.
 #include <cstddef>
 
 namespace startrail {
