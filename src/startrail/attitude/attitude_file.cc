@@ -114,11 +114,12 @@ void write_attitude_csv(const std::filesystem::path& path,
                         ? fmt::format("{},{},{},{}", format_number(s.q.w()), format_number(s.q.x()),
                                       format_number(s.q.y()), format_number(s.q.z()))
                         : std::string("nan,nan,nan,nan");
-    os << fmt::format("{},{},{},{},{},{:.4f},{},{:.4f},{:.4f},{:.4f},{:.3g},{},{:.4f},{}\n",
-                      s.frame, format_number(s.time_s), q, s.matched,
-                      s.solved ? "solved" : "no_solution", s.residual_arcsec, to_string(s.mode),
-                      s.sigma_cross_arcsec, s.sigma_roll_arcsec, s.focal_px,
-                      s.false_match_probability, s.points, s.time_ms, reason);
+    os << fmt::format(
+        "{},{},{},{},{},{:.4f},{},{:.4f},{:.4f},{:.4f},{:.3g},{},{:.4f},{:.4f},{:.4f},{:.4f},{}\n",
+        s.frame, format_number(s.time_s), q, s.matched, s.solved ? "solved" : "no_solution",
+        s.residual_arcsec, to_string(s.mode), s.sigma_cross_arcsec, s.sigma_roll_arcsec, s.focal_px,
+        s.false_match_probability, s.points, s.time_ms, s.sigma_cross_posterior_arcsec,
+        s.sigma_roll_posterior_arcsec, s.reduced_chi2, reason);
   }
   out.commit();
 }
@@ -132,7 +133,8 @@ std::vector<AttitudeRecord> read_attitude_csv(const std::filesystem::path& path)
   };
   const long long ct = opt("time_s"), cm = opt("matched"), cr = opt("residual_arcsec"),
                   csc = opt("sigma_cross_arcsec"), csr = opt("sigma_roll_arcsec"),
-                  cmode = opt("mode");
+                  cmode = opt("mode"), cpc = opt("sigma_cross_post_arcsec"),
+                  cpr = opt("sigma_roll_post_arcsec");
   std::vector<AttitudeRecord> out;
   for (std::size_t r = 0; r < t.rows(); ++r) {
     AttitudeRecord a;
@@ -154,6 +156,13 @@ std::vector<AttitudeRecord> read_attitude_csv(const std::filesystem::path& path)
       if (cr >= 0) a.residual_arcsec = t.number(r, static_cast<std::size_t>(cr));
       if (csc >= 0) a.sigma_cross_arcsec = t.number(r, static_cast<std::size_t>(csc));
       if (csr >= 0) a.sigma_roll_arcsec = t.number(r, static_cast<std::size_t>(csr));
+      // "nan" (fewer than 2 stars) reads as 0: no prediction for that frame.
+      auto finite_or_0 = [&](long long c) {
+        const double v = t.number(r, static_cast<std::size_t>(c), true);
+        return std::isfinite(v) ? v : 0.0;
+      };
+      if (cpc >= 0) a.sigma_cross_post_arcsec = finite_or_0(cpc);
+      if (cpr >= 0) a.sigma_roll_post_arcsec = finite_or_0(cpr);
     }
     if (cmode >= 0) a.mode = t.text(r, static_cast<std::size_t>(cmode));
     out.push_back(a);

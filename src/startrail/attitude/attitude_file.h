@@ -8,10 +8,13 @@
 //
 // Attitude CSV (one header row, one frame a row):
 //   frame,time_s,q0,q1,q2,q3,matched,status,residual_arcsec,mode,sigma_cross_arcsec,
-//   sigma_roll_arcsec,focal_px,false_match_bound,points,time_ms,reason
+//   sigma_roll_arcsec,focal_px,false_match_bound,points,time_ms,sigma_cross_post_arcsec,
+//   sigma_roll_post_arcsec,reduced_chi2,reason
 // q0..q3: Hamilton, scalar first, inertial (ICRS) → sensor (DESIGN.md); "nan" when the frame
 // is not solved. status: "solved" or "no_solution". mode: lost_in_space, tracking or none.
-// sigma_*: 1-σ from the covariance (cross-boresight: RMS boresight angle; roll: about +z).
+// sigma_*: 1-σ from the covariance (cross-boresight: RMS boresight angle; roll: about +z):
+// a-priori (from the centroid σ) and a-posteriori (`_post`: scaled by √reduced_chi2 of the
+// fit's residuals).
 // false_match_bound: the bound on the probability that the answer is a false match
 // (star_identifier.h). reason: why not solved (commas replaced by ';').
 #include <filesystem>
@@ -27,7 +30,8 @@ void save_camera_json(const std::filesystem::path& path, const CameraModel& came
 
 inline constexpr const char* kAttitudeCsvColumns =
     "frame,time_s,q0,q1,q2,q3,matched,status,residual_arcsec,mode,sigma_cross_arcsec,"
-    "sigma_roll_arcsec,focal_px,false_match_bound,points,time_ms,reason";
+    "sigma_roll_arcsec,focal_px,false_match_bound,points,time_ms,sigma_cross_post_arcsec,"
+    "sigma_roll_post_arcsec,reduced_chi2,reason";
 
 // Writes atomically.
 void write_attitude_csv(const std::filesystem::path& path,
@@ -41,7 +45,8 @@ struct AttitudeRecord {
   Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
   int matched = 0;
   double residual_arcsec = 0;
-  double sigma_cross_arcsec = 0, sigma_roll_arcsec = 0;  // 0 when the file lacks them
+  double sigma_cross_arcsec = 0, sigma_roll_arcsec = 0;            // 0 when the file lacks them
+  double sigma_cross_post_arcsec = 0, sigma_roll_post_arcsec = 0;  // a-posteriori, likewise
   std::string mode;
 };
 // Needs frame,q0,q1,q2,q3,status; Error naming file:line otherwise.

@@ -60,7 +60,7 @@ AttitudeEvaluation evaluate_attitude(const std::vector<AttitudeRecord>& estimate
   for (const auto& t : truth) by_frame[t.frame] = t.q;
   ev.truth_frames = static_cast<int>(by_frame.size());
   std::vector<double> total, cross, roll;
-  double pc2 = 0, pr2 = 0;
+  double pc2 = 0, pr2 = 0, qc2 = 0, qr2 = 0;
   for (const auto& e : estimates) {
     if (!e.solved) continue;
     auto it = by_frame.find(e.frame);
@@ -83,11 +83,15 @@ AttitudeEvaluation evaluate_attitude(const std::vector<AttitudeRecord>& estimate
     roll.push_back(err.roll_arcsec);
     pc2 += e.sigma_cross_arcsec * e.sigma_cross_arcsec;
     pr2 += e.sigma_roll_arcsec * e.sigma_roll_arcsec;
+    qc2 += e.sigma_cross_post_arcsec * e.sigma_cross_post_arcsec;
+    qr2 += e.sigma_roll_post_arcsec * e.sigma_roll_post_arcsec;
   }
   if (ev.solved > 0) {
     for (double& m : ev.mean_abs_q) m /= ev.solved;
     ev.predicted_cross_rms = std::sqrt(pc2 / ev.solved);
     ev.predicted_roll_rms = std::sqrt(pr2 / ev.solved);
+    ev.posterior_cross_rms = std::sqrt(qc2 / ev.solved);
+    ev.posterior_roll_rms = std::sqrt(qr2 / ev.solved);
   }
   ev.fraction_solved = ev.truth_frames > 0 ? static_cast<double>(ev.solved) / ev.truth_frames : 0;
   ev.total = stats_of(total);
@@ -119,6 +123,12 @@ std::string AttitudeEvaluation::to_text() const {
       predicted_cross_rms, predicted_roll_rms,
       predicted_cross_rms > 0 ? cross.rms / predicted_cross_rms : 0.0,
       predicted_roll_rms > 0 ? roll.rms / predicted_roll_rms : 0.0);
+  if (posterior_cross_rms > 0)
+    s += fmt::format(
+        "predicted RMS (a-posteriori, scaled by the fits' chi2): cross-boresight {:.3f}, roll "
+        "{:.3f}; measured / predicted {:.2f}, {:.2f}\n",
+        posterior_cross_rms, posterior_roll_rms, cross.rms / posterior_cross_rms,
+        posterior_roll_rms > 0 ? roll.rms / posterior_roll_rms : 0.0);
   s += fmt::format("solved frames more than 1 deg off (wrong answers): {}\n", worse_than_1_deg);
   return s;
 }
@@ -138,6 +148,8 @@ std::string AttitudeEvaluation::to_json() const {
                       {"roll_arcsec", st(roll)},
                       {"predicted_cross_rms_arcsec", predicted_cross_rms},
                       {"predicted_roll_rms_arcsec", predicted_roll_rms},
+                      {"posterior_cross_rms_arcsec", posterior_cross_rms},
+                      {"posterior_roll_rms_arcsec", posterior_roll_rms},
                       {"wrong_over_1deg", worse_than_1_deg}};
   return j.dump();
 }

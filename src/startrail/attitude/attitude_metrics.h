@@ -32,6 +32,8 @@ struct AttitudeEvaluation {
   double mean_abs_q[4] = {0, 0, 0, 0};  // Table 7 metric per component q0..q3
   ErrorStats total, cross, roll;
   double predicted_cross_rms = 0, predicted_roll_rms = 0;  // from the files' σ columns
+  // From the a-posteriori σ columns (0 when the file has none).
+  double posterior_cross_rms = 0, posterior_roll_rms = 0;
   int worse_than_1_deg = 0;  // solved frames more than 1° off (wrong answers)
   std::string to_text() const;
   std::string to_json() const;  // one line

@@ -177,6 +177,50 @@ TEST(StarIdentifier, ToleratesFieldOfViewKnownToFivePercent) {
   }
 }
 
+// The covariance against the attitude error over 200 frames at 0.5 px centroid noise: with
+// the points' σ right, the a-priori and a-posteriori σ both predict the error's RMS; with σ
+// stated 2× too small, the a-priori σ is 2× too small and the a-posteriori one (scaled by the
+// fit's χ²) still right.
+TEST(StarIdentifier, AposterioriSigmaPredictsTheErrorWhenThePointsSigmaIsWrong) {
+  REQUIRE_CATALOG();
+  const PatternDatabase& db = database_20deg();
+  const CameraModel cam = paper_camera();
+  StarIdentifier id(db, cam);
+  for (double stated_over_true : {1.0, 0.5}) {
+    std::mt19937_64 rng(21);
+    testing::SyntheticFrameOptions o;
+    o.centroid_sigma_px = 0.5;
+    o.false_stars = 0;
+    double e2 = 0, prior2 = 0, post2 = 0, chi2 = 0;
+    int n = 0;
+    for (int f = 0; f < 200; ++f) {
+      auto frame =
+          testing::synthetic_frame(db.catalog(), cam, testing::random_attitude(rng), f, o, rng);
+      for (StarPoint& p : frame.points) p.sigma_xy *= stated_over_true;
+      const FrameSolution s = id.lost_in_space(frame.points);
+      if (!s.solved) continue;
+      const double e = attitude_error(s.q, frame.q).cross_boresight_arcsec;
+      e2 += e * e;
+      prior2 += s.sigma_cross_arcsec * s.sigma_cross_arcsec;
+      post2 += s.sigma_cross_posterior_arcsec * s.sigma_cross_posterior_arcsec;
+      chi2 += s.reduced_chi2;
+      ++n;
+    }
+    ASSERT_GE(n, 195);
+    const double prior_ratio = std::sqrt(e2 / prior2), post_ratio = std::sqrt(e2 / post2);
+    SCOPED_TRACE(::testing::Message()
+                 << "stated σ / true σ " << stated_over_true << ": measured / a-priori "
+                 << prior_ratio << ", measured / a-posteriori " << post_ratio
+                 << ", mean reduced χ² " << chi2 / n);
+    std::printf("stated σ / true σ %.1f: measured / a-priori %.3f, / a-posteriori %.3f, χ² %.3f\n",
+                stated_over_true, prior_ratio, post_ratio, chi2 / n);
+    EXPECT_NEAR(post_ratio, 1.0, 0.2);
+    EXPECT_NEAR(prior_ratio, 1.0 / stated_over_true, 0.2 / stated_over_true);
+    EXPECT_NEAR(chi2 / n, 1.0 / (stated_over_true * stated_over_true),
+                0.25 / (stated_over_true * stated_over_true));
+  }
+}
+
 TEST(StarIdentifier, NoAnswerForFalseStarsOnlyOrTooFew) {
   REQUIRE_CATALOG();
   const PatternDatabase& db = database_20deg();

@@ -287,6 +287,9 @@ bool StarIdentifier::refine(const Prepared& pts, Eigen::Quaterniond q, double fo
     sol.covariance_rad2 = e.covariance_rad2;
     sol.sigma_cross_arcsec = e.sigma_cross_arcsec();
     sol.sigma_roll_arcsec = e.sigma_roll_arcsec();
+    sol.reduced_chi2 = e.reduced_chi2();
+    sol.sigma_cross_posterior_arcsec = e.sigma_cross_posterior_arcsec();
+    sol.sigma_roll_posterior_arcsec = e.sigma_roll_posterior_arcsec();
     sol.focal_px = c.focal_px();
     sol.camera = c;
     sol.matches.clear();
@@ -421,6 +424,10 @@ void StarIdentifier::refine_camera_jointly(const Prepared& pts, double verify_ra
     alt.covariance_rad2 = P;
     alt.sigma_cross_arcsec = std::sqrt(P(0, 0) + P(1, 1)) * kRadToArcsec;
     alt.sigma_roll_arcsec = std::sqrt(P(2, 2)) * kRadToArcsec;
+    // The joint fit's own χ² scaling (summary.sigma_scale) gives the a-posteriori σ.
+    alt.sigma_cross_posterior_arcsec = alt.sigma_cross_arcsec * summary.sigma_scale;
+    alt.sigma_roll_posterior_arcsec = alt.sigma_roll_arcsec * summary.sigma_scale;
+    alt.reduced_chi2 = summary.sigma_scale * summary.sigma_scale;
   }
   alt.camera_refinement = std::move(summary);
   alt.reason.clear();

@@ -103,6 +103,12 @@ struct FrameSolution {
   Eigen::Quaterniond q = Eigen::Quaterniond::Identity();  // inertial → sensor
   Eigen::Matrix3d covariance_rad2 = Eigen::Matrix3d::Zero();
   double sigma_cross_arcsec = 0, sigma_roll_arcsec = 0;
+  // A-posteriori σ: the σ above scaled by √(reduced χ²) of the final fit's residuals
+  // (estimation.h). It agrees with the a-priori one when the centroid σ are right, and
+  // grows when they are too small or a matched point is not the star (an unresolved double,
+  // a blend). NaN with fewer than 2 matched stars.
+  double sigma_cross_posterior_arcsec = 0, sigma_roll_posterior_arcsec = 0;
+  double reduced_chi2 = 0;  // of the final fit (2n − 3 degrees of freedom)
   int matched = 0;
   double residual_arcsec = 0;  // RMS angle between measured and catalog directions
   double focal_px = 0;         // focal length used in the final fit

@@ -121,6 +121,10 @@ void add_solve_command(CLI::App& app) {
       j["residual_arcsec"] = s.residual_arcsec;
       j["sigma_cross_arcsec"] = s.sigma_cross_arcsec;
       j["sigma_roll_arcsec"] = s.sigma_roll_arcsec;
+      // nlohmann writes NaN as null (fewer than 2 stars: no χ²).
+      j["sigma_cross_posterior_arcsec"] = s.sigma_cross_posterior_arcsec;
+      j["sigma_roll_posterior_arcsec"] = s.sigma_roll_posterior_arcsec;
+      j["reduced_chi2"] = s.reduced_chi2;
       j["false_match_bound"] = s.false_match_probability;
       const auto& cr = s.camera_refinement;
       nlohmann::json jc;
@@ -149,11 +153,12 @@ void add_solve_command(CLI::App& app) {
           "convention)\n"
           "field %.4f deg horizontal (focal length %.2f px)\n"
           "q (Hamilton, scalar first, ICRS -> camera) %.9f %.9f %.9f %.9f\n"
-          "sigma cross-boresight %.2f arcsec, roll %.2f arcsec; %.1f ms (%.1f ms extract + "
-          "solve)\n",
+          "sigma cross-boresight %.2f arcsec, roll %.2f arcsec (a-posteriori, scaled by the "
+          "fit's reduced chi2 %.2f: %.2f, %.2f); %.1f ms (%.1f ms extract + solve)\n",
           s.matched, ex.points.size(), s.residual_arcsec, s.false_match_probability, ra, dec, roll,
           fov, s.focal_px, s.q.w(), s.q.x(), s.q.y(), s.q.z(), s.sigma_cross_arcsec,
-          s.sigma_roll_arcsec, ms, ms_solve);
+          s.sigma_roll_arcsec, s.reduced_chi2, s.sigma_cross_posterior_arcsec,
+          s.sigma_roll_posterior_arcsec, ms, ms_solve);
       auto pm = [](double v, double sig) {
         return std::isfinite(sig) ? fmt::format("{:.6g} ± {:.2g}", v, sig)
                                   : fmt::format("{:.6g}", v);
