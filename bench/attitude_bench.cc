@@ -79,8 +79,9 @@ void BM_Davenport10(benchmark::State& state) {
 }
 BENCHMARK(BM_Davenport10);
 
-void BM_LostInSpace20deg(benchmark::State& state) {
-  StarIdentifier id(db(), CameraModel{});
+// Lost-in-space over the 64 frames in turn, with the fraction solved.
+void run_lost_in_space(benchmark::State& state, const SolveOptions& options) {
+  StarIdentifier id(db(), CameraModel{}, options);
   std::size_t i = 0, solved = 0, n = 0;
   for (auto _ : state) {
     FrameSolution s = id.lost_in_space(frames()[i++ % frames().size()].points);
@@ -89,6 +90,8 @@ void BM_LostInSpace20deg(benchmark::State& state) {
   }
   state.counters["solved_fraction"] = static_cast<double>(solved) / static_cast<double>(n);
 }
+
+void BM_LostInSpace20deg(benchmark::State& state) { run_lost_in_space(state, SolveOptions{}); }
 BENCHMARK(BM_LostInSpace20deg)->Unit(benchmark::kMicrosecond);
 
 // The same frames with the joint camera refinement asked for (solve's default): its cost
@@ -96,14 +99,7 @@ BENCHMARK(BM_LostInSpace20deg)->Unit(benchmark::kMicrosecond);
 void BM_LostInSpace20degRefineCamera(benchmark::State& state) {
   SolveOptions o;
   o.camera_refinement.parameters = parse_camera_parameters("focal+center+k1");
-  StarIdentifier id(db(), CameraModel{}, o);
-  std::size_t i = 0, solved = 0, n = 0;
-  for (auto _ : state) {
-    FrameSolution s = id.lost_in_space(frames()[i++ % frames().size()].points);
-    solved += s.solved;
-    ++n;
-  }
-  state.counters["solved_fraction"] = static_cast<double>(solved) / static_cast<double>(n);
+  run_lost_in_space(state, o);
 }
 BENCHMARK(BM_LostInSpace20degRefineCamera)->Unit(benchmark::kMicrosecond);
 
@@ -131,6 +127,13 @@ std::filesystem::path lost_png(int k) {
          ("lost_" + std::to_string(k) + ".png");
 }
 
+// False (and the benchmark skipped, saying why) when ../shared/data/lost is absent.
+bool have_lost_png(benchmark::State& state, int k) {
+  if (std::filesystem::exists(lost_png(k))) return true;
+  state.SkipWithError(("../shared/data/lost/lost_" + std::to_string(k) + ".png not found").c_str());
+  return false;
+}
+
 CameraModel lost_camera() {
   CameraModel c;  // 20° horizontal field over 1024 px
   c.pixel_pitch_mm = 0.01;
@@ -139,10 +142,7 @@ CameraModel lost_camera() {
 }
 
 void BM_LostInSpaceSmearedPng(benchmark::State& state) {
-  if (!std::filesystem::exists(lost_png(1))) {
-    state.SkipWithError("../shared/data/lost/lost_1.png not found");
-    return;
-  }
+  if (!have_lost_png(state, 1)) return;
   auto pts = extract_star_points(read_image(lost_png(1))).points;
   StarIdentifier id(db(), lost_camera());
   bool solved = false;
@@ -153,19 +153,13 @@ void BM_LostInSpaceSmearedPng(benchmark::State& state) {
 BENCHMARK(BM_LostInSpaceSmearedPng)->Unit(benchmark::kMicrosecond);
 
 void BM_Extract1024(benchmark::State& state) {
-  if (!std::filesystem::exists(lost_png(0))) {
-    state.SkipWithError("../shared/data/lost/lost_0.png not found");
-    return;
-  }
+  if (!have_lost_png(state, 0)) return;
   for (auto _ : state) benchmark::DoNotOptimize(extract_star_points(read_image(lost_png(0))));
 }
 BENCHMARK(BM_Extract1024)->Unit(benchmark::kMillisecond);
 
 void BM_SolveImage1024(benchmark::State& state) {
-  if (!std::filesystem::exists(lost_png(0))) {
-    state.SkipWithError("../shared/data/lost/lost_0.png not found");
-    return;
-  }
+  if (!have_lost_png(state, 0)) return;
   StarIdentifier id(db(), lost_camera());
   bool solved = false;
   for (auto _ : state)
@@ -175,10 +169,7 @@ void BM_SolveImage1024(benchmark::State& state) {
 BENCHMARK(BM_SolveImage1024)->Unit(benchmark::kMillisecond);
 
 void BM_SolveDecoded1024(benchmark::State& state) {
-  if (!std::filesystem::exists(lost_png(0))) {
-    state.SkipWithError("../shared/data/lost/lost_0.png not found");
-    return;
-  }
+  if (!have_lost_png(state, 0)) return;
   const Image image = read_image(lost_png(0));
   StarIdentifier id(db(), lost_camera());
   bool solved = false;
@@ -188,10 +179,7 @@ void BM_SolveDecoded1024(benchmark::State& state) {
 BENCHMARK(BM_SolveDecoded1024)->Unit(benchmark::kMillisecond);
 
 void BM_DecodePng1024(benchmark::State& state) {
-  if (!std::filesystem::exists(lost_png(0))) {
-    state.SkipWithError("../shared/data/lost/lost_0.png not found");
-    return;
-  }
+  if (!have_lost_png(state, 0)) return;
   for (auto _ : state) benchmark::DoNotOptimize(read_image(lost_png(0)));
 }
 BENCHMARK(BM_DecodePng1024)->Unit(benchmark::kMillisecond);
