@@ -154,8 +154,12 @@ double clipped_standard_deviation(const float* s, std::size_t n, double half_wid
   for (std::size_t i = 0; i < n; ++i) sum2 += (s[i] - mean) * (s[i] - mean);
   const double sd = std::sqrt(sum2 / static_cast<double>(n - 1));
   double sigma = sd;
-  for (int it = 0; it < 8 && sigma > 0; ++it)
-    sigma = sd / std::sqrt(truncated_variance_ratio(half_width / sigma));
+  for (int it = 0; it < 8 && sigma > 0; ++it) {
+    const double next = sd / std::sqrt(truncated_variance_ratio(half_width / sigma));
+    const bool converged = std::abs(next - sigma) <= 1e-7 * sigma;
+    sigma = next;
+    if (converged) break;  // each pass shrinks the step ~20×: 4–5 passes, not 8
+  }
   return sigma;
 }
 
@@ -247,7 +251,11 @@ BackgroundMap estimate_background(const Image& image, const BackgroundOptions& o
           saturated += v >= saturation;
           if (std::isfinite(v)) {
             tile.push_back(v);
-            integer_valued = integer_valued && v == std::nearbyint(v);
+            // Integer test without a libm call per sample (nearbyint is one on baseline
+            // x86-64): floats of magnitude ≥ 2^24 are all integers.
+            integer_valued =
+                integer_valued && (std::fabs(v) >= 16777216.0f ||
+                                   static_cast<float>(static_cast<std::int32_t>(v)) == v);
           } else
             ++invalid;
         }
