@@ -400,16 +400,22 @@ CameraRefinementSummary refine_camera(const std::vector<CameraObservation>& obs,
     const double corner_k1 = sig[3] * f * std::pow(rho, 3);
     const double corner_f = sig[0] * rho;
     const double lim = o.max_corner_sigma_px;
-    if (set.k2 && !(corner_k2 <= lim)) {
-      drop_one(
-          fmt::format("σ {:.3g} = {:.2f} px at the corner > {:.2f} px", sig[4], corner_k2, lim));
-      continue;
-    }
-    if (set.k2 && std::abs(fit.cam.k2 - start.k2) < o.min_significance * sig[4]) {
-      drop_one(fmt::format("k2 − start = {:.3g} is {:.1f} σ (< {:.1f} σ: not significant)",
-                           fit.cam.k2 - start.k2, std::abs(fit.cam.k2 - start.k2) / sig[4],
-                           o.min_significance));
-      continue;
+    // A radial term is kept when its σ at the corner is small and it differs from the start
+    // significantly; otherwise the reason it is dropped.
+    auto radial_reason = [&](const char* name, double delta, double sigma, double corner) {
+      if (!(corner <= lim))
+        return fmt::format("σ {:.3g} = {:.2f} px at the corner > {:.2f} px", sigma, corner, lim);
+      if (std::abs(delta) < o.min_significance * sigma)
+        return fmt::format("{} − start = {:.3g} is {:.1f} σ (< {:.1f} σ: not significant)", name,
+                           delta, std::abs(delta) / sigma, o.min_significance);
+      return std::string();
+    };
+    if (set.k2) {
+      const std::string why = radial_reason("k2", fit.cam.k2 - start.k2, sig[4], corner_k2);
+      if (!why.empty()) {
+        drop_one(why);
+        continue;
+      }
     }
     if (set.center && !(corner_c <= o.max_center_sigma_px)) {
       drop_one(fmt::format("σ {:.2f} px > {:.2f} px", corner_c, o.max_center_sigma_px));
@@ -430,16 +436,12 @@ CameraRefinementSummary refine_camera(const std::vector<CameraObservation>& obs,
         continue;
       }
     }
-    if (set.k1 && !(corner_k1 <= lim)) {
-      drop_one(
-          fmt::format("σ {:.3g} = {:.2f} px at the corner > {:.2f} px", sig[3], corner_k1, lim));
-      continue;
-    }
-    if (set.k1 && std::abs(fit.cam.k1 - start.k1) < o.min_significance * sig[3]) {
-      drop_one(fmt::format("k1 − start = {:.3g} is {:.1f} σ (< {:.1f} σ: not significant)",
-                           fit.cam.k1 - start.k1, std::abs(fit.cam.k1 - start.k1) / sig[3],
-                           o.min_significance));
-      continue;
+    if (set.k1) {
+      const std::string why = radial_reason("k1", fit.cam.k1 - start.k1, sig[3], corner_k1);
+      if (!why.empty()) {
+        drop_one(why);
+        continue;
+      }
     }
     if (set.focal && !(corner_f <= lim)) {
       drop_one(
