@@ -8,28 +8,12 @@
 
 #include "startrail/core/star_point.h"
 #include "startrail/extract/levenberg_marquardt.h"
+#include "startrail/extract/pixel_gaussian.h"
 #include "startrail/extract/streak_fit.h"
 
 namespace startrail {
 
 namespace {
-
-constexpr double kInvSqrt2 = 0.70710678118654752440;
-constexpr double kInvSqrt2Pi = 0.39894228040143267794;
-
-// The pixel-integrated 1-D Gaussian fraction of gaussian_fit.h with its derivatives with
-// respect to the centre and σ.
-struct Factor {
-  double e, d_c, d_s;
-};
-
-Factor factor(double d, double sigma) {
-  const double tp = d + 0.5, tm = d - 0.5;
-  const double k = kInvSqrt2 / sigma;
-  const double gp = kInvSqrt2Pi / sigma * std::exp(-0.5 * tp * tp / (sigma * sigma));
-  const double gm = kInvSqrt2Pi / sigma * std::exp(-0.5 * tm * tm / (sigma * sigma));
-  return {0.5 * (std::erf(tp * k) - std::erf(tm * k)), -(gp - gm), -(tp * gp - tm * gm) / sigma};
-}
 
 struct FitPixel {
   int x, y;
@@ -59,8 +43,10 @@ class MultiPsfProblem {
       const double cx = p[2 * j], cy = p[2 * j + 1];
       if (!std::isfinite(cx) || !std::isfinite(cy)) return false;
       if (cx < w_.x0 - 1 || cx > w_.x1 || cy < w_.y0 - 1 || cy > w_.y1) return false;
-      for (int i = 0; i < w_.width(); ++i) fx_[j][i] = factor(w_.x0 + i - cx, s);
-      for (int i = 0; i < w_.height(); ++i) fy_[j][i] = factor(w_.y0 + i - cy, s);
+      for (int i = 0; i < w_.width(); ++i)
+        fx_[j][i] = detail::pixel_gaussian_factor(w_.x0 + i - cx, s);
+      for (int i = 0; i < w_.height(); ++i)
+        fy_[j][i] = detail::pixel_gaussian_factor(w_.y0 + i - cy, s);
     }
     const Eigen::Index m = static_cast<Eigen::Index>(px_.size());
     r.resize(m);
@@ -70,8 +56,8 @@ class MultiPsfProblem {
       const FitPixel& q = px_[static_cast<std::size_t>(k)];
       double model = b;
       for (int j = 0; j < n_; ++j) {
-        const Factor& a = fx_[j][q.x - w_.x0];
-        const Factor& c = fy_[j][q.y - w_.y0];
+        const detail::PixelGaussianFactor& a = fx_[j][q.x - w_.x0];
+        const detail::PixelGaussianFactor& c = fy_[j][q.y - w_.y0];
         const double F = p[2 * n_ + 1 + j];
         model += F * a.e * c.e;
         if (J) {
@@ -100,7 +86,7 @@ class MultiPsfProblem {
   const std::vector<FitPixel>& px_;
   PixelWindow w_;
   int n_;
-  std::vector<std::vector<Factor>> fx_, fy_;
+  std::vector<std::vector<detail::PixelGaussianFactor>> fx_, fy_;
 };
 
 LmResult fit(MultiPsfProblem& problem, const Eigen::VectorXd& p0, const CentroidOptions& co) {

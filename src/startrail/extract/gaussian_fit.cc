@@ -5,39 +5,22 @@
 
 #include "startrail/core/star_point.h"
 #include "startrail/extract/levenberg_marquardt.h"
+#include "startrail/extract/pixel_gaussian.h"
 
 namespace startrail {
 
 namespace {
-
-constexpr double kInvSqrt2 = 0.70710678118654752440;
-constexpr double kInvSqrt2Pi = 0.39894228040143267794;
 
 struct WindowPixel {
   int x, y;
   double value;
 };
 
-// Ex and its derivatives with respect to cx and σ.
-struct Factor {
-  double e, d_c, d_s;
-};
-
-inline Factor factor(double d, double sigma) {
-  const double tp = d + 0.5, tm = d - 0.5;
-  const double k = kInvSqrt2 / sigma;
-  const double gp = kInvSqrt2Pi / sigma * std::exp(-0.5 * tp * tp / (sigma * sigma));
-  const double gm = kInvSqrt2Pi / sigma * std::exp(-0.5 * tm * tm / (sigma * sigma));
-  Factor f;
-  f.e = 0.5 * (std::erf(tp * k) - std::erf(tm * k));
-  f.d_c = -(gp - gm);
-  f.d_s = -(tp * gp - tm * gm) / sigma;
-  return f;
-}
-
 }  // namespace
 
-double pixel_gaussian_fraction(double d, double sigma) { return factor(d, sigma).e; }
+double pixel_gaussian_fraction(double d, double sigma) {
+  return detail::pixel_gaussian_factor(d, sigma).e;
+}
 
 CentroidEstimate fit_gaussian(const Image& image, const Component& c, const CentroidOptions& o) {
   CentroidEstimate start = weighted_centre_of_gravity(image, c, o);
@@ -56,19 +39,19 @@ CentroidEstimate fit_gaussian(const Image& image, const Component& c, const Cent
 
   const double noise2 = std::max(c.noise * c.noise, 1e-12);
   std::vector<double> inv_sd(px.size(), 1.0 / std::sqrt(noise2));
-  std::vector<Factor> fx(static_cast<std::size_t>(w.width())),
+  std::vector<detail::PixelGaussianFactor> fx(static_cast<std::size_t>(w.width())),
       fy(static_cast<std::size_t>(w.height()));
   auto problem = [&](const Eigen::VectorXd& p, Eigen::VectorXd& r, Eigen::MatrixXd* J) {
     const double cx = p[0], cy = p[1], s = p[2], F = p[3], b = p[4];
     if (!(s > 0.2) || s > 50 || !std::isfinite(cx) || !std::isfinite(cy)) return false;
     if (cx < w.x0 - 1 || cx > w.x1 || cy < w.y0 - 1 || cy > w.y1) return false;
-    for (int i = 0; i < w.width(); ++i) fx[i] = factor(w.x0 + i - cx, s);
-    for (int j = 0; j < w.height(); ++j) fy[j] = factor(w.y0 + j - cy, s);
+    for (int i = 0; i < w.width(); ++i) fx[i] = detail::pixel_gaussian_factor(w.x0 + i - cx, s);
+    for (int j = 0; j < w.height(); ++j) fy[j] = detail::pixel_gaussian_factor(w.y0 + j - cy, s);
     r.resize(static_cast<Eigen::Index>(px.size()));
     if (J) J->resize(static_cast<Eigen::Index>(px.size()), 5);
     for (std::size_t k = 0; k < px.size(); ++k) {
-      const Factor& a = fx[px[k].x - w.x0];
-      const Factor& bb = fy[px[k].y - w.y0];
+      const detail::PixelGaussianFactor& a = fx[px[k].x - w.x0];
+      const detail::PixelGaussianFactor& bb = fy[px[k].y - w.y0];
       const double m = b + F * a.e * bb.e;
       const double is = inv_sd[k];
       const Eigen::Index kk = static_cast<Eigen::Index>(k);
@@ -98,7 +81,8 @@ CentroidEstimate fit_gaussian(const Image& image, const Component& c, const Cent
     // Second pass with photon-noise weights from the fitted model.
     const Eigen::VectorXd& p = fit.params;
     for (std::size_t k = 0; k < px.size(); ++k) {
-      const double sig = p[3] * factor(px[k].x - p[0], p[2]).e * factor(px[k].y - p[1], p[2]).e;
+      const double sig = p[3] * detail::pixel_gaussian_factor(px[k].x - p[0], p[2]).e *
+                         detail::pixel_gaussian_factor(px[k].y - p[1], p[2]).e;
       inv_sd[k] = 1.0 / std::sqrt(noise2 + std::max(sig, 0.0) / o.gain);
     }
     fit = levenberg_marquardt(problem, fit.params, o.max_iterations, small);

@@ -6,13 +6,11 @@
 
 #include "startrail/core/star_point.h"
 #include "startrail/extract/levenberg_marquardt.h"
+#include "startrail/extract/pixel_gaussian.h"
 
 namespace startrail {
 
 namespace {
-
-constexpr double kInvSqrt2 = 0.70710678118654752440;
-constexpr double kInvSqrt2Pi = 0.39894228040143267794;
 
 // Angle into (-π/2, π/2].
 double wrap_half_turn(double a) {
@@ -28,13 +26,13 @@ double streak_model(double x, double y, double cx, double cy, double length, dou
   const double c = std::cos(angle), s = std::sin(angle);
   const double dx = x - cx, dy = y - cy;
   const double u = dx * c + dy * s, v = -dx * s + dy * c;
-  const double gv = kInvSqrt2Pi / sigma * std::exp(-0.5 * v * v / (sigma * sigma));
+  const double gv = detail::kInvSqrt2Pi / sigma * std::exp(-0.5 * v * v / (sigma * sigma));
   const double L = std::abs(length);
   double along;
   if (L < 1e-3 * sigma) {
-    along = kInvSqrt2Pi / sigma * std::exp(-0.5 * u * u / (sigma * sigma));
+    along = detail::kInvSqrt2Pi / sigma * std::exp(-0.5 * u * u / (sigma * sigma));
   } else {
-    const double k = kInvSqrt2 / sigma;
+    const double k = detail::kInvSqrt2 / sigma;
     along = (std::erf((u + 0.5 * L) * k) - std::erf((u - 0.5 * L) * k)) / (2 * L);
   }
   return background + flux * gv * along;
