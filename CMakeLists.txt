@@ -24,6 +24,8 @@ find_package(JPEG REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CFITSIO REQUIRED IMPORTED_TARGET cfitsio)
+# libdeflate: the direct PNG decoder inflates with it (image/png_direct.h), 2.5x faster than zlib.
+pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
 find_package(GTest REQUIRED)
 find_package(Ceres REQUIRED)
 

@@ -30,6 +30,7 @@
 
 #include "startrail/extract/extractor.h"
 #include "startrail/image/image_io.h"
+#include "startrail/image/image_io_detail.h"
 
 namespace {
 namespace fs = std::filesystem;
@@ -80,11 +81,24 @@ bool skip_if_absent(benchmark::State& state, int n) {
   return true;
 }
 
+// What `startrail` does: the file read, then the direct decoder (image/png_direct.h,
+// libdeflate) for this common layout.
 void BM_LostDecodePng(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));
   if (skip_if_absent(state, n)) return;
   for (auto _ : state) benchmark::DoNotOptimize(read_image(frame_file(n)).data.data());
 }
+
+// The baseline in the same run: the same file through libpng (zlib's inflate).
+void BM_LostDecodeLibpng(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  if (skip_if_absent(state, n)) return;
+  for (auto _ : state) {
+    const auto bytes = detail::read_file_bytes(frame_file(n));
+    benchmark::DoNotOptimize(detail::read_png_libpng(frame_file(n), bytes).data.data());
+  }
+}
+BENCHMARK(BM_LostDecodeLibpng)->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
 
 #ifdef STARTRAIL_HAVE_SPNG
 // The same frame decoded with libspng (Debian libspng-dev) instead of libpng, to the same

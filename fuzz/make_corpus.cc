@@ -12,6 +12,7 @@
 #include "startrail/core/star_point.h"
 #include "startrail/correct/ellipsoid_model.h"
 #include "startrail/image/image_io.h"
+#include "startrail/image/png_test_util.h"
 #include "startrail/image/test_writers.h"
 #include "startrail/simulate/scenario.h"
 #include "startrail/track/trajectory.h"
@@ -62,6 +63,29 @@ int main(int argc, char** argv) {
   write_fits_u16(dir("fits") / "grey16_4x4.fits", im);
   write_png(dir("png") / "grey16_4x4.png", im, 16);
   write_png(dir("png") / "grey8_4x4.png", im, 8, 0.1);
+  {  // the direct decoder's other layouts: RGB (Paeth, 3 IDAT chunks) and grey + alpha 16-bit
+    testing_util::PngSpec s;
+    s.width = s.height = 4;
+    s.colour_type = PNG_COLOR_TYPE_RGB;
+    s.filters = PNG_FILTER_PAETH;
+    s.level = 0;
+    s.idat_size = 24;
+    const auto rgb = testing_util::encode_png(s, rgb8);
+    std::FILE* f = std::fopen((dir("png") / "rgb8_4x4_paeth.png").c_str(), "wb");
+    std::fwrite(rgb.data(), 1, rgb.size(), f);
+    std::fclose(f);
+    s.colour_type = PNG_COLOR_TYPE_GRAY_ALPHA;
+    s.bit_depth = 16;
+    s.filters = PNG_FILTER_AVG;
+    s.idat_size = 8192;
+    std::vector<std::uint8_t> ga16;
+    for (std::size_t i = 0; i < 16; ++i)
+      ga16.insert(ga16.end(), {grey16[2 * i], grey16[2 * i + 1], 0xff, 0x7f});
+    const auto ga = testing_util::encode_png(s, ga16);
+    f = std::fopen((dir("png") / "ga16_4x4_average.png").c_str(), "wb");
+    std::fwrite(ga.data(), 1, ga.size(), f);
+    std::fclose(f);
+  }
 
   testing_util::TiffSpec t;
   t.width = t.height = 4;

@@ -54,7 +54,7 @@ add_library(startrail_tiff_headers INTERFACE)
 target_include_directories(startrail_tiff_headers INTERFACE ${TIFF_INCLUDE_DIRS})
 target_compile_definitions(startrail_tiff_headers INTERFACE STARTRAIL_TIFF_SONAME="${STARTRAIL_TIFF_SONAME}")
 target_link_libraries(startrail_tiff_headers INTERFACE ${CMAKE_DL_LIBS})
-startrail_area(image DEPS startrail_core startrail_cfitsio_headers startrail_tiff_headers PNG::PNG JPEG::JPEG)
+startrail_area(image DEPS startrail_core startrail_cfitsio_headers startrail_tiff_headers PNG::PNG JPEG::JPEG PkgConfig::LIBDEFLATE)
 target_link_libraries(test_image PRIVATE PkgConfig::CFITSIO)  # the tests write FITS variants
 target_link_libraries(test_image PRIVATE TIFF::TIFF)  # and TIFFs (image/test_writers.h)
 startrail_area(simulate DEPS startrail_catalog startrail_image)

@@ -24,7 +24,10 @@ void check_finite(const std::filesystem::path& path, const Image& image);
 inline float luma601(float r, float g, float b) { return 0.299f * r + 0.587f * g + 0.114f * b; }
 
 Image read_fits(const std::filesystem::path& path);
+// The direct decoder (png_direct.h) where it takes the file, libpng otherwise.
 Image read_png(const std::filesystem::path& path, const std::vector<std::uint8_t>& bytes);
+// Through libpng only (any PNG libpng reads).
+Image read_png_libpng(const std::filesystem::path& path, const std::vector<std::uint8_t>& bytes);
 Image read_tiff(const std::filesystem::path& path);
 Image read_jpeg(const std::filesystem::path& path, const std::vector<std::uint8_t>& bytes);
 Image read_pnm(const std::filesystem::path& path, const std::vector<std::uint8_t>& bytes);

@@ -17,6 +17,7 @@
 #include "startrail/core/error.h"
 #include "startrail/image/image_io.h"
 #include "startrail/image/image_io_detail.h"
+#include "startrail/image/png_direct.h"
 #include "startrail/image/render_png.h"
 
 namespace startrail {
@@ -52,33 +53,6 @@ struct PngReadState {
   std::vector<std::uint8_t> row;  // non-interlaced: one decoded row, converted at once
   Image image;                    // the result (non-interlaced: filled while decoding)
 };
-
-// One decoded row (channels samples of 8 or 16 bits each, alpha stripped) to grey floats.
-void convert_png_row(const std::uint8_t* row, int channels, int bit_depth, std::uint32_t width,
-                     float* dst) {
-  const bool colour = channels >= 3;
-  if (bit_depth == 8) {
-    if (!colour) {
-      for (std::uint32_t x = 0; x < width; ++x)
-        dst[x] = row[static_cast<std::size_t>(x) * channels];
-    } else {
-      for (std::uint32_t x = 0; x < width; ++x) {
-        const std::uint8_t* p = row + static_cast<std::size_t>(x) * channels;
-        dst[x] = detail::luma601(p[0], p[1], p[2]);
-      }
-    }
-    return;
-  }
-  auto sample = [&](std::size_t i) {
-    std::uint16_t v;
-    std::memcpy(&v, row + 2 * i, 2);
-    return static_cast<float>(v);
-  };
-  for (std::uint32_t x = 0; x < width; ++x) {
-    const std::size_t i = static_cast<std::size_t>(x) * channels;
-    dst[x] = colour ? detail::luma601(sample(i), sample(i + 1), sample(i + 2)) : sample(i);
-  }
-}
 
 extern "C" void png_read_cb(png_structp png, png_bytep out, png_size_t n) {
   auto* st = static_cast<PngReadState*>(png_get_io_ptr(png));
@@ -143,8 +117,9 @@ bool decode_png(PngReadState* st) {
     st->row.resize(rowbytes);
     for (std::uint32_t y = 0; y < st->height; ++y) {
       png_read_row(png, st->row.data(), nullptr);
-      convert_png_row(st->row.data(), st->channels, st->bit_depth, st->width,
-                      st->image.data.data() + static_cast<std::size_t>(y) * st->width);
+      detail::convert_png_row(st->row.data(), st->channels, st->channels >= 3, st->bit_depth, false,
+                              st->width,
+                              st->image.data.data() + static_cast<std::size_t>(y) * st->width);
     }
   }
   png_read_end(png, nullptr);
@@ -221,6 +196,12 @@ void write_png_file(const fs::path& path, PngWriteState& st) {
 namespace detail {
 
 Image read_png(const fs::path& path, const std::vector<std::uint8_t>& bytes) {
+  Image image;
+  if (read_png_direct(bytes, image)) return image;
+  return read_png_libpng(path, bytes);
+}
+
+Image read_png_libpng(const fs::path& path, const std::vector<std::uint8_t>& bytes) {
   PngReadState st;
   st.data = bytes.data();
   st.size = bytes.size();
@@ -236,7 +217,7 @@ Image read_png(const fs::path& path, const std::vector<std::uint8_t>& bytes) {
   if (st.interlaced) {
     st.image = Image(static_cast<int>(st.width), static_cast<int>(st.height), kUninitialized);
     for (std::uint32_t y = 0; y < st.height; ++y)
-      convert_png_row(st.rows[y], st.channels, st.bit_depth, st.width,
+      convert_png_row(st.rows[y], st.channels, st.channels >= 3, st.bit_depth, false, st.width,
                       st.image.data.data() + static_cast<std::size_t>(y) * st.width);
   }
   Image image = std::move(st.image);

@@ -1,0 +1,293 @@
+// The direct PNG decoder: chunks walked here, CRCs and the zlib stream checked by libdeflate,
+// the rows unfiltered here. Anything it is not sure to decode as libpng would is declined.
+#include "startrail/image/png_direct.h"
+
+#include <libdeflate.h>
+
+#include <cstring>
+#include <memory>
+
+#include "startrail/image/image_io.h"
+#include "startrail/image/image_io_detail.h"
+
+namespace startrail::detail {
+
+namespace {
+
+std::uint32_t be32(const std::uint8_t* p) {
+  return (std::uint32_t{p[0]} << 24) | (std::uint32_t{p[1]} << 16) | (std::uint32_t{p[2]} << 8) |
+         std::uint32_t{p[3]};
+}
+
+bool is_type(const std::uint8_t* t, const char* name) { return std::memcmp(t, name, 4) == 0; }
+
+bool letters(const std::uint8_t* t) {
+  for (int i = 0; i < 4; ++i)
+    if (!((t[i] >= 'A' && t[i] <= 'Z') || (t[i] >= 'a' && t[i] <= 'z'))) return false;
+  return true;
+}
+
+struct Chunk {
+  const std::uint8_t* type = nullptr;
+  const std::uint8_t* data = nullptr;
+  std::uint32_t length = 0;
+};
+
+// The chunks of a PNG in file order; next() is false at the end of the data or at a chunk
+// that is truncated, has a bad CRC or a bad type.
+class ChunkReader {
+ public:
+  explicit ChunkReader(const std::vector<std::uint8_t>& bytes)
+      : b_(bytes.data()), n_(bytes.size()) {}
+  bool next(Chunk& c) {
+    if (n_ - pos_ < 12) return false;
+    const std::uint32_t len = be32(b_ + pos_);
+    if (len > 0x7fffffffu || len > n_ - pos_ - 12) return false;
+    const std::uint8_t* type = b_ + pos_ + 4;
+    if (!letters(type)) return false;
+    const std::uint32_t crc = be32(type + 4 + len);
+    if (libdeflate_crc32(0, type, std::size_t{len} + 4) != crc) return false;
+    c = {type, type + 4, len};
+    pos_ += std::size_t{len} + 12;
+    return true;
+  }
+  std::size_t position() const { return pos_; }
+  void set_position(std::size_t pos) { pos_ = pos; }
+  void skip_signature() { pos_ = 8; }
+
+ private:
+  const std::uint8_t* b_;
+  std::size_t n_;
+  std::size_t pos_ = 0;
+};
+
+// PNG's five filters undone in place; `prev` is the previous unfiltered row (nullptr for the
+// first: a row of zeros). BPP is the distance to the left neighbour in bytes. The left (and
+// upper-left) bytes are carried in registers, pixel to pixel: the filters' chain of
+// dependencies then costs no store-to-load round trip per byte.
+template <std::size_t BPP>
+bool unfilter_row(int type, std::uint8_t* cur, const std::uint8_t* prev, std::size_t n) {
+  std::uint8_t left[BPP] = {};
+  std::uint8_t upper_left[BPP] = {};
+  switch (type) {
+    case 0:
+      return true;
+    case 1:
+      for (std::size_t i = 0; i < n; i += BPP)
+        for (std::size_t k = 0; k < BPP; ++k)
+          cur[i + k] = left[k] = static_cast<std::uint8_t>(cur[i + k] + left[k]);
+      return true;
+    case 2:
+      if (prev)
+        for (std::size_t i = 0; i < n; ++i) cur[i] = static_cast<std::uint8_t>(cur[i] + prev[i]);
+      return true;
+    case 3:
+      for (std::size_t i = 0; i < n; i += BPP)
+        for (std::size_t k = 0; k < BPP; ++k) {
+          const int up = prev ? prev[i + k] : 0;
+          cur[i + k] = left[k] = static_cast<std::uint8_t>(cur[i + k] + ((left[k] + up) >> 1));
+        }
+      return true;
+    case 4:
+      if (!prev) {  // up and upper-left are 0: the Paeth predictor is the left byte
+        for (std::size_t i = 0; i < n; i += BPP)
+          for (std::size_t k = 0; k < BPP; ++k)
+            cur[i + k] = left[k] = static_cast<std::uint8_t>(cur[i + k] + left[k]);
+        return true;
+      }
+      for (std::size_t i = 0; i < n; i += BPP)
+        for (std::size_t k = 0; k < BPP; ++k) {
+          const int a = left[k], b = prev[i + k], c = upper_left[k];
+          const int pa = b > c ? b - c : c - b;
+          const int pb = a > c ? a - c : c - a;
+          const int pcs = a + b - 2 * c;
+          const int pc = pcs < 0 ? -pcs : pcs;
+          const int pred = (pa <= pb && pa <= pc) ? a : (pb <= pc ? b : c);
+          cur[i + k] = left[k] = static_cast<std::uint8_t>(cur[i + k] + pred);
+          upper_left[k] = static_cast<std::uint8_t>(b);
+        }
+      return true;
+    default:
+      return false;
+  }
+}
+
+bool unfilter_row(std::size_t bpp, int type, std::uint8_t* cur, const std::uint8_t* prev,
+                  std::size_t n) {
+  switch (bpp) {
+    case 1:
+      return unfilter_row<1>(type, cur, prev, n);
+    case 2:
+      return unfilter_row<2>(type, cur, prev, n);
+    case 3:
+      return unfilter_row<3>(type, cur, prev, n);
+    case 4:
+      return unfilter_row<4>(type, cur, prev, n);
+    case 6:
+      return unfilter_row<6>(type, cur, prev, n);
+    case 8:
+      return unfilter_row<8>(type, cur, prev, n);
+    default:
+      return false;
+  }
+}
+
+struct DecompressorDeleter {
+  void operator()(libdeflate_decompressor* d) const { libdeflate_free_decompressor(d); }
+};
+
+}  // namespace
+
+void convert_png_row(const std::uint8_t* row, int channels, bool colour, int bit_depth,
+                     bool big_endian, std::uint32_t width, float* dst) {
+  const std::size_t step = static_cast<std::size_t>(channels);
+  if (bit_depth == 8) {
+    if (!colour) {
+      for (std::uint32_t x = 0; x < width; ++x) dst[x] = row[x * step];
+    } else {
+      for (std::uint32_t x = 0; x < width; ++x) {
+        const std::uint8_t* p = row + x * step;
+        dst[x] = luma601(p[0], p[1], p[2]);
+      }
+    }
+    return;
+  }
+  auto sample = [&](std::size_t i) {
+    std::uint16_t v;
+    if (big_endian) {
+      v = static_cast<std::uint16_t>((row[2 * i] << 8) | row[2 * i + 1]);
+    } else {
+      std::memcpy(&v, row + 2 * i, 2);
+    }
+    return static_cast<float>(v);
+  };
+  for (std::uint32_t x = 0; x < width; ++x) {
+    const std::size_t i = x * step;
+    dst[x] = colour ? luma601(sample(i), sample(i + 1), sample(i + 2)) : sample(i);
+  }
+}
+
+bool read_png_direct(const std::vector<std::uint8_t>& bytes, Image& image) {
+  static constexpr std::uint8_t kSignature[8] = {137, 80, 78, 71, 13, 10, 26, 10};
+  if (bytes.size() < 8 || std::memcmp(bytes.data(), kSignature, 8) != 0) return false;
+  ChunkReader chunks(bytes);
+  chunks.skip_signature();
+  Chunk c;
+  if (!chunks.next(c) || !is_type(c.type, "IHDR") || c.length != 13) return false;
+  const std::uint32_t width = be32(c.data), height = be32(c.data + 4);
+  const int bit_depth = c.data[8], colour_type = c.data[9];
+  if (c.data[10] != 0 || c.data[11] != 0 || c.data[12] != 0) return false;  // not interlaced
+  if (bit_depth != 8 && bit_depth != 16) return false;
+  int channels = 0;
+  switch (colour_type) {
+    case 0:
+      channels = 1;
+      break;  // grey
+    case 2:
+      channels = 3;
+      break;  // RGB
+    case 4:
+      channels = 2;
+      break;  // grey + alpha
+    case 6:
+      channels = 4;
+      break;  // RGBA
+    default:
+      return false;  // palette, or invalid
+  }
+  if (width < 1 || height < 1 || width > static_cast<std::uint32_t>(kMaxImageSide) ||
+      height > static_cast<std::uint32_t>(kMaxImageSide) ||
+      std::uint64_t{width} * height > static_cast<std::uint64_t>(kMaxImagePixels)) {
+    return false;
+  }
+
+  // The IDAT chunks must be consecutive; the file must reach IEND. First a pass that checks
+  // the chunks and sizes the compressed stream.
+  const std::size_t chunks_start = chunks.position();
+  std::size_t idat_chunks = 0, idat_bytes = 0;
+  const std::uint8_t* first_idat = nullptr;
+  int idat_state = 0;  // 0 none yet, 1 in the IDAT run, 2 after it
+  bool ended = false;
+  while (chunks.next(c)) {
+    if (is_type(c.type, "IDAT")) {
+      if (idat_state == 2) return false;
+      idat_state = 1;
+      if (c.length == 0) continue;
+      if (!first_idat) first_idat = c.data;
+      ++idat_chunks;
+      idat_bytes += c.length;
+      continue;
+    }
+    if (idat_state == 1) idat_state = 2;
+    if (is_type(c.type, "IEND")) {
+      if (c.length != 0) return false;
+      ended = true;
+      break;
+    }
+    if (!(c.type[0] & 0x20)) return false;  // IHDR again, PLTE, or an unknown critical chunk
+  }
+  if (!ended || !first_idat) return false;
+  // A stream split over several chunks (libpng writes 8 KB ones) is joined in a buffer that
+  // this thread keeps: no allocation and no page faults after the first frame.
+  static thread_local std::vector<std::uint8_t> joined;
+  const std::uint8_t* in = first_idat;
+  if (idat_chunks > 1) {
+    if (joined.size() < idat_bytes) joined.resize(idat_bytes);
+    std::uint8_t* dst = joined.data();
+    ChunkReader again(bytes);
+    again.set_position(chunks_start);
+    while (again.next(c) && !is_type(c.type, "IEND"))
+      if (is_type(c.type, "IDAT") && c.length > 0) {
+        std::memcpy(dst, c.data, c.length);
+        dst += c.length;
+      }
+    in = joined.data();
+  }
+
+  const std::size_t bytes_per_sample = static_cast<std::size_t>(bit_depth / 8);
+  const std::size_t bpp = static_cast<std::size_t>(channels) * bytes_per_sample;
+  const std::size_t rowbytes = std::size_t{width} * bpp;
+  const std::size_t stride = rowbytes + 1;
+  const std::size_t expected = stride * height;
+  const std::unique_ptr<libdeflate_decompressor, DecompressorDeleter> inflater(
+      libdeflate_alloc_decompressor());
+  if (!inflater) return false;
+  // The filtered rows are inflated into the end of the image's own float buffer when they fit
+  // (up to 3 bytes a pixel: 8-bit grey and RGB, 16-bit grey): each row is copied out before
+  // its floats are written, and float row y ends before filtered row y + 1 begins.
+  Image out(static_cast<int>(width), static_cast<int>(height), kUninitialized);
+  const std::size_t image_bytes = out.data.size() * sizeof(float);
+  std::unique_ptr<std::uint8_t[]> separate;
+  std::uint8_t* raw = nullptr;
+  if (stride <= 4 * std::size_t{width}) {
+    raw = reinterpret_cast<std::uint8_t*>(out.data.data()) + (image_bytes - expected);
+  } else {
+    separate = std::make_unique_for_overwrite<std::uint8_t[]>(expected);
+    raw = separate.get();
+  }
+  std::size_t consumed = 0;
+  // Exactly `expected` bytes out and the whole stream in, its Adler-32 checked: otherwise
+  // libpng's answer (an error, or a warning and an image) is the one to give.
+  if (libdeflate_zlib_decompress_ex(inflater.get(), in, idat_bytes, raw, expected, &consumed,
+                                    nullptr) != LIBDEFLATE_SUCCESS ||
+      consumed != idat_bytes) {
+    return false;
+  }
+  const auto rows = std::make_unique_for_overwrite<std::uint8_t[]>(2 * rowbytes);
+  std::uint8_t* cur = rows.get();
+  std::uint8_t* prev = rows.get() + rowbytes;
+  for (std::uint32_t y = 0; y < height; ++y) {
+    const std::uint8_t* filtered = raw + y * stride;
+    std::memcpy(cur, filtered + 1, rowbytes);
+    if (!unfilter_row(bpp, filtered[0], cur, y ? prev : nullptr, rowbytes)) return false;
+    convert_png_row(cur, channels, channels >= 3, bit_depth, true, width,
+                    out.data.data() + std::size_t{y} * width);
+    std::swap(cur, prev);
+  }
+  out.info.bit_depth = bit_depth;
+  out.info.saturation = bit_depth == 16 ? 65535.0 : 255.0;
+  image = std::move(out);
+  return true;
+}
+
+}  // namespace startrail::detail
