@@ -6,7 +6,7 @@
 // block (RFC 1951, dynamic Huffman codes) of literals only, coded two pixels per table
 // look-up, in a zlib wrapper (RFC 1950), in PNG chunks (PNG spec, ISO/IEC 15948).
 #include <fmt/format.h>
-#include <zlib.h>
+#include <libdeflate.h>
 
 #include <algorithm>
 #include <array>
@@ -18,11 +18,6 @@
 #include "startrail/core/atomic_output.h"
 #include "startrail/core/error.h"
 #include "startrail/image/render_png.h"
-
-#if defined(__x86_64__) || defined(__i386__)
-#include <immintrin.h>
-#define STARTRAIL_ADLER_AVX2 1
-#endif
 
 namespace startrail {
 namespace fs = std::filesystem;
@@ -136,71 +131,6 @@ struct BitWriter {
   }
 };
 
-std::uint32_t adler32_scalar(std::uint32_t adler, const std::uint8_t* p, std::size_t n) {
-  constexpr std::uint32_t kMod = 65521;
-  std::uint32_t a = adler & 0xffffu, b = adler >> 16;
-  while (n > 0) {
-    const std::size_t k = std::min<std::size_t>(n, 5552);  // no overflow before the modulo
-    for (std::size_t i = 0; i < k; ++i) {
-      a += p[i];
-      b += a;
-    }
-    a %= kMod;
-    b %= kMod;
-    p += k;
-    n -= k;
-  }
-  return a | (b << 16);
-}
-
-#ifdef STARTRAIL_ADLER_AVX2
-__attribute__((target("avx2"))) std::uint64_t hsum(__m256i v) {
-  __m128i s = _mm_add_epi32(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1));
-  s = _mm_add_epi32(s, _mm_shuffle_epi32(s, 0x4e));
-  s = _mm_add_epi32(s, _mm_shuffle_epi32(s, 0xb1));
-  return static_cast<std::uint64_t>(static_cast<std::uint32_t>(_mm_cvtsi128_si32(s)));
-}
-
-// Adler-32 32 bytes at a time: per chunk, s1 grows by the byte sum and s2 by 32·s1 (before
-// the chunk) plus the bytes weighted 32, 31, …, 1. Blocks of 173 chunks (5,536 bytes) keep
-// every 32-bit lane below overflow before the modulo.
-__attribute__((target("avx2"))) std::uint32_t adler32_avx2(std::uint32_t adler,
-                                                           const std::uint8_t* p, std::size_t n) {
-  constexpr std::uint32_t kMod = 65521;
-  std::uint64_t a = adler & 0xffffu, b = adler >> 16;
-  const __m256i weights =
-      _mm256_setr_epi8(32, 31, 30, 29, 28, 27, 26, 25, 24, 23, 22, 21, 20, 19, 18, 17, 16, 15, 14,
-                       13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1);
-  const __m256i ones = _mm256_set1_epi16(1);
-  const __m256i zero = _mm256_setzero_si256();
-  while (n >= 32) {
-    const std::size_t chunks = std::min<std::size_t>(n / 32, 173);
-    __m256i s1 = zero, prefix = zero, s2 = zero;
-    for (std::size_t k = 0; k < chunks; ++k) {
-      const __m256i v = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
-      prefix = _mm256_add_epi32(prefix, s1);
-      s1 = _mm256_add_epi32(s1, _mm256_sad_epu8(v, zero));
-      s2 = _mm256_add_epi32(s2, _mm256_madd_epi16(_mm256_maddubs_epi16(v, weights), ones));
-      p += 32;
-    }
-    b += 32 * chunks * a + 32 * hsum(prefix) + hsum(s2);
-    a += hsum(s1);
-    a %= kMod;
-    b %= kMod;
-    n -= 32 * chunks;
-  }
-  return adler32_scalar(static_cast<std::uint32_t>(a | (b << 16)), p, n);
-}
-#endif
-
-std::uint32_t adler32_bytes(std::uint32_t adler, const std::uint8_t* p, std::size_t n) {
-#ifdef STARTRAIL_ADLER_AVX2
-  static const bool avx2 = __builtin_cpu_supports("avx2");
-  if (avx2) return adler32_avx2(adler, p, n);
-#endif
-  return adler32_scalar(adler, p, n);
-}
-
 void put_be32(std::uint8_t*& out, std::uint32_t v) {
   out[0] = static_cast<std::uint8_t>(v >> 24);
   out[1] = static_cast<std::uint8_t>(v >> 16);
@@ -215,9 +145,9 @@ std::uint8_t* close_chunk(std::uint8_t* begin, const char* type, std::uint8_t* d
   std::uint8_t* p = begin;
   put_be32(p, length);
   std::memcpy(p, type, 4);
-  const uLong crc = crc32(crc32(0L, Z_NULL, 0), begin + 4, static_cast<uInt>(length + 4));
+  const std::uint32_t crc = libdeflate_crc32(0, begin + 4, std::size_t{length} + 4);
   p = data_end;
-  put_be32(p, static_cast<std::uint32_t>(crc));
+  put_be32(p, crc);
   return p;
 }
 
@@ -375,12 +305,13 @@ std::uint8_t* deflate_rows(const IndexedImage& img, std::uint8_t* out) {
     out += side_end - side.data();
   }
 
-  // Adler-32 of the uncompressed stream: each row's filter byte, then the row.
+  // Adler-32 of the uncompressed stream: each row's filter byte, then the row (libdeflate's
+  // checksums use the CPU's vector units; zlib's CRC-32 took 10 % of the encoding).
   std::uint32_t adler = 1;
   static constexpr std::uint8_t kFilterNone = 0;
   for (std::size_t y = 0; y < h; ++y) {
-    adler = adler32_bytes(adler, &kFilterNone, 1);
-    adler = adler32_bytes(adler, pixels + y * w, w);
+    adler = libdeflate_adler32(adler, &kFilterNone, 1);
+    adler = libdeflate_adler32(adler, pixels + y * w, w);
   }
   put_be32(out, adler);
   return out;
