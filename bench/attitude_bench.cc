@@ -12,8 +12,13 @@
 //   8-bit) in-process, next to extraction alone (the baseline).
 // - BM_SolveDecoded1024 / BM_DecodePng1024: the same solve split in two: extract + identify
 //   of the frame already in memory (what a sensor's frame buffer gives; target ≤ 5 ms), and
-//   the PNG decoding alone (libpng, RGB → grey), which dominates BM_SolveImage1024.
+//   the PNG decoding alone (image/png_direct.h: libdeflate, RGB → grey), the larger part of
+//   BM_SolveImage1024.
+// - BM_SolveFits1024: the same frame from a 16-bit FITS file (what `startrail simulate` and
+//   most sensors' tools write): read + extract + identify in-process, target ≤ 5 ms.
 #include <benchmark/benchmark.h>
+
+#include <unistd.h>
 
 #include <filesystem>
 #include <random>
@@ -177,6 +182,20 @@ void BM_SolveDecoded1024(benchmark::State& state) {
   state.counters["solved"] = solved;
 }
 BENCHMARK(BM_SolveDecoded1024)->Unit(benchmark::kMillisecond);
+
+void BM_SolveFits1024(benchmark::State& state) {
+  if (!have_lost_png(state, 0)) return;
+  const auto path = std::filesystem::temp_directory_path() /
+                    ("startrail_bench_lost_0_" + std::to_string(::getpid()) + ".fits");
+  write_fits_u16(path, read_image(lost_png(0)));
+  StarIdentifier id(db(), lost_camera());
+  bool solved = false;
+  for (auto _ : state)
+    solved = id.lost_in_space(extract_star_points(read_image(path)).points).solved;
+  std::filesystem::remove(path);
+  state.counters["solved"] = solved;
+}
+BENCHMARK(BM_SolveFits1024)->Unit(benchmark::kMillisecond);
 
 void BM_DecodePng1024(benchmark::State& state) {
   if (!have_lost_png(state, 0)) return;

@@ -14,7 +14,7 @@ namespace startrail::detail {
 
 namespace {
 
-std::uint32_t be32(const std::uint8_t* p) {
+std::uint32_t read_u32_be(const std::uint8_t* p) {
   return (std::uint32_t{p[0]} << 24) | (std::uint32_t{p[1]} << 16) | (std::uint32_t{p[2]} << 8) |
          std::uint32_t{p[3]};
 }
@@ -41,11 +41,11 @@ class ChunkReader {
       : b_(bytes.data()), n_(bytes.size()) {}
   bool next(Chunk& c) {
     if (n_ - pos_ < 12) return false;
-    const std::uint32_t len = be32(b_ + pos_);
+    const std::uint32_t len = read_u32_be(b_ + pos_);
     if (len > 0x7fffffffu || len > n_ - pos_ - 12) return false;
     const std::uint8_t* type = b_ + pos_ + 4;
     if (!letters(type)) return false;
-    const std::uint32_t crc = be32(type + 4 + len);
+    const std::uint32_t crc = read_u32_be(type + 4 + len);
     if (libdeflate_crc32(0, type, std::size_t{len} + 4) != crc) return false;
     c = {type, type + 4, len};
     pos_ += std::size_t{len} + 12;
@@ -174,7 +174,7 @@ bool read_png_direct(const std::vector<std::uint8_t>& bytes, Image& image) {
   chunks.skip_signature();
   Chunk c;
   if (!chunks.next(c) || !is_type(c.type, "IHDR") || c.length != 13) return false;
-  const std::uint32_t width = be32(c.data), height = be32(c.data + 4);
+  const std::uint32_t width = read_u32_be(c.data), height = read_u32_be(c.data + 4);
   const int bit_depth = c.data[8], colour_type = c.data[9];
   if (c.data[10] != 0 || c.data[11] != 0 || c.data[12] != 0) return false;  // not interlaced
   if (bit_depth != 8 && bit_depth != 16) return false;

@@ -15,7 +15,8 @@
 #include "startrail/image/image_io_detail.h"
 #include "startrail/image/png_test_util.h"
 
-namespace startrail {
+// Its own namespace: fits_direct_test.cc has helpers of the same names (unity builds).
+namespace startrail::png_direct_test {
 namespace {
 namespace fs = std::filesystem;
 using testing_util::encode_png;
@@ -246,4 +247,4 @@ TEST(PngDirect, ForeignRgbFramesFromAnotherGenerator) {
 }
 
 }  // namespace
-}  // namespace startrail
+}  // namespace startrail::png_direct_test
