@@ -115,11 +115,13 @@ void write_attitude_csv(const std::filesystem::path& path,
                                       format_number(s.q.y()), format_number(s.q.z()))
                         : std::string("nan,nan,nan,nan");
     os << fmt::format(
-        "{},{},{},{},{},{:.4f},{},{:.4f},{:.4f},{:.4f},{:.3g},{},{:.4f},{:.4f},{:.4f},{:.4f},{}\n",
+        "{},{},{},{},{},{:.4f},{},{:.4f},{:.4f},{:.4f},{:.3g},{},{:.4f},{:.4f},{:.4f},{:.4f},{},{},"
+        "{},{}\n",
         s.frame, format_number(s.time_s), q, s.matched, s.solved ? "solved" : "no_solution",
         s.residual_arcsec, to_string(s.mode), s.sigma_cross_arcsec, s.sigma_roll_arcsec, s.focal_px,
         s.false_match_probability, s.points, s.time_ms, s.sigma_cross_posterior_arcsec,
-        s.sigma_roll_posterior_arcsec, s.reduced_chi2, reason);
+        s.sigma_roll_posterior_arcsec, s.reduced_chi2, s.dropped_unresolved, s.dropped_flagged,
+        s.dropped_outliers, reason);
   }
   out.commit();
 }

@@ -9,12 +9,15 @@
 // Attitude CSV (one header row, one frame a row):
 //   frame,time_s,q0,q1,q2,q3,matched,status,residual_arcsec,mode,sigma_cross_arcsec,
 //   sigma_roll_arcsec,focal_px,false_match_bound,points,time_ms,sigma_cross_post_arcsec,
-//   sigma_roll_post_arcsec,reduced_chi2,reason
+//   sigma_roll_post_arcsec,reduced_chi2,dropped_unresolved,dropped_flagged,dropped_outliers,
+//   reason
 // q0..q3: Hamilton, scalar first, inertial (ICRS) → sensor (DESIGN.md); "nan" when the frame
 // is not solved. status: "solved" or "no_solution". mode: lost_in_space, tracking or none.
 // sigma_*: 1-σ from the covariance (cross-boresight: RMS boresight angle; roll: about +z):
 // a-priori (from the centroid σ) and a-posteriori (`_post`: scaled by √reduced_chi2 of the
 // fit's residuals).
+// dropped_*: identified stars left out of the final fit (star_identifier.h step 7): with an
+// unresolved catalog neighbour, with an excluded flag (blended), rejected as outliers.
 // false_match_bound: the bound on the probability that the answer is a false match
 // (star_identifier.h). reason: why not solved (commas replaced by ';').
 #include <filesystem>
@@ -31,7 +34,8 @@ void save_camera_json(const std::filesystem::path& path, const CameraModel& came
 inline constexpr const char* kAttitudeCsvColumns =
     "frame,time_s,q0,q1,q2,q3,matched,status,residual_arcsec,mode,sigma_cross_arcsec,"
     "sigma_roll_arcsec,focal_px,false_match_bound,points,time_ms,sigma_cross_post_arcsec,"
-    "sigma_roll_post_arcsec,reduced_chi2,reason";
+    "sigma_roll_post_arcsec,reduced_chi2,dropped_unresolved,dropped_flagged,dropped_outliers,"
+    "reason";
 
 // Writes atomically.
 void write_attitude_csv(const std::filesystem::path& path,

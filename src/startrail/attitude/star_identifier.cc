@@ -9,6 +9,7 @@
 #include <map>
 #include <numeric>
 
+#include "startrail/attitude/match_screening.h"
 #include "startrail/core/error.h"
 #include "startrail/geometry/rotation.h"
 
@@ -75,9 +76,11 @@ const char* to_string(SolveMode mode) {
 }
 
 struct StarIdentifier::Prepared {
-  std::vector<std::size_t> index;   // original point index, brightest first
-  std::vector<Eigen::Vector2d> px;  // pixel positions, same order
-  std::vector<double> sigma_px;     // centroid σ per point
+  std::vector<std::size_t> index;     // original point index, brightest first
+  std::vector<Eigen::Vector2d> px;    // pixel positions, same order
+  std::vector<double> sigma_px;       // centroid σ per point
+  std::vector<std::uint32_t> flags;   // StarPoint::flags per point
+  std::vector<double> unresolved_px;  // step 7 (a) radius per point, pixels (0 = off)
   double time_s = 0;
   int frame = 0;
   Eigen::Vector3d velocity = Eigen::Vector3d::Zero();
@@ -120,6 +123,12 @@ StarIdentifier::Prepared StarIdentifier::prepare(const std::vector<StarPoint>& p
     p.index.push_back(i);
     p.px.emplace_back(points[i].x, points[i].y);
     p.sigma_px.push_back(points[i].sigma_xy > 0 ? points[i].sigma_xy : options_.default_sigma_px);
+    p.flags.push_back(points[i].flags);
+    const double aperture = std::sqrt(std::max(0, points[i].pixels) / kPi);
+    p.unresolved_px.push_back(options_.unresolved_radius_px > 0
+                                  ? std::max(options_.unresolved_radius_px,
+                                             options_.unresolved_aperture_factor * aperture)
+                                  : 0.0);
   }
   if (!points.empty()) {
     p.frame = points.front().frame;
@@ -221,6 +230,64 @@ int match_points(const std::vector<Eigen::Vector2d>& pts, const std::vector<char
   return m;
 }
 
+// Step 7 (a), (b): the matched points (match[i] ≥ 0) with a database neighbour within their
+// unresolved radius or an excluded flag are unmatched (−1), unless fewer than `min_keep`
+// stars would remain (then none is).
+struct Screening {
+  int unresolved = 0, flagged = 0, outliers = 0;
+};
+Screening screen_matches(const PatternDatabase& db, const std::vector<double>& unresolved_px,
+                         const std::vector<std::uint32_t>& flags, std::uint32_t excluded_flags,
+                         const Projected& proj, double focal_px, int min_keep,
+                         std::vector<int>& match, std::vector<std::size_t>& scratch) {
+  Screening sc;
+  thread_local std::vector<char> drop;
+  drop.assign(match.size(), 0);
+  int kept = 0;
+  for (std::size_t i = 0; i < match.size(); ++i) {
+    if (match[i] < 0) continue;
+    if (flags[i] & excluded_flags) {
+      drop[i] = 1;
+      ++sc.flagged;
+    } else if (unresolved_px[i] > 0 &&
+               has_catalog_neighbour(db.catalog(), proj.star[static_cast<std::size_t>(match[i])],
+                                     unresolved_px[i] / focal_px, scratch)) {
+      drop[i] = 1;
+      ++sc.unresolved;
+    } else {
+      ++kept;
+    }
+  }
+  if (kept < min_keep) return {};
+  for (std::size_t i = 0; i < match.size(); ++i)
+    if (drop[i]) match[i] = -1;
+  return sc;
+}
+
+// Step 7 (c) on the pairs of the matched points (in point order): the rejected points are
+// unmatched and their pairs removed; returns the estimate of the rest.
+AttitudeEstimate reject_matched_outliers(const SolveOptions& o, std::vector<int>& match,
+                                         std::vector<DirectionPair>& pairs, Screening& sc) {
+  OutlierRejectionOptions ro;
+  ro.k_sigma = o.reject_sigma;
+  ro.min_keep = static_cast<std::size_t>(std::max(3, o.min_matches));
+  ro.robust_scale = o.reject_robust_scale;
+  OutlierRejection r = reject_outliers(pairs, ro);
+  sc.outliers += r.count;
+  if (r.count == 0) return r.estimate;
+  std::size_t k = 0, kept = 0;
+  for (int& m : match) {
+    if (m < 0) continue;
+    if (r.rejected[k])
+      m = -1;
+    else
+      pairs[kept++] = pairs[k];
+    ++k;
+  }
+  pairs.resize(kept);
+  return r.estimate;
+}
+
 }  // namespace
 
 bool StarIdentifier::refine(const Prepared& pts, Eigen::Quaterniond q, double focal_px,
@@ -232,17 +299,8 @@ bool StarIdentifier::refine(const Prepared& pts, Eigen::Quaterniond q, double fo
   std::vector<char> taken;
   std::vector<DirectionPair> pairs;
   double radius = radius_px;
-  AttitudeEstimate est;
-  double rms_px = 0;
-  for (int iter = 0; iter < iterations; ++iter) {
-    cam.focal_length_mm = focal_px * camera_.pixel_pitch_mm;
-    project_catalog(*db_, cam, q, 100000, proj, scratch);
-    const int m = match_points(pts.px, nullptr, proj, radius, match, taken);
-    if (m < std::max(3, options_.min_matches)) {
-      out.reason =
-          fmt::format("only {} stars matched after refinement (need {})", m, options_.min_matches);
-      return false;
-    }
+  // The matched points' direction pairs with the camera as it is (cam, focal_px).
+  auto build_pairs = [&] {
     pairs.clear();
     for (std::size_t i = 0; i < pts.px.size(); ++i) {
       if (match[i] < 0) continue;
@@ -253,7 +311,26 @@ bool StarIdentifier::refine(const Prepared& pts, Eigen::Quaterniond q, double fo
       d.sigma_rad = pts.sigma_px[i] / focal_px;
       pairs.push_back(d);
     }
-    est = quest(pairs);
+  };
+  AttitudeEstimate est;
+  Screening screening;
+  double rms_px = 0;
+  const int min_keep = std::max(3, options_.min_matches);
+  for (int iter = 0; iter < iterations; ++iter) {
+    cam.focal_length_mm = focal_px * camera_.pixel_pitch_mm;
+    project_catalog(*db_, cam, q, 100000, proj, scratch);
+    const int m = match_points(pts.px, nullptr, proj, radius, match, taken);
+    if (m < min_keep) {
+      out.reason =
+          fmt::format("only {} stars matched after refinement (need {})", m, options_.min_matches);
+      return false;
+    }
+    screening = screen_matches(*db_, pts.unresolved_px, pts.flags, options_.excluded_flags, proj,
+                               focal_px, min_keep, match, scratch);
+    build_pairs();
+    // Outliers out before the focal length is fitted (a wrong match within the first, wide
+    // radius would pull it, and every residual with it).
+    est = reject_matched_outliers(options_, match, pairs, screening);
     if (!est.valid) {
       out.reason = "degenerate star geometry (matched stars nearly collinear)";
       return false;
@@ -277,12 +354,25 @@ bool StarIdentifier::refine(const Prepared& pts, Eigen::Quaterniond q, double fo
     radius = std::max(options_.final_radius_px, std::min(radius, 5 * rms_px));
   }
   (void)rms_px;
+  // The final fit: the last pass's stars at the focal length fitted from them (the attitude
+  // and the reported focal length belong together), outliers rejected once more.
+  cam.focal_length_mm = focal_px * camera_.pixel_pitch_mm;
+  build_pairs();
+  est = reject_matched_outliers(options_, match, pairs, screening);
+  if (!est.valid) {
+    out.reason = "degenerate star geometry (matched stars nearly collinear)";
+    return false;
+  }
   // Final statistics of a fit (camera, attitude, matches) into `sol`, with the residual
   // check: a right attitude leaves residuals of the centroid noise (RMS √2·σ per star); a
   // fit that locked onto a wrong neighbour solution leaves far more (seen once in 20,000
   // frames: 5.7 px RMS at 1 px noise). Reject above 3·√2·σ_rms + 1 px.
   auto finish = [&](const CameraModel& c, const AttitudeEstimate& e, const std::vector<int>& mt,
-                    const Projected& pj, const std::vector<DirectionPair>& pr, FrameSolution& sol) {
+                    const Projected& pj, const std::vector<DirectionPair>& pr, const Screening& sc,
+                    FrameSolution& sol) {
+    sol.dropped_unresolved = sc.unresolved;
+    sol.dropped_flagged = sc.flagged;
+    sol.dropped_outliers = sc.outliers;
     sol.q = e.q;
     sol.covariance_rad2 = e.covariance_rad2;
     sol.sigma_cross_arcsec = e.sigma_cross_arcsec();
@@ -320,8 +410,7 @@ bool StarIdentifier::refine(const Prepared& pts, Eigen::Quaterniond q, double fo
     }
     return true;
   };
-  cam.focal_length_mm = focal_px * camera_.pixel_pitch_mm;
-  if (!finish(cam, est, match, proj, pairs, out)) return false;
+  if (!finish(cam, est, match, proj, pairs, screening, out)) return false;
   if (options_.camera_refinement.parameters.beyond_focal())
     refine_camera_jointly(pts, radius_px, radius, finish, out);
   return true;
@@ -349,8 +438,14 @@ void StarIdentifier::refine_camera_jointly(const Prepared& pts, double verify_ra
   std::vector<std::size_t> scratch;
   std::vector<int> match;
   std::vector<char> taken;
+  const int min_keep = std::max(3, options_.min_matches);
+  auto match_screened = [&](const CameraModel& c) {
+    match_points(pts.px, nullptr, proj, radius, match, taken);
+    return screen_matches(*db_, pts.unresolved_px, pts.flags, options_.excluded_flags, proj,
+                          c.focal_px(), min_keep, match, scratch);
+  };
   project_catalog(*db_, out.camera, out.q, 100000, proj, scratch);
-  match_points(pts.px, nullptr, proj, radius, match, taken);
+  match_screened(out.camera);
   CameraRefinementOptions ro = options_.camera_refinement;
   CameraRefinementSummary summary = refine_camera(observations(match, proj), out.camera, out.q, ro);
   if (!summary.valid || !summary.freed.beyond_focal()) {
@@ -366,9 +461,10 @@ void StarIdentifier::refine_camera_jointly(const Prepared& pts, double verify_ra
   AttitudeEstimate est;
   FrameSolution alt = out;
   std::string why;
+  Screening screening;
   for (int pass = 0; pass < 2 && why.empty(); ++pass) {
     project_catalog(*db_, cam, q, 100000, proj, scratch);
-    match_points(pts.px, nullptr, proj, radius, match, taken);
+    screening = match_screened(cam);
     if (pass == 0) {
       CameraRefinementSummary again =
           refine_camera(observations(match, proj), out.camera, out.q, ro);
@@ -393,10 +489,10 @@ void StarIdentifier::refine_camera_jointly(const Prepared& pts, double verify_ra
       d.sigma_rad = pts.sigma_px[i] / cam.focal_px();
       pairs.push_back(d);
     }
-    est = quest(pairs);
+    est = reject_matched_outliers(options_, match, pairs, screening);
     if (!est.valid) why = "degenerate attitude with the refined camera";
   }
-  if (why.empty() && !finish(cam, est, match, proj, pairs, alt))
+  if (why.empty() && !finish(cam, est, match, proj, pairs, screening, alt))
     why = "residual check failed: " + alt.reason;
   if (why.empty() && alt.matched < out.matched - std::max(2, out.matched / 10))
     why = fmt::format("{} stars matched with the refined camera, {} without", alt.matched,

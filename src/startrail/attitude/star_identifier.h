@@ -30,7 +30,14 @@
 //     re-matched with the refined camera, the attitude re-estimated (QUEST) — kept only if
 //     it passes the same residual check, loses no more than max(2, 10 %) of the matches and
 //     moves the image centre's direction by less than the verification radius; otherwise
-//     the focal-only answer of step 5 stands (a note says why).
+//     the focal-only answer of step 5 stands (a note says why);
+//  7. screening (match_screening.h), in every fit of steps 5 and 6: matched stars left out of
+//     the attitude (they stay identified — the verification counted them — but do not pull
+//     the estimate): (a) those with another database star within the unresolved radius (one
+//     point at the pair's photocentre), (b) points with an excluded flag (blended: one
+//     component with two maxima), both unless fewer than min_matches stars would remain;
+//     (c) after the last pass, > reject_sigma outliers, the worst first, refitted after each,
+//     never below min_matches. The counts are in FrameSolution::dropped_*.
 // Tracking: the catalog projected at the predicted attitude, points matched within
 // track_radius_px, verified the same way (one hypothesis, all matches are evidence), refined.
 //
@@ -70,6 +77,23 @@ struct SolveOptions {
   // Joint camera refinement of step 6. Default: parameters = focal only, i.e. no joint step
   // (the focal length is refined as in step 5 when refine_focal_length is set).
   CameraRefinementOptions camera_refinement;
+  // Step 7 (a): leave out of the fit a matched star with another database star (V < the
+  // database's limit; match_screening.h says why no magnitude cut) closer than
+  // max(unresolved_radius_px, unresolved_aperture_factor · √(pixels / π)) pixels, pixels the
+  // point's component size (0 when unknown). 8 px: the extractor's matched filter (σ 1 px)
+  // merges pairs up to ≈ 8 px apart into one component (extract/detection.h: a 6:1 pair
+  // 7.8 px apart); the aperture term scales it for wider images (defocused lenses, bright
+  // stars): two images whose apertures of radius √(pixels/π) overlap are one component.
+  // 0 = keep all.
+  double unresolved_radius_px = 8.0;
+  double unresolved_aperture_factor = 2.0;
+  // Step 7 (b): leave out points with any of these flags (core/star_point.h; 0 = none).
+  // kFlagBlended: two maxima in one component, so the centroid is the pair's.
+  std::uint32_t excluded_flags = kFlagBlended;
+  // Step 7 (c): reject matched stars whose residual exceeds this many σ (each point's σ,
+  // scaled by max(1, the frame's robust σ scale) when reject_robust_scale; 0 = none).
+  double reject_sigma = 5.0;
+  bool reject_robust_scale = true;
   // Centroid σ used when a point's sigma_xy is 0 (unknown), pixels.
   double default_sigma_px = 1.0;
   // Give up lost-in-space after this many candidate verifications or this much time.
@@ -119,7 +143,9 @@ struct FrameSolution {
   // QUEST's, conditional on the camera.
   CameraRefinementSummary camera_refinement;
   double false_match_probability = 1;  // the bound k·P of the accepted hypothesis
-  std::vector<StarMatch> matches;
+  std::vector<StarMatch> matches;      // the stars of the final fit (step 7's left out)
+  // Step 7: identified stars left out of the final fit, by reason (a), (b), (c).
+  int dropped_unresolved = 0, dropped_flagged = 0, dropped_outliers = 0;
   int points = 0;               // points of the frame used
   int patterns_tried = 0;       // image 4-subsets looked up
   int candidates_verified = 0;  // catalog hypotheses verified

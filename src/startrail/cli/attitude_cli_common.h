@@ -4,11 +4,14 @@
 // built in memory from the catalog for the camera.
 #include <fmt/format.h>
 
+#include <CLI/CLI.hpp>
 #include <cstdio>
+#include <memory>
 #include <string>
 
 #include "startrail/attitude/camera_refinement.h"
 #include "startrail/attitude/pattern_database.h"
+#include "startrail/attitude/star_identifier.h"
 #include "startrail/geometry/camera.h"
 
 namespace startrail::cli {
@@ -36,6 +39,37 @@ inline std::string check_camera_refinement(const std::string& text) {
   } catch (const std::exception& e) {
     return e.what();
   }
+}
+
+// Step 7 of the identifier (star_identifier.h): which identified stars the final fit leaves out.
+struct ScreeningArgs {
+  double unresolved_radius_px = SolveOptions{}.unresolved_radius_px;
+  double reject_sigma = SolveOptions{}.reject_sigma;
+  bool keep_blended = false, drop_edge = false;
+  void apply(SolveOptions& o) const {
+    o.unresolved_radius_px = unresolved_radius_px;
+    o.reject_sigma = reject_sigma;
+    if (keep_blended) o.excluded_flags &= ~static_cast<std::uint32_t>(kFlagBlended);
+    if (drop_edge) o.excluded_flags |= kFlagEdge;
+  }
+};
+inline void add_screening_options(CLI::App* cmd, const std::shared_ptr<ScreeningArgs>& a) {
+  cmd->add_option("--unresolved-radius", a->unresolved_radius_px,
+                  "leave out of the attitude fit a matched star with another catalog star of the "
+                  "database closer than this (pixels; at least 2x the point's aperture radius "
+                  "sqrt(pixels/pi)): such a pair is one point at its photocentre. 0 = keep all")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_option("--reject-sigma", a->reject_sigma,
+                  "leave out of the attitude fit matched stars whose residual exceeds this many "
+                  "times their centroid sigma (the worst first, refitted after each; sigma "
+                  "scaled up by the frame's robust scale when all are understated). 0 = none")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_flag("--keep-blended", a->keep_blended,
+                "keep points flagged blended (two maxima in one component) in the attitude fit");
+  cmd->add_flag("--drop-edge", a->drop_edge,
+                "also leave out points flagged as touching the image border");
 }
 
 }  // namespace startrail::cli

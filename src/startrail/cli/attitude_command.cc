@@ -52,6 +52,7 @@ void add_attitude_command(CLI::App& app) {
     std::string refine = "focal";
   };
   auto a = std::make_shared<Args>();
+  auto screening = std::make_shared<ScreeningArgs>();
   auto* cmd = app.add_subcommand(
       "attitude",
       "Identify the stars and compute the attitude of every frame of a points CSV (tracking "
@@ -94,8 +95,9 @@ void add_attitude_command(CLI::App& app) {
                   "the frame's stars support them (the summary says how often)")
       ->check(check_camera_refinement)
       ->capture_default_str();
+  add_screening_options(cmd, screening);
   cmd->add_flag("--quiet", a->quiet, "no summary on stdout");
-  cmd->callback([a] {
+  cmd->callback([a, screening] {
     OutputPlan plan;  // never an input (same file by any name), checked before any work
     for (const std::string& in : {a->points, a->camera, a->database}) plan.add_input(in);
     const std::filesystem::path out = plan.add_file("--out", a->out);
@@ -137,6 +139,7 @@ void add_attitude_command(CLI::App& app) {
     const CameraParameters refine = parse_camera_parameters(a->refine);
     o.refine_focal_length = refine.focal;
     o.camera_refinement.parameters = refine;
+    screening->apply(o);
     std::string aberration = "none (mean catalog places)";
     if (scenario && scenario->imaging.aberration && !a->no_aberration) {
       o.observer_velocity_km_s = scenario_observer_velocity(*scenario);

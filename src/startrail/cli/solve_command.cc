@@ -27,6 +27,7 @@ void add_solve_command(CLI::App& app) {
     bool json = false;
   };
   auto a = std::make_shared<Args>();
+  auto screening = std::make_shared<ScreeningArgs>();
   auto* cmd = app.add_subcommand(
       "solve",
       "Solve one image (FITS/PNG/TIFF/JPEG/PGM): RA, Dec and roll of the image centre and the "
@@ -61,8 +62,9 @@ void add_solve_command(CLI::App& app) {
                   "passes the same checks as the answer")
       ->check(check_camera_refinement)
       ->capture_default_str();
+  add_screening_options(cmd, screening);
   cmd->add_flag("--json", a->json, "print one JSON object on the last line of stdout");
-  cmd->callback([a] {
+  cmd->callback([a, screening] {
     if (!(a->fov > 0 && a->fov < 120)) throw Error("--fov-deg must be in (0, 120)");
     const CameraParameters refine = parse_camera_parameters(a->refine);
     const auto t0 = std::chrono::steady_clock::now();
@@ -82,6 +84,7 @@ void add_solve_command(CLI::App& app) {
     o.fov_tolerance = a->fov_tolerance;
     o.refine_focal_length = refine.focal;
     o.camera_refinement.parameters = refine;
+    screening->apply(o);
     StarIdentifier id(db, cam, o);
     FrameSolution s = id.lost_in_space(ex.points);
     const auto t1 = std::chrono::steady_clock::now();
@@ -126,6 +129,9 @@ void add_solve_command(CLI::App& app) {
       j["sigma_roll_posterior_arcsec"] = s.sigma_roll_posterior_arcsec;
       j["reduced_chi2"] = s.reduced_chi2;
       j["false_match_bound"] = s.false_match_probability;
+      j["dropped_unresolved"] = s.dropped_unresolved;
+      j["dropped_flagged"] = s.dropped_flagged;
+      j["dropped_outliers"] = s.dropped_outliers;
       const auto& cr = s.camera_refinement;
       nlohmann::json jc;
       jc["requested"] = to_string(refine);
