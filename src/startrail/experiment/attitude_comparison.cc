@@ -10,6 +10,7 @@
 #include <tuple>
 
 #include "startrail/attitude/estimation.h"
+#include "startrail/attitude/match_screening.h"
 #include "startrail/core/error.h"
 #include "startrail/geometry/rotation.h"
 #include "startrail/simulate/aberration.h"
@@ -34,6 +35,7 @@ struct IdentifiedFrame {
   int frame = 0;
   double time_s = 0;
   std::vector<MatchedStar> stars;
+  FrameSolution* identification = nullptr;  // its dropped_* get step 2's counts
 };
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
@@ -114,6 +116,12 @@ DatasetAttitude compare_attitude(const ChainResult& chain,
   ObserverVelocity velocity;
   if (chain.config.imaging.aberration) velocity = scenario_observer_velocity(chain.config);
   so.observer_velocity_km_s = velocity;
+  // The identification keeps every identified star: step 2 screens them itself, by the same
+  // rules (attitude/match_screening.h) but from the measured positions at the camera's focal
+  // length, and the same stars for every variant.
+  so.unresolved_radius_px = 0;
+  so.excluded_flags = 0;
+  so.reject_sigma = 0;
   std::vector<std::size_t> used;  // indices into chain.points of the points solved from
   std::vector<StarPoint> input;
   for (std::size_t i = 0; i < chain.points.size(); ++i) {
@@ -145,20 +153,18 @@ DatasetAttitude compare_attitude(const ChainResult& chain,
   // Catalog stars with a neighbour within unresolved_radius_px (computed once per star).
   std::map<std::uint32_t, bool> unresolved;
   const double unresolved_rad = options.unresolved_radius_px / focal_px;
+  std::vector<std::size_t> scratch;
   auto is_unresolved = [&](std::uint32_t star) {
-    if (!(options.unresolved_radius_px > 0)) return false;
     auto [it, fresh] = unresolved.emplace(star, false);
-    if (fresh) {
-      const std::vector<std::size_t> near = database.catalog().cone_search(
-          database.unit(star), unresolved_rad, std::numeric_limits<double>::infinity());
-      it->second = near.size() > 1;  // the star itself and another
-    }
+    if (fresh)
+      it->second = has_catalog_neighbour(database.catalog(), star, unresolved_rad, scratch);
     return it->second;
   };
-  for (const FrameSolution& s : out.identification) {
+  for (FrameSolution& s : out.identification) {
     if (!s.solved) continue;
     ++out.frames_identified;
     IdentifiedFrame f;
+    f.identification = &s;
     f.frame = s.frame;
     f.time_s = s.time_s;
     const std::vector<std::size_t>& in_frame = frame_points.at(s.frame);
@@ -169,10 +175,12 @@ DatasetAttitude compare_attitude(const ChainResult& chain,
                                 s.frame, m.point, in_frame.size()));
       if (is_unresolved(m.star)) {
         ++out.stars_dropped_unresolved;
+        ++s.dropped_unresolved;
         continue;
       }
       if (options.drop_blended_points && (chain.points[in_frame[m.point]].flags & kFlagBlended)) {
         ++out.stars_dropped_blended;
+        ++s.dropped_flagged;
         continue;
       }
       MatchedStar st;
@@ -193,29 +201,25 @@ DatasetAttitude compare_attitude(const ChainResult& chain,
   // reject_sigma × their σ, removed one at a time (the worst first, then refit), the same
   // stars left out of every variant.
   if (options.reject_sigma > 0) {
+    OutlierRejectionOptions ro;
+    ro.k_sigma = options.reject_sigma;
+    ro.min_keep = 3;
+    ro.robust_scale = true;
     std::vector<DirectionPair> fit;
     for (IdentifiedFrame& f : frames) {
-      while (f.stars.size() > 3) {
-        fit.clear();
-        for (const MatchedStar& st : f.stars) {
-          const StarPoint& p = chain.points[st.point];
-          fit.push_back({camera.pixel_to_direction({p.x, p.y}), st.inertial, st.sigma_rad});
-        }
-        const AttitudeEstimate est = quest(fit);
-        if (!est.valid) break;
-        std::size_t worst = 0;
-        double worst_z = 0;
-        for (std::size_t i = 0; i < fit.size(); ++i) {
-          const double z = angle_between(fit[i].sensor, est.q * fit[i].inertial) / fit[i].sigma_rad;
-          if (z > worst_z) {
-            worst_z = z;
-            worst = i;
-          }
-        }
-        if (worst_z <= options.reject_sigma) break;
-        f.stars.erase(f.stars.begin() + static_cast<std::ptrdiff_t>(worst));
-        ++out.stars_rejected;
+      fit.clear();
+      for (const MatchedStar& st : f.stars) {
+        const StarPoint& p = chain.points[st.point];
+        fit.push_back({camera.pixel_to_direction({p.x, p.y}), st.inertial, st.sigma_rad});
       }
+      const OutlierRejection r = reject_outliers(fit, ro);
+      if (r.count == 0) continue;
+      std::size_t kept = 0;
+      for (std::size_t i = 0; i < f.stars.size(); ++i)
+        if (!r.rejected[i]) f.stars[kept++] = f.stars[i];
+      f.stars.resize(kept);
+      out.stars_rejected += r.count;
+      f.identification->dropped_outliers = r.count;
     }
   }
 

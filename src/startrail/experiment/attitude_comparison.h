@@ -6,7 +6,9 @@
 //     data set (those touching the image border left out, see drop_edge_points), against a
 //     pattern database built once per camera (AttitudeDatabaseCache);
 //  2. re-estimation of every identified frame from the SAME matched stars (less those with an
-//     unresolved catalog neighbour, flagged blended, or a > 5 σ residual: see the options),
+//     unresolved catalog neighbour, flagged blended, or a > 5 σ residual: see the options; the
+//     rules of the identifier's own screening, attitude/match_screening.h, which the
+//     identification here leaves off so that the positions it is judged on decide),
 //     once per variant of
 //     their positions: QUEST with its Shuster covariance (attitude/estimation.h), each star
 //     weighted by its extracted centroid σ (the same weights in every variant), the camera's
@@ -69,10 +71,11 @@ struct AttitudeComparisonOptions {
   bool drop_blended_points = true;
   // Leave out of the re-estimation (every variant alike) the matched stars whose residual from
   // the attitude of the measured positions exceeds this many times their σ (the worst first,
-  // refitted after each; 0 = keep all). A residual of 5 σ has a chance of 4e-6 for a star whose
-  // σ is right; what it removes are gross centroid errors the σ does not describe: faint stars
-  // merged with noise, stars on the wings of a very bright one (2°/s slew, frames with a
-  // V ≈ 0 star: errors of 0.5–2.5 px at σ 0.06–0.2 px).
+  // refitted after each, σ scaled by max(1, the frame's robust σ scale) as in the identifier:
+  // attitude/match_screening.h; 0 = keep all). A residual of 5 σ has a chance of 4e-6 for a star
+  // whose σ is right; what it removes are gross centroid errors the σ does not describe: faint
+  // stars merged with noise, stars on the wings of a very bright one (2°/s slew, frames with a V ≈
+  // 0 star: errors of 0.5–2.5 px at σ 0.06–0.2 px).
   double reject_sigma = 5.0;
   // Identification options; observer_velocity_km_s is replaced by the scenario's (when it
   // renders aberration), as `startrail attitude --camera scenario.json` does.
@@ -129,9 +132,11 @@ struct AttitudeVariant {
 };
 
 struct DatasetAttitude {
-  std::vector<TruthAttitude> truth;           // every frame of the data set
-  std::vector<FrameSolution> identification;  // every frame with points, frame order
-  std::vector<AttitudeVariant> variants;      // uncorrected, the methods in order, true-positions
+  std::vector<TruthAttitude> truth;  // every frame of the data set
+  // Every frame with points, frame order; identified with no screening of its own, its
+  // dropped_* are step 2's (the stars every variant leaves out).
+  std::vector<FrameSolution> identification;
+  std::vector<AttitudeVariant> variants;  // uncorrected, the methods in order, true-positions
   int frames_identified = 0;
   double focal_px = 0;               // focal length of every re-estimation (the camera's), px
   int points_dropped_edge = 0;       // extracted points left out (drop_edge_points)
