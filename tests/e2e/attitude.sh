@@ -40,6 +40,42 @@ assert j["roll_arcsec"]["rms"] < 8.0, j              # σ ≈ 1.7″ predicted
 assert j["wrong_over_1deg"] == 0, j
 ' || fail "attitude accuracy out of bounds"
 
+# The attitude CSV carries each frame's camera (camera_refined, focal_px, cx_px, cy_px, k1,
+# k2) and the stars the final fit left out (dropped_*): the default --refine focal fits the
+# focal length only, the principal point stays the image centre.
+python3 - "$dir/att.csv" <<'PY' || fail "attitude.csv camera / dropped columns"
+import csv, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+assert list(rows[0].keys())[-1] == "reason", rows[0].keys()
+for r in rows:
+    assert r["camera_refined"] == "focal", r
+    assert float(r["cx_px"]) == 511.5 and float(r["cy_px"]) == 511.5 and float(r["k1"]) == 0, r
+    assert abs(float(r["focal_px"]) / 2886.67 - 1) < 1e-3, r
+    for k in ("dropped_unresolved", "dropped_flagged", "dropped_outliers"):
+        assert int(r[k]) >= 0, r
+PY
+# A lens with k1 = -0.1 and the principal point at (523.5, 503.5) px, solved from the nominal
+# camera with --refine focal+center+k1: the CSV's refined camera is the true one.
+python3 -c '
+import json, sys
+j = json.load(open(sys.argv[1]))
+j["camera"].update(k1=-0.1, cx=523.5, cy=503.5)
+json.dump(j, open(sys.argv[2], "w"))' "$dir/sim/scenario.json" "$dir/lens.json"
+"$bin" simulate --config "$dir/lens.json" --points-only --frames 10 --seed 9 --out "$dir/lens" > /dev/null \
+  || fail "simulate (lens) exited non-zero"
+"$bin" attitude "$dir/lens/points.csv" --camera "$dir/sim/scenario.json" --database "$dir/db20.bin" \
+  --refine focal+center+k1 --out "$dir/att_lens.csv" --quiet || fail "attitude --refine exited non-zero"
+python3 - "$dir/att_lens.csv" <<'PY' || fail "refined camera not in attitude.csv"
+import csv, sys
+rows = [r for r in csv.DictReader(open(sys.argv[1])) if r["status"] == "solved"]
+assert len(rows) == 10, len(rows)
+for r in rows:
+    assert r["camera_refined"] == "focal+center+k1", r
+    # sigma ~ 0.008 in k1 and ~ 2 px in the centre (attitude/README.md)
+    assert abs(float(r["k1"]) + 0.1) < 0.03, r
+    assert abs(float(r["cx_px"]) - 523.5) < 8 and abs(float(r["cy_px"]) - 503.5) < 8, r
+PY
+
 # --use-corrected reads x_corr, y_corr: x, y are spoilt by 40 px, the corrected columns hold
 # the points; every frame must still solve.
 awk -F, 'NR == 1 { print "trajectory," $0 ",x_corr,y_corr,sigma_corr,status"; next }

@@ -10,7 +10,7 @@
 //   frame,time_s,q0,q1,q2,q3,matched,status,residual_arcsec,mode,sigma_cross_arcsec,
 //   sigma_roll_arcsec,focal_px,false_match_bound,points,time_ms,sigma_cross_post_arcsec,
 //   sigma_roll_post_arcsec,reduced_chi2,dropped_unresolved,dropped_flagged,dropped_outliers,
-//   reason
+//   camera_refined,cx_px,cy_px,k1,k2,reason
 // q0..q3: Hamilton, scalar first, inertial (ICRS) → sensor (DESIGN.md); "nan" when the frame
 // is not solved. status: "solved" or "no_solution". mode: lost_in_space, tracking or none.
 // sigma_*: 1-σ from the covariance (cross-boresight: RMS boresight angle; roll: about +z):
@@ -18,6 +18,10 @@
 // fit's residuals).
 // dropped_*: identified stars left out of the final fit (star_identifier.h step 7): with an
 // unresolved catalog neighbour, with an excluded flag (blended), rejected as outliers.
+// camera_refined: the camera parameters fitted to the frame's stars ("none", "focal",
+// "focal+center+k1", …; `--refine`), and the camera of the answer: focal_px, principal point
+// cx_px, cy_px (pixels, DESIGN.md convention) and radial distortion k1, k2 (of the
+// normalised radius; geometry/camera.h) — the start camera's values where not fitted.
 // false_match_bound: the bound on the probability that the answer is a false match
 // (star_identifier.h). reason: why not solved (commas replaced by ';').
 #include <filesystem>
@@ -35,7 +39,7 @@ inline constexpr const char* kAttitudeCsvColumns =
     "frame,time_s,q0,q1,q2,q3,matched,status,residual_arcsec,mode,sigma_cross_arcsec,"
     "sigma_roll_arcsec,focal_px,false_match_bound,points,time_ms,sigma_cross_post_arcsec,"
     "sigma_roll_post_arcsec,reduced_chi2,dropped_unresolved,dropped_flagged,dropped_outliers,"
-    "reason";
+    "camera_refined,cx_px,cy_px,k1,k2,reason";
 
 // Writes atomically.
 void write_attitude_csv(const std::filesystem::path& path,
@@ -52,6 +56,10 @@ struct AttitudeRecord {
   double sigma_cross_arcsec = 0, sigma_roll_arcsec = 0;            // 0 when the file lacks them
   double sigma_cross_post_arcsec = 0, sigma_roll_post_arcsec = 0;  // a-posteriori, likewise
   std::string mode;
+  // The frame's camera (0 / empty when the file lacks the columns; the camera columns are
+  // those of the answer, so only read for solved frames).
+  std::string camera_refined;
+  double focal_px = 0, cx_px = 0, cy_px = 0, k1 = 0, k2 = 0;
 };
 // Needs frame,q0,q1,q2,q3,status; Error naming file:line otherwise.
 std::vector<AttitudeRecord> read_attitude_csv(const std::filesystem::path& path);

@@ -315,6 +315,7 @@ bool StarIdentifier::refine(const Prepared& pts, Eigen::Quaterniond q, double fo
   AttitudeEstimate est;
   Screening screening;
   double rms_px = 0;
+  bool focal_fitted = false;
   const int min_keep = std::max(3, options_.min_matches);
   for (int iter = 0; iter < iterations; ++iter) {
     cam.focal_length_mm = focal_px * camera_.pixel_pitch_mm;
@@ -350,7 +351,8 @@ bool StarIdentifier::refine(const Prepared& pts, Eigen::Quaterniond q, double fo
       ss += (d - focal_px * uv).squaredNorm();
     }
     rms_px = std::sqrt(ss / static_cast<double>(pairs.size()));
-    if (options_.refine_focal_length && pairs.size() >= 6 && den > 0) focal_px = num / den;
+    focal_fitted = options_.refine_focal_length && pairs.size() >= 6 && den > 0;
+    if (focal_fitted) focal_px = num / den;
     radius = std::max(options_.final_radius_px, std::min(radius, 5 * rms_px));
   }
   (void)rms_px;
@@ -411,6 +413,7 @@ bool StarIdentifier::refine(const Prepared& pts, Eigen::Quaterniond q, double fo
     return true;
   };
   if (!finish(cam, est, match, proj, pairs, screening, out)) return false;
+  out.camera_refined = CameraParameters{.focal = focal_fitted};
   if (options_.camera_refinement.parameters.beyond_focal())
     refine_camera_jointly(pts, radius_px, radius, finish, out);
   return true;
@@ -525,6 +528,7 @@ void StarIdentifier::refine_camera_jointly(const Prepared& pts, double verify_ra
     alt.sigma_roll_posterior_arcsec = alt.sigma_roll_arcsec * summary.sigma_scale;
     alt.reduced_chi2 = summary.sigma_scale * summary.sigma_scale;
   }
+  alt.camera_refined = summary.freed;
   alt.camera_refinement = std::move(summary);
   alt.reason.clear();
   out = std::move(alt);

@@ -137,6 +137,9 @@ struct FrameSolution {
   double residual_arcsec = 0;  // RMS angle between measured and catalog directions
   double focal_px = 0;         // focal length used in the final fit
   CameraModel camera;          // camera of the final fit (refined parameters in)
+  // Parameters of `camera` fitted to this frame's stars: the joint step's freed set when it
+  // was applied, else focal (refine_focal_length, ≥ 6 stars) or none.
+  CameraParameters camera_refined{.focal = false};
   // Step 6 diagnostics (valid = false when not run or not applied; notes say why). When
   // applied, covariance_rad2 and the σ above are the attitude block of the joint fit
   // (marginal over the freed camera parameters, from the stated centroid σ); otherwise

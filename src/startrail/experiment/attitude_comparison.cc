@@ -435,6 +435,10 @@ std::vector<FrameSolution> variant_solutions(const DatasetAttitude& a, const Att
       s.sigma_cross_arcsec = r.sigma_cross_arcsec;
       s.sigma_roll_arcsec = r.sigma_roll_arcsec;
       s.focal_px = a.focal_px;
+      // Re-estimated with the scenario's camera (nothing fitted; the identification's focal
+      // length refinement is not used).
+      s.camera.focal_length_mm = a.focal_px * s.camera.pixel_pitch_mm;
+      s.camera_refined = CameraParameters{.focal = false};
     }
     out.push_back(std::move(s));
   }
