@@ -278,6 +278,247 @@ TEST(StarIdentifier, SequenceTracksAndFallsBack) {
   EXPECT_GE(tracked, 35);
 }
 
+// Step 7 (a) against truth: a near-double planted in the catalog (a companion 4 px from a
+// V ≈ 4 star, 0.3 mag fainter), imaged — as the extractor sees such a pair — as ONE point at
+// their photocentre (1.7 px from the brighter star) with the σ of the other points. Without
+// the screening that point, matched to the brighter star at 35 σ, biases the attitude and the
+// fit's χ²; with it (the unresolved check alone, no outlier rejection) the error follows the
+// covariance again and χ²/ν ≈ 1.
+TEST(StarIdentifier, UnresolvedNeighbourIsLeftOutOfTheFit) {
+  REQUIRE_CATALOG();
+  const CameraModel cam = paper_camera();
+  const StarCatalog full = StarCatalog::load_default(6.5);
+  // The target: the first V 3.5–4.5 star away from the poles with no catalog star within
+  // 40 px; its companion 4 px away (4 × 71.3″).
+  const double px_rad = 1 / cam.focal_px();
+  std::size_t target = full.size();
+  for (std::size_t i = 0; i < full.size() && target == full.size(); ++i) {
+    double ra, dec;
+    unit_to_radec(full[i].unit, ra, dec);
+    if (full[i].vmag < 3.5 || full[i].vmag > 4.5 || std::abs(dec) > 40) continue;
+    if (full.cone_search(full[i].unit, 40 * px_rad, 99).size() == 1) target = i;
+  }
+  ASSERT_LT(target, full.size());
+  double ra0, dec0;
+  unit_to_radec(full[target].unit, ra0, dec0);
+  std::vector<CatalogStar> patch;
+  for (std::size_t i : full.cone_search(full[target].unit, 26 * kDegToRad, 99)) {
+    CatalogStar st = full[i];
+    st.pmra_masyr = st.pmdec_masyr = 0;
+    st.ra_deg = 0, st.dec_deg = 0;
+    unit_to_radec(full[i].unit, st.ra_deg, st.dec_deg);  // at the catalog's epoch, no motion
+    st.epoch_jyear = full.epoch();
+    patch.push_back(st);
+  }
+  CatalogStar companion = patch.front();
+  for (const CatalogStar& st : patch)
+    if (st.hip == full[target].hip) companion = st;
+  const long long target_hip = companion.hip, companion_hip = 9999999;
+  companion.hip = companion_hip;
+  companion.vmag += 0.3;
+  companion.dec_deg += 4 * px_rad * kRadToDeg;
+  patch.push_back(companion);
+  const StarCatalog cat = StarCatalog::from_stars(patch, full.epoch());
+  PatternDatabaseOptions dbo;
+  dbo.fov_min_deg = dbo.fov_max_deg = cam.fov_x_deg();
+  const PatternDatabase db = PatternDatabase::build(cat, dbo);
+
+  SolveOptions unscreened;
+  unscreened.unresolved_radius_px = 0;
+  unscreened.excluded_flags = 0;
+  unscreened.reject_sigma = 0;
+  SolveOptions unresolved_only = unscreened;
+  unresolved_only.unresolved_radius_px = SolveOptions{}.unresolved_radius_px;
+  const StarIdentifier off(db, cam, unscreened), on(db, cam, unresolved_only), defaults(db, cam);
+  std::mt19937_64 rng(31);
+  std::uniform_real_distribution<double> u(-1, 1);
+  testing::SyntheticFrameOptions o;
+  o.centroid_sigma_px = 0.05;
+  o.false_stars = 0;
+  struct Sums {
+    double e2 = 0, p2 = 0, chi2 = 0;
+    int n = 0, dropped = 0;
+  } s_off, s_on, s_def;
+  int frames = 0;
+  for (int f = 0; f < 40; ++f) {
+    // The pair within 5° of the boresight, any roll.
+    const Eigen::Quaterniond q =
+        attitude_from_pointing(ra0 + 5 * u(rng), dec0 + 5 * u(rng), 180 * u(rng));
+    auto frame = testing::synthetic_frame(cat, cam, q, f, o, rng);
+    // The pair as one point at its photocentre.
+    std::vector<StarPoint> pts;
+    StarPoint merged;
+    double flux = 0, fx = 0, fy = 0;
+    for (std::size_t i = 0; i < frame.points.size(); ++i) {
+      const StarPoint& p = frame.points[i];
+      if (frame.hip[i] != target_hip && frame.hip[i] != companion_hip) {
+        pts.push_back(p);
+        continue;
+      }
+      merged = p;
+      flux += p.flux, fx += p.flux * p.x, fy += p.flux * p.y;
+    }
+    ASSERT_GT(flux, 0);
+    merged.flux = flux;
+    merged.x = fx / flux, merged.y = fy / flux;
+    pts.push_back(merged);
+    ++frames;
+    for (auto [id, sums] : {std::pair{&off, &s_off}, {&on, &s_on}, {&defaults, &s_def}}) {
+      const FrameSolution sol = id->lost_in_space(pts);
+      ASSERT_TRUE(sol.solved) << sol.reason;
+      const double e = attitude_error(sol.q, q).cross_boresight_arcsec;
+      sums->e2 += e * e;
+      sums->p2 += sol.sigma_cross_arcsec * sol.sigma_cross_arcsec;
+      sums->chi2 += sol.reduced_chi2;
+      sums->dropped += sol.dropped_unresolved + sol.dropped_outliers;
+      ++sums->n;
+      if (id == &on) {
+        // ≥: the real catalog has close pairs of its own.
+        EXPECT_GE(sol.dropped_unresolved, 1) << "frame " << f;
+        for (const StarMatch& m : sol.matches) EXPECT_NE(m.hip, target_hip);
+      }
+    }
+  }
+  auto ratio = [](const Sums& x) { return std::sqrt(x.e2 / x.p2); };
+  std::printf(
+      "planted 4 px double, %d frames: cross-boresight RMS %.3f″ / predicted = %.2f, χ²/ν %.2f "
+      "unscreened; %.3f″, %.2f, %.2f with the unresolved check; %.3f″, %.2f, %.2f with the "
+      "defaults (%d stars dropped)\n",
+      frames, std::sqrt(s_off.e2 / s_off.n), ratio(s_off), s_off.chi2 / s_off.n,
+      std::sqrt(s_on.e2 / s_on.n), ratio(s_on), s_on.chi2 / s_on.n, std::sqrt(s_def.e2 / s_def.n),
+      ratio(s_def), s_def.chi2 / s_def.n, s_def.dropped);
+  EXPECT_GT(ratio(s_off), 2.0);
+  EXPECT_GT(s_off.chi2 / s_off.n, 3.0);
+  EXPECT_LT(std::sqrt(s_on.e2 / s_on.n), 0.5 * std::sqrt(s_off.e2 / s_off.n));
+  EXPECT_NEAR(ratio(s_on), 1.0, 0.25);
+  EXPECT_NEAR(s_on.chi2 / s_on.n, 1.0, 0.15);
+  EXPECT_NEAR(ratio(s_def), 1.0, 0.25);
+  EXPECT_NEAR(s_def.chi2 / s_def.n, 1.0, 0.15);
+}
+
+// Step 7 (b): a point flagged blended, 1 px (20 σ) off its star, is left out of the fit even
+// with the other two checks off; unflagged (and the checks off) it is used and biases χ².
+TEST(StarIdentifier, BlendedPointIsLeftOutOfTheFit) {
+  REQUIRE_CATALOG();
+  const PatternDatabase& db = database_20deg();
+  const CameraModel cam = paper_camera();
+  SolveOptions flags_only;
+  flags_only.unresolved_radius_px = 0;
+  flags_only.reject_sigma = 0;
+  SolveOptions none = flags_only;
+  none.excluded_flags = 0;
+  const StarIdentifier id(db, cam, flags_only), id_none(db, cam, none);
+  std::mt19937_64 rng(41);
+  testing::SyntheticFrameOptions o;
+  o.centroid_sigma_px = 0.05;
+  o.false_stars = 0;
+  double chi2_flagged = 0, chi2_used = 0;
+  for (int f = 0; f < 20; ++f) {
+    auto frame =
+        testing::synthetic_frame(db.catalog(), cam, testing::random_attitude(rng), f, o, rng);
+    // The brightest true point (it is sure to be matched) is the blend.
+    std::size_t b = 0;
+    for (std::size_t i = 0; i < frame.points.size(); ++i)
+      if (frame.points[i].flux > frame.points[b].flux) b = i;
+    frame.points[b].x += 1.0;
+    frame.points[b].flags |= kFlagBlended;
+    const FrameSolution s = id.lost_in_space(frame.points);
+    ASSERT_TRUE(s.solved) << s.reason;
+    EXPECT_EQ(s.dropped_flagged, 1);
+    EXPECT_EQ(s.dropped_unresolved + s.dropped_outliers, 0);
+    for (const StarMatch& m : s.matches) EXPECT_NE(m.point, b);
+    chi2_flagged += s.reduced_chi2;
+    const FrameSolution t = id_none.lost_in_space(frame.points);
+    ASSERT_TRUE(t.solved) << t.reason;
+    EXPECT_EQ(t.dropped_flagged, 0);
+    chi2_used += t.reduced_chi2;
+  }
+  EXPECT_NEAR(chi2_flagged / 20, 1.0, 0.2);
+  EXPECT_GT(chi2_used / 20, 4.0);  // one 20 σ star among ≈ 45: χ²/ν ≈ 1 + 400/90
+}
+
+// Step 7 (c) against truth, 300 frames: on clean frames (σ right) no rightly identified star
+// is rejected (expected: 300 × ≈ 48 stars × 3.7e-6 = 0.05; the rejections that do happen are
+// misidentified stars — a close pair's two points swapped, the unresolved check being off
+// here — which is what the rejection is for); a star planted 20 σ off is rejected in every
+// frame and no good star with it; with every σ stated 2× too small (a common misstatement
+// the robust scale absorbs) almost no good star is rejected either.
+TEST(StarIdentifier, OutlierRejectionRemovesAPlanted20SigmaPointAndNoGoodOne) {
+  REQUIRE_CATALOG();
+  const PatternDatabase& db = database_20deg();
+  const CameraModel cam = paper_camera();
+  SolveOptions reject_only;
+  reject_only.unresolved_radius_px = 0;  // the catalog's close pairs are not the subject
+  reject_only.excluded_flags = 0;
+  SolveOptions keep_all = reject_only;
+  keep_all.reject_sigma = 0;
+  const StarIdentifier id(db, cam, reject_only), id_all(db, cam, keep_all);
+  // Good stars (identity right: the imaged star's catalog entry itself) that
+  // `kept` lacks but the unrejected fit of the same points has.
+  auto good_rejected = [&](const testing::SyntheticFrame& frame, const std::vector<StarPoint>& pts,
+                           const FrameSolution& kept, std::size_t ignore) {
+    const FrameSolution all = id_all.lost_in_space(pts);
+    int n = 0;
+    for (const StarMatch& m : all.matches) {
+      if (m.point == ignore) continue;
+      bool in = false;
+      for (const StarMatch& k : kept.matches) in |= k.point == m.point;
+      if (in || frame.unit[m.point].isZero()) continue;
+      if (angle_between(frame.unit[m.point], db.unit(m.star)) < kArcsecToRad) ++n;  // the star
+    }
+    return n;
+  };
+  std::mt19937_64 rng(51);
+  std::uniform_real_distribution<double> angle(0, 2 * kPi);
+  testing::SyntheticFrameOptions o;
+  o.centroid_sigma_px = 0.1;
+  o.false_stars = 0;
+  o.flux_scatter_mag = 0.1;
+  int frames = 0, clean_rejected = 0, clean_good_rejected = 0, planted_rejected = 0,
+      others_good_rejected = 0, stars = 0, understated_good_rejected = 0, understated_stars = 0;
+  for (int f = 0; f < 300; ++f) {
+    auto frame =
+        testing::synthetic_frame(db.catalog(), cam, testing::random_attitude(rng), f, o, rng);
+    if (frame.points.size() < 8) continue;
+    const FrameSolution clean = id.lost_in_space(frame.points);
+    if (!clean.solved) continue;
+    ++frames;
+    clean_rejected += clean.dropped_outliers;
+    clean_good_rejected += good_rejected(frame, frame.points, clean, frame.points.size());
+    stars += clean.matched + clean.dropped_outliers;
+    // A matched star moved 20 σ.
+    const std::size_t planted = clean.matches[clean.matches.size() / 2].point;
+    std::vector<StarPoint> pts = frame.points;
+    const double a = angle(rng);
+    pts[planted].x += 20 * o.centroid_sigma_px * std::cos(a);
+    pts[planted].y += 20 * o.centroid_sigma_px * std::sin(a);
+    const FrameSolution s = id.lost_in_space(pts);
+    ASSERT_TRUE(s.solved) << s.reason;
+    bool kept = false;
+    for (const StarMatch& m : s.matches) kept |= m.point == planted;
+    planted_rejected += !kept;
+    others_good_rejected += good_rejected(frame, pts, s, planted);
+    // Every σ stated 2× too small.
+    for (StarPoint& p : frame.points) p.sigma_xy *= 0.5;
+    const FrameSolution u = id.lost_in_space(frame.points);
+    ASSERT_TRUE(u.solved) << u.reason;
+    understated_good_rejected += good_rejected(frame, frame.points, u, frame.points.size());
+    understated_stars += u.matched + u.dropped_outliers;
+  }
+  std::printf(
+      "%d frames, %d stars: clean frames: %d rejected, %d of them rightly identified; planted "
+      "20 σ point rejected in %d, good stars with it %d; σ stated 2× too small: %d good of %d "
+      "rejected\n",
+      frames, stars, clean_rejected, clean_good_rejected, planted_rejected, others_good_rejected,
+      understated_good_rejected, understated_stars);
+  ASSERT_GE(frames, 290);
+  EXPECT_EQ(clean_good_rejected, 0);
+  EXPECT_LE(clean_rejected, 0.001 * stars);
+  EXPECT_EQ(planted_rejected, frames);
+  EXPECT_EQ(others_good_rejected, 0);
+  EXPECT_LE(understated_good_rejected, 0.001 * understated_stars);
+}
+
 // The roll convention stated in `solve --help` and the README: roll 0 puts north up (−y) and
 // east left (−x); positive roll turns north counterclockwise on the displayed image.
 // A lens with barrel distortion and an offset principal point, solved from a nominal camera
