@@ -103,8 +103,21 @@ void BM_LostInSpace20degRefineCamera(benchmark::State& state) {
 }
 BENCHMARK(BM_LostInSpace20degRefineCamera)->Unit(benchmark::kMicrosecond);
 
-void BM_Tracking20deg(benchmark::State& state) {
-  StarIdentifier id(db(), CameraModel{});
+// Step 7 (screening, star_identifier.h) off: the baseline of its cost.
+SolveOptions unscreened() {
+  SolveOptions o;
+  o.unresolved_radius_px = 0;
+  o.excluded_flags = 0;
+  o.reject_sigma = 0;
+  return o;
+}
+void BM_LostInSpace20degUnscreened(benchmark::State& state) {
+  run_lost_in_space(state, unscreened());
+}
+BENCHMARK(BM_LostInSpace20degUnscreened)->Unit(benchmark::kMicrosecond);
+
+void run_tracking(benchmark::State& state, const SolveOptions& options) {
+  StarIdentifier id(db(), CameraModel{}, options);
   std::mt19937_64 rng(5);
   std::vector<Eigen::Quaterniond> pred;
   for (const auto& f : frames())
@@ -120,7 +133,10 @@ void BM_Tracking20deg(benchmark::State& state) {
   }
   state.counters["solved_fraction"] = static_cast<double>(solved) / static_cast<double>(n);
 }
+void BM_Tracking20deg(benchmark::State& state) { run_tracking(state, SolveOptions{}); }
 BENCHMARK(BM_Tracking20deg)->Unit(benchmark::kMicrosecond);
+void BM_Tracking20degUnscreened(benchmark::State& state) { run_tracking(state, unscreened()); }
+BENCHMARK(BM_Tracking20degUnscreened)->Unit(benchmark::kMicrosecond);
 
 std::filesystem::path lost_png(int k) {
   return std::filesystem::path(STARTRAIL_SHARED_DIR) / "data" / "lost" /

@@ -18,6 +18,31 @@ bool has_catalog_neighbour(const StarCatalog& catalog, std::uint32_t star, doubl
   return false;
 }
 
+CatalogNeighbours::CatalogNeighbours(const StarCatalog& catalog, double max_radius_rad)
+    : catalog_(&catalog),
+      max_radius_rad_(max_radius_rad),
+      separation_(std::make_unique<std::atomic<double>[]>(catalog.size())) {
+  for (std::size_t i = 0; i < catalog.size(); ++i)
+    separation_[i].store(std::numeric_limits<double>::quiet_NaN(), std::memory_order_relaxed);
+}
+
+bool CatalogNeighbours::within(std::uint32_t star, double radius_rad,
+                               std::vector<std::size_t>& scratch) const {
+  if (!(radius_rad > 0) || star >= catalog_->size()) return false;
+  if (radius_rad > max_radius_rad_)
+    return has_catalog_neighbour(*catalog_, star, radius_rad, scratch);
+  double sep = separation_[star].load(std::memory_order_relaxed);
+  if (std::isnan(sep)) {
+    sep = std::numeric_limits<double>::infinity();
+    const Eigen::Vector3d& u = (*catalog_)[star].unit;
+    catalog_->cone_search(u, max_radius_rad_, std::numeric_limits<double>::infinity(), scratch);
+    for (std::size_t i : scratch)
+      if (i != star) sep = std::min(sep, angle_between(u, (*catalog_)[i].unit));
+    separation_[star].store(sep, std::memory_order_relaxed);
+  }
+  return sep <= radius_rad;
+}
+
 OutlierRejection reject_outliers(const std::vector<DirectionPair>& pairs,
                                  const OutlierRejectionOptions& options) {
   OutlierRejection out;
@@ -42,9 +67,11 @@ OutlierRejection reject_outliers(const std::vector<DirectionPair>& pairs,
   while (n > options.min_keep && out.estimate.valid) {
     refit();
     if (!out.estimate.valid) break;
+    // Residual angle as the chord |b − A r| (= 2 sin(θ/2): θ to 1e-8 relative at 1′).
     z.resize(kept.size());
+    const Eigen::Matrix3d A = out.estimate.q.toRotationMatrix();
     for (std::size_t i = 0; i < kept.size(); ++i)
-      z[i] = angle_between(kept[i].sensor, out.estimate.q * kept[i].inertial) / kept[i].sigma_rad;
+      z[i] = (kept[i].sensor - A * kept[i].inertial).norm() / kept[i].sigma_rad;
     double scale = 1;
     if (options.robust_scale && kept.size() >= 4) {
       sorted = z;

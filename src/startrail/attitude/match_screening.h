@@ -22,7 +22,9 @@
 //    3 fitted parameters): when every σ of a frame is understated by a common factor (real
 //    images: 0.2 px residuals at stated 0.05 px), k σ would otherwise reject good stars by
 //    the dozen; s only ever loosens the threshold, never tightens it.
+#include <atomic>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "startrail/attitude/estimation.h"
@@ -34,6 +36,24 @@ namespace startrail {
 // catalog[star]. `scratch` is reused between calls (no allocation in a loop).
 bool has_catalog_neighbour(const StarCatalog& catalog, std::uint32_t star, double radius_rad,
                            std::vector<std::size_t>& scratch);
+
+// The same question for many stars of one catalog, each star's nearest-neighbour separation
+// computed on its first use (one cone search of max_radius_rad) and kept: an identifier asks
+// it of every matched star in every pass of every frame. Thread-safe (concurrent first uses
+// of a star compute and store the same value). The catalog must outlive it.
+class CatalogNeighbours {
+ public:
+  CatalogNeighbours(const StarCatalog& catalog, double max_radius_rad);
+  // has_catalog_neighbour(catalog, star, radius_rad); a radius above max_radius_rad is searched
+  // afresh.
+  bool within(std::uint32_t star, double radius_rad, std::vector<std::size_t>& scratch) const;
+
+ private:
+  const StarCatalog* catalog_;
+  double max_radius_rad_;
+  // Per star: NaN = not yet known, +inf = none within max_radius_rad_, else the separation.
+  std::unique_ptr<std::atomic<double>[]> separation_;
+};
 
 struct OutlierRejectionOptions {
   // Residual threshold in σ (the residual angle over the pair's sigma_rad; for a right σ the

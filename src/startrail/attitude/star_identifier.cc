@@ -97,6 +97,9 @@ StarIdentifier::StarIdentifier(const PatternDatabase& database, CameraModel came
   if (!(options_.false_match_threshold > 0 && options_.false_match_threshold < 1))
     throw Error("solve: false-match threshold must be in (0, 1)");
   if (database.levels().empty()) throw Error("solve: the pattern database is empty");
+  // Cached up to 64 px (a component of 3,200 pixels), searched beyond.
+  neighbours_ =
+      std::make_shared<const CatalogNeighbours>(database.catalog(), 64 / camera_.focal_px());
   const double fov = camera_.fov_x_deg();
   const auto& o = database.options();
   if (fov < o.fov_min_deg / 1.5 || fov > o.fov_max_deg * 1.5)
@@ -236,7 +239,8 @@ int match_points(const std::vector<Eigen::Vector2d>& pts, const std::vector<char
 struct Screening {
   int unresolved = 0, flagged = 0, outliers = 0;
 };
-Screening screen_matches(const PatternDatabase& db, const std::vector<double>& unresolved_px,
+Screening screen_matches(const CatalogNeighbours& neighbours,
+                         const std::vector<double>& unresolved_px,
                          const std::vector<std::uint32_t>& flags, std::uint32_t excluded_flags,
                          const Projected& proj, double focal_px, int min_keep,
                          std::vector<int>& match, std::vector<std::size_t>& scratch) {
@@ -250,8 +254,8 @@ Screening screen_matches(const PatternDatabase& db, const std::vector<double>& u
       drop[i] = 1;
       ++sc.flagged;
     } else if (unresolved_px[i] > 0 &&
-               has_catalog_neighbour(db.catalog(), proj.star[static_cast<std::size_t>(match[i])],
-                                     unresolved_px[i] / focal_px, scratch)) {
+               neighbours.within(proj.star[static_cast<std::size_t>(match[i])],
+                                 unresolved_px[i] / focal_px, scratch)) {
       drop[i] = 1;
       ++sc.unresolved;
     } else {
@@ -326,8 +330,8 @@ bool StarIdentifier::refine(const Prepared& pts, Eigen::Quaterniond q, double fo
           fmt::format("only {} stars matched after refinement (need {})", m, options_.min_matches);
       return false;
     }
-    screening = screen_matches(*db_, pts.unresolved_px, pts.flags, options_.excluded_flags, proj,
-                               focal_px, min_keep, match, scratch);
+    screening = screen_matches(*neighbours_, pts.unresolved_px, pts.flags, options_.excluded_flags,
+                               proj, focal_px, min_keep, match, scratch);
     build_pairs();
     // Outliers out before the focal length is fitted (a wrong match within the first, wide
     // radius would pull it, and every residual with it).
@@ -444,7 +448,7 @@ void StarIdentifier::refine_camera_jointly(const Prepared& pts, double verify_ra
   const int min_keep = std::max(3, options_.min_matches);
   auto match_screened = [&](const CameraModel& c) {
     match_points(pts.px, nullptr, proj, radius, match, taken);
-    return screen_matches(*db_, pts.unresolved_px, pts.flags, options_.excluded_flags, proj,
+    return screen_matches(*neighbours_, pts.unresolved_px, pts.flags, options_.excluded_flags, proj,
                           c.focal_px(), min_keep, match, scratch);
   };
   project_catalog(*db_, out.camera, out.q, 100000, proj, scratch);

@@ -46,11 +46,13 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "startrail/attitude/camera_refinement.h"
 #include "startrail/attitude/estimation.h"
+#include "startrail/attitude/match_screening.h"
 #include "startrail/attitude/pattern_database.h"
 #include "startrail/core/star_point.h"
 #include "startrail/geometry/camera.h"
@@ -182,6 +184,8 @@ class StarIdentifier {
   const PatternDatabase* db_;
   CameraModel camera_;
   SolveOptions options_;
+  // Step 7 (a)'s neighbour separations of the database's stars, shared by copies.
+  std::shared_ptr<const CatalogNeighbours> neighbours_;
 };
 
 // Per-frame solutions of a whole sequence: tracking from the previous solved frame (attitude
