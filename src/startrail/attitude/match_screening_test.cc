@@ -83,7 +83,7 @@ TEST(MatchScreening, RobustScaleAbsorbsACommonlyUnderstatedSigma) {
     scale_sum += r.scale;
   }
   EXPECT_NEAR(scale_sum / 50, 3.0, 0.15);  // a median of 40: ≈ 11 % scatter per trial
-  EXPECT_GT(fixed, 50 * 40 / 20);  // P(Rayleigh > 5/3) = 25 %
+  EXPECT_GT(fixed, 50 * 40 / 20);          // P(Rayleigh > 5/3) = 25 %
   EXPECT_LE(robust, 1);
   EXPECT_EQ(planted, 50);
 }

@@ -162,6 +162,14 @@ void add_attitude_command(CLI::App& app) {
         sol.size(), solved, tracked, solved - tracked,
         sol.empty() ? 0.0 : ms / static_cast<double>(sol.size()), aberration.c_str(),
         a->out.c_str());
+    int unresolved = 0, flagged = 0, outliers = 0;
+    for (const auto& s : sol)
+      unresolved += s.dropped_unresolved, flagged += s.dropped_flagged,
+          outliers += s.dropped_outliers;
+    std::printf(
+        "left out of the fits: %d stars with an unresolved catalog neighbour, %d flagged, %d "
+        "outliers (columns dropped_*)\n",
+        unresolved, flagged, outliers);
     if (refine.beyond_focal()) {
       int applied = 0;
       const FrameSolution* last = nullptr;

@@ -185,6 +185,11 @@ void add_solve_command(CLI::App& app) {
             "Dec %.6f deg\n",
             cr.rms_before_px, cr.rms_after_px, bra, bdec);
       for (const auto& note : cr.notes) std::printf("camera: %s\n", note.c_str());
+      if (s.dropped_unresolved + s.dropped_flagged + s.dropped_outliers > 0)
+        std::printf(
+            "left out of the fit: %d with an unresolved catalog neighbour, %d flagged blended, "
+            "%d outliers\n",
+            s.dropped_unresolved, s.dropped_flagged, s.dropped_outliers);
     } else {
       j["reason"] = s.reason;
       j["fov_deg"] = a->fov;
