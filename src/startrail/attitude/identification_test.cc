@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 #include "startrail/core/error.h"
 
@@ -517,6 +518,13 @@ TEST(StarIdentifier, OutlierRejectionRemovesAPlanted20SigmaPointAndNoGoodOne) {
   EXPECT_EQ(planted_rejected, frames);
   EXPECT_EQ(others_good_rejected, 0);
   EXPECT_LE(understated_good_rejected, 0.001 * understated_stars);
+  // Bad options are refused with a message.
+  SolveOptions bad;
+  bad.reject_sigma = -1;
+  EXPECT_THROW(StarIdentifier(db, cam, bad), Error);
+  bad = SolveOptions{};
+  bad.unresolved_radius_px = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(StarIdentifier(db, cam, bad), Error);
 }
 
 // The roll convention stated in `solve --help` and the README: roll 0 puts north up (−y) and

@@ -96,6 +96,12 @@ StarIdentifier::StarIdentifier(const PatternDatabase& database, CameraModel came
   if (options_.pattern_checking_stars < 4) throw Error("solve: pattern stars must be >= 4");
   if (!(options_.false_match_threshold > 0 && options_.false_match_threshold < 1))
     throw Error("solve: false-match threshold must be in (0, 1)");
+  if (!(options_.unresolved_radius_px >= 0) || !std::isfinite(options_.unresolved_radius_px) ||
+      !(options_.unresolved_aperture_factor >= 0) ||
+      !std::isfinite(options_.unresolved_aperture_factor))
+    throw Error("solve: the unresolved radius and aperture factor must be finite and >= 0");
+  if (!(options_.reject_sigma >= 0) || !std::isfinite(options_.reject_sigma))
+    throw Error("solve: the outlier threshold (reject sigma) must be finite and >= 0");
   if (database.levels().empty()) throw Error("solve: the pattern database is empty");
   // Cached up to 64 px (a component of 3,200 pixels), searched beyond.
   neighbours_ =
