@@ -527,6 +527,68 @@ TEST(StarIdentifier, OutlierRejectionRemovesAPlanted20SigmaPointAndNoGoodOne) {
   EXPECT_THROW(StarIdentifier(db, cam, bad), Error);
 }
 
+// Tracking's first pass matches within 15 px: a bright false point 8 px from a catalog star
+// that has no point of its own is matched to it and pulls the focal length fitted in that
+// pass; the second pass's radius (5 × the first's RMS residual) mostly leaves the point out
+// (the frames where it does not are step 7 (c)'s business, off here, and not counted). The
+// final attitude must come from the final focal length: it came from the previous pass's,
+// which gave χ²/ν up to 250 at 0.03 px centroids in the paper demo.
+TEST(StarIdentifier, TrackingFitsTheAttitudeAtTheFittedFocalLength) {
+  REQUIRE_CATALOG();
+  const PatternDatabase& db = database_20deg();
+  const CameraModel cam = paper_camera();
+  SolveOptions o;
+  o.unresolved_radius_px = 0;
+  o.excluded_flags = 0;
+  o.reject_sigma = 0;
+  const StarIdentifier id(db, cam, o);
+  std::mt19937_64 rng(61);
+  testing::SyntheticFrameOptions so;
+  so.centroid_sigma_px = 0.03;
+  so.false_stars = 0;
+  int planted = 0, out_of_fit = 0;
+  double chi2_max = 0, e2 = 0, p2 = 0;
+  for (int f = 0; f < 20; ++f) {
+    const Eigen::Quaterniond q = testing::random_attitude(rng);
+    auto frame = testing::synthetic_frame(db.catalog(), cam, q, f, so, rng);
+    // A catalog star in the image fainter than the detection limit (no point), away from the
+    // centre (where the focal length matters), gets a bright false point 8 px away.
+    std::vector<std::size_t> near;
+    db.catalog().cone_search(q.conjugate() * Eigen::Vector3d::UnitZ(), 14 * kDegToRad, 6.5, near);
+    for (std::size_t i : near) {
+      if (db.catalog()[i].vmag < 6.1) continue;
+      const auto px = cam.project_to_pixel(q * db.catalog()[i].unit);
+      if (!px || !cam.in_image(*px, -20) ||
+          (*px - Eigen::Vector2d(cam.principal_x(), cam.principal_y())).norm() < 350)
+        continue;
+      StarPoint p = frame.points.front();
+      p.x = px->x() + 8, p.y = px->y();
+      p.flux = 1e5;
+      frame.points.push_back(p);
+      ++planted;
+      break;
+    }
+    const FrameSolution s = id.track(frame.points, q);
+    ASSERT_TRUE(s.solved) << s.reason;
+    bool in_fit = false;
+    for (const StarMatch& m : s.matches) in_fit |= m.point == frame.points.size() - 1;
+    if (in_fit) continue;
+    ++out_of_fit;
+    chi2_max = std::max(chi2_max, s.reduced_chi2);
+    const double e = attitude_error(s.q, q).cross_boresight_arcsec;
+    e2 += e * e;
+    p2 += s.sigma_cross_arcsec * s.sigma_cross_arcsec;
+  }
+  std::printf(
+      "%d frames with a planted false point, %d without it in the final fit: largest χ²/ν "
+      "%.2f, cross measured / predicted %.2f\n",
+      planted, out_of_fit, chi2_max, std::sqrt(e2 / p2));
+  EXPECT_GE(planted, 18);
+  EXPECT_GE(out_of_fit, 15);
+  EXPECT_LT(chi2_max, 2.0);
+  EXPECT_LT(std::sqrt(e2 / p2), 1.3);
+}
+
 // The roll convention stated in `solve --help` and the README: roll 0 puts north up (−y) and
 // east left (−x); positive roll turns north counterclockwise on the displayed image.
 // A lens with barrel distortion and an offset principal point, solved from a nominal camera
