@@ -301,6 +301,8 @@ DatasetAttitude compare_attitude(const ChainResult& chain,
       r.matched = static_cast<int>(pairs.size());
       r.sigma_cross_arcsec = est.sigma_cross_arcsec();
       r.sigma_roll_arcsec = est.sigma_roll_arcsec();
+      r.sigma_cross_post_arcsec = est.sigma_cross_posterior_arcsec();
+      r.sigma_roll_post_arcsec = est.sigma_roll_posterior_arcsec();
       r.mode = "matched";
       if (est.valid && std::isfinite(est.reduced_chi2())) {
         post_c2 += std::pow(est.sigma_cross_posterior_arcsec(), 2);
@@ -434,6 +436,12 @@ std::vector<FrameSolution> variant_solutions(const DatasetAttitude& a, const Att
       s.residual_arcsec = r.residual_arcsec;
       s.sigma_cross_arcsec = r.sigma_cross_arcsec;
       s.sigma_roll_arcsec = r.sigma_roll_arcsec;
+      // The re-estimation's a-posteriori σ and χ²/ν (not the identification's fit).
+      s.sigma_cross_posterior_arcsec = r.sigma_cross_post_arcsec;
+      s.sigma_roll_posterior_arcsec = r.sigma_roll_post_arcsec;
+      s.reduced_chi2 = r.sigma_cross_arcsec > 0
+                           ? std::pow(r.sigma_cross_post_arcsec / r.sigma_cross_arcsec, 2)
+                           : std::numeric_limits<double>::quiet_NaN();
       s.focal_px = a.focal_px;
       // Re-estimated with the scenario's camera (nothing fitted; the identification's focal
       // length refinement is not used).
