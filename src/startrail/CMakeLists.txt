@@ -103,3 +103,12 @@ target_compile_definitions(startrail_solver PRIVATE
   STARTRAIL_MODULE_INSTALL_DIR="${CMAKE_INSTALL_FULL_LIBDIR}/startrail")
 install(TARGETS startrail RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(TARGETS startrail_ceres LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/startrail)
+# Unity builds (-DCMAKE_UNITY_BUILD=ON, what `./run test` uses for its sanitizer pass: ~25 %
+# less compile CPU) put several of a target's sources in one translation unit. These are
+# compiled alone: kinematic_model.cc's stream state holds file-local types, which
+# -Wsubobject-linkage rejects in a batch; the others define file-local helpers under the
+# same names as a neighbour's (scratch folders, error expectations, timers).
+set_source_files_properties(
+  correct/kinematic_model.cc correct/kinematic_model_test.cc correct/corrected_point_test.cc
+  track/star_trail_test.cc experiment/attitude_comparison.cc
+  PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)

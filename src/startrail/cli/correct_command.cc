@@ -42,7 +42,7 @@ struct CorrectionRun {
   std::string rates_csv;               // kinematic --rates (written with --out, atomically)
 };
 
-struct CorrectionMethod {
+struct MethodRow {
   std::string_view name;
   std::string_view description;
   CorrectionRun (*run)(const std::vector<Trajectory>& tracks, const CorrectArgs& args);
@@ -83,7 +83,7 @@ CorrectionRun run_kinematic_method(const std::vector<Trajectory>& tracks, const 
   return {std::move(k.points), std::move(k.report), std::move(k.rates_csv)};
 }
 
-constexpr std::array<CorrectionMethod, 2> kCorrectionMethods{{
+constexpr std::array<MethodRow, 2> kCorrectionMethods{{
     {"ellipsoid",
      "the paper's ellipsoid model: level-set conic intersections within epsilon (needs --model)",
      &run_ellipsoid},
@@ -94,7 +94,7 @@ constexpr std::array<CorrectionMethod, 2> kCorrectionMethods{{
      &run_kinematic_method},
 }};
 
-const CorrectionMethod& find_method(const std::string& name) {
+const MethodRow& find_method(const std::string& name) {
   std::string known;
   for (const auto& m : kCorrectionMethods) {
     if (m.name == name) return m;
@@ -104,7 +104,7 @@ const CorrectionMethod& find_method(const std::string& name) {
 }
 
 void run_correct(const CorrectArgs& a) {
-  const CorrectionMethod& method = find_method(a.method);
+  const MethodRow& method = find_method(a.method);
   // Every output checked before any work; both appear together or neither (output_plan.h).
   OutputPlan plan;
   for (const std::string& in : {a.tracks, a.model, a.kinematic.camera}) plan.add_input(in);

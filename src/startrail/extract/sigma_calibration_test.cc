@@ -44,10 +44,10 @@ void measure(const Case& c, Normalised& faint, Normalised& bright) {
   const double split = std::sqrt(c.flux_min * c.flux_max);
   for (int f = 0; f < frames; ++f) {
     Image img(side, side);
-    struct Truth {
+    struct PlantedStar {
       double x, y, flux;
     };
-    std::vector<Truth> truth;
+    std::vector<PlantedStar> truth;
     for (int i = 0; i < grid; ++i)
       for (int j = 0; j < grid; ++j) {
         const double x = 46 + spacing * i + phase(rng), y = 46 + spacing * j + phase(rng);
@@ -64,7 +64,7 @@ void measure(const Case& c, Normalised& faint, Normalised& bright) {
       v = static_cast<float>(c.integer ? std::round(s) : s);
     }
     const ExtractResult r = extract_star_points(img);
-    for (const Truth& t : truth) {
+    for (const PlantedStar& t : truth) {
       const StarPoint* best = nullptr;
       double d = 1.5;
       for (const StarPoint& p : r.points)

@@ -889,7 +889,7 @@ Section model_section(const Inputs& in) {
   if (!need(s, in.model, "model.json")) return s;
   const EllipsoidModelFile& m = *in.model.value;
   const double w = in.width > 0 ? in.width : 1024, h = in.height > 0 ? in.height : 1024;
-  static const char* kNames[6] = {"a", "b", "c", "a′", "b′", "c′"};
+  static const char* kCoefficientNames[6] = {"a", "b", "c", "a′", "b′", "c′"};
   Table t;
   t.caption = "Surfaces κ = k·x² + m·y² + n·x·y + p·x + q·y + l (x, y in px)";
   t.header = {"κ", "k", "m", "n", "p", "q", "l", "RMS residual"};
@@ -922,7 +922,7 @@ Section model_section(const Inputs& in) {
     for (std::size_t i = 0; i < v.size(); ++i) {
       sequential_rgb((v[i] - lo) / (hi - lo), &heat.rgb[3 * i]);
     }
-    PlotOptions o = image_plot(in, fmt::format("model-{}", c), fmt::format("κ = {}", kNames[c]));
+    PlotOptions o = image_plot(in, fmt::format("model-{}", c), fmt::format("κ = {}", kCoefficientNames[c]));
     o.width = 420;
     o.height = 400;
     o.x_min = -0.5;
@@ -943,12 +943,12 @@ Section model_section(const Inputs& in) {
     p.legend_entry(legend_marker, "representative points");
     std::vector<std::string> stops;
     for (int k = 0; k <= 8; ++k) stops.push_back(sequential_colour(k / 8.0));
-    p.colour_bar(stops, lo, hi, kNames[c]);
+    p.colour_bar(stops, lo, hi, kCoefficientNames[c]);
     s.figures.push_back({p.render(), in.local_fits
                                          ? "Points: representative points of parabola fits on all "
                                            "points of each trajectory (≥ 20 points), made here."
                                          : ""});
-    std::vector<std::string> row = {kNames[c]};
+    std::vector<std::string> row = {kCoefficientNames[c]};
     for (double x : sc) row.push_back(fmt::format("{:.4g}", x));
     row.push_back(fmt::format("{:.3g}", rms(res)));
     t.rows.push_back(row);
