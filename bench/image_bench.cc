@@ -8,6 +8,7 @@
 
 #include "startrail/image/fits_direct.h"
 #include "startrail/image/image_io.h"
+#include "startrail/image/image_io_detail.h"
 #include "startrail/image/render_png.h"
 
 namespace {
@@ -94,6 +95,15 @@ void BM_ReadPng1024(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(startrail::read_image(f));
 }
 BENCHMARK(BM_ReadPng1024)->Unit(benchmark::kMillisecond);
+
+// The same file through libpng + zlib (what read_image did before the direct decoder).
+void BM_ReadPng1024Libpng(benchmark::State& state) {
+  const fs::path f = png_file();
+  for (auto _ : state)
+    benchmark::DoNotOptimize(
+        startrail::detail::read_png_libpng(f, startrail::detail::read_file_bytes(f)));
+}
+BENCHMARK(BM_ReadPng1024Libpng)->Unit(benchmark::kMillisecond);
 
 void BM_WriteFits1024(benchmark::State& state) {
   const startrail::Image img = frame();

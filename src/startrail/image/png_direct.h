@@ -1,7 +1,8 @@
 #pragma once
 // A direct decoder for the common PNG (8- or 16-bit grey, grey + alpha, RGB or RGBA, not
-// interlaced), inflating with libdeflate instead of zlib through libpng: 2.5x faster on a
-// 1024^2 RGB frame (bench_lost: BM_LostDecodePng vs BM_LostDecodeLibpng).
+// interlaced), inflating with libdeflate instead of zlib through libpng: a 1024² RGB frame
+// in 7.0 ms instead of 14.2–16.2 ms (bench_lost: BM_LostDecodePng vs BM_LostDecodeLibpng,
+// same run, idle machine).
 #include <cstdint>
 #include <vector>
 
