@@ -922,7 +922,8 @@ Section model_section(const Inputs& in) {
     for (std::size_t i = 0; i < v.size(); ++i) {
       sequential_rgb((v[i] - lo) / (hi - lo), &heat.rgb[3 * i]);
     }
-    PlotOptions o = image_plot(in, fmt::format("model-{}", c), fmt::format("κ = {}", kCoefficientNames[c]));
+    PlotOptions o =
+        image_plot(in, fmt::format("model-{}", c), fmt::format("κ = {}", kCoefficientNames[c]));
     o.width = 420;
     o.height = 400;
     o.x_min = -0.5;
