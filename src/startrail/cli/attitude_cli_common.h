@@ -12,6 +12,7 @@
 #include "startrail/attitude/camera_refinement.h"
 #include "startrail/attitude/pattern_database.h"
 #include "startrail/attitude/star_identifier.h"
+#include "startrail/cli/option_checks.h"
 #include "startrail/geometry/camera.h"
 
 namespace startrail::cli {
@@ -58,13 +59,13 @@ inline void add_screening_options(CLI::App* cmd, const std::shared_ptr<Screening
                   "leave out of the attitude fit a matched star with another catalog star of the "
                   "database closer than this (pixels; at least 2x the point's aperture radius "
                   "sqrt(pixels/pi)): such a pair is one point at its photocentre. 0 = keep all")
-      ->check(CLI::NonNegativeNumber)
+      ->check(in_range(0, 1000, "px"))
       ->capture_default_str();
   cmd->add_option("--reject-sigma", a->reject_sigma,
                   "leave out of the attitude fit matched stars whose residual exceeds this many "
                   "times their centroid sigma (the worst first, refitted after each; sigma "
                   "scaled up by the frame's robust scale when all are understated). 0 = none")
-      ->check(CLI::NonNegativeNumber)
+      ->check(in_range(0, 1000))
       ->capture_default_str();
   cmd->add_flag("--keep-blended", a->keep_blended,
                 "keep points flagged blended (two maxima in one component) in the attitude fit");
