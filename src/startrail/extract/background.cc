@@ -145,14 +145,31 @@ double truncated_variance_ratio(double t) {
 
 // Standard deviation of s[0..n) about their mean, corrected for a clip at ±half_width about
 // the centre (fixed point of σ = s / √ratio(half_width / σ); a few passes converge).
+// One pass over the samples, about a shift c (the middle sample: the sums stay small), into
+// four independent accumulators: a single running double sum waits 4 cycles per sample on
+// the previous addition, and this sum is most of robust_stats' time per tile. For integer
+// samples (c is one of them) every term and partial sum is exact, so the order of
+// summation changes nothing; s² = (Σd² − (Σd)²/n) / (n − 1) with d = x − c.
 double clipped_standard_deviation(const float* s, std::size_t n, double half_width) {
   if (n < 3) return 0;
-  double sum = 0;
-  for (std::size_t i = 0; i < n; ++i) sum += s[i];
-  const double mean = sum / static_cast<double>(n);
-  double sum2 = 0;
-  for (std::size_t i = 0; i < n; ++i) sum2 += (s[i] - mean) * (s[i] - mean);
-  const double sd = std::sqrt(sum2 / static_cast<double>(n - 1));
+  const double c = s[n / 2];
+  double sum[4] = {0, 0, 0, 0}, sum2[4] = {0, 0, 0, 0};
+  std::size_t i = 0;
+  for (; i + 4 <= n; i += 4)
+    for (std::size_t k = 0; k < 4; ++k) {
+      const double d = s[i + k] - c;
+      sum[k] += d;
+      sum2[k] += d * d;
+    }
+  for (; i < n; ++i) {
+    const double d = s[i] - c;
+    sum[0] += d;
+    sum2[0] += d * d;
+  }
+  const double total = (sum[0] + sum[1]) + (sum[2] + sum[3]);
+  const double total2 = (sum2[0] + sum2[1]) + (sum2[2] + sum2[3]);
+  const double nd = static_cast<double>(n);
+  const double sd = std::sqrt(std::max(0.0, total2 - total * total / nd) / (nd - 1));
   double sigma = sd;
   for (int it = 0; it < 8 && sigma > 0; ++it) {
     const double next = sd / std::sqrt(truncated_variance_ratio(half_width / sigma));
@@ -229,41 +246,76 @@ BackgroundMap estimate_background(const Image& image, const BackgroundOptions& o
   m.pixel_noise.assign(ntiles, 0.0f);
   std::vector<float> tile_count(ntiles, 0.0f);  // samples kept per tile
   bool integer_valued = true;                   // every sample an integer (quantised data)
+  // The samples of a tile: rows and columns from sample_step / 2 on, every sample_step-th
+  // (the last tile row/column takes the remainder of the image).
+  const int first = o.sample_step / 2;
+  auto sampled = [&](int lo, int hi) {
+    return hi > lo + first ? (hi - lo - first + o.sample_step - 1) / o.sample_step : 0;
+  };
+  std::size_t total_samples = 0;
+  for (int ty = 0; ty < m.tiles_y; ++ty) {
+    const int y0 = ty * m.tile_size, y1 = ty == m.tiles_y - 1 ? image.height : y0 + m.tile_size;
+    for (int tx = 0; tx < m.tiles_x; ++tx) {
+      const int x0 = tx * m.tile_size, x1 = tx == m.tiles_x - 1 ? image.width : x0 + m.tile_size;
+      total_samples +=
+          static_cast<std::size_t>(sampled(y0, y1)) * static_cast<std::size_t>(sampled(x0, x1));
+    }
+  }
+  // Global statistics from an evenly strided subset of at most kGlobalSamples of the finite
+  // samples in tile order (the clipped median and MAD of 8192 samples are within ~1 % σ of
+  // those of all), taken as the tiles are read.
+  constexpr std::size_t kGlobalSamples = 8192;
+  const std::size_t global_stride =
+      total_samples > kGlobalSamples ? (total_samples + kGlobalSamples - 1) / kGlobalSamples : 1;
+  std::size_t finite_seen = 0;
   std::vector<float> all;
+  all.reserve(std::min(total_samples, kGlobalSamples + 1));
   std::vector<float> tile;
-  all.reserve(static_cast<std::size_t>(image.width / o.sample_step + 1) *
-              static_cast<std::size_t>(image.height / o.sample_step + 1));
   std::vector<char> tile_valid(ntiles, 0);
   const float saturation = static_cast<float>(image.info.saturation);
   for (int ty = 0; ty < m.tiles_y; ++ty) {
-    // The last tile row/column takes the remainder of the image.
     const int y0 = ty * m.tile_size;
     const int y1 = ty == m.tiles_y - 1 ? image.height : y0 + m.tile_size;
     for (int tx = 0; tx < m.tiles_x; ++tx) {
       const int x0 = tx * m.tile_size;
       const int x1 = tx == m.tiles_x - 1 ? image.width : x0 + m.tile_size;
-      tile.clear();
-      long long saturated = 0, invalid = 0;  // local: kept in registers
-      for (int y = y0 + o.sample_step / 2; y < y1; y += o.sample_step) {
+      tile.resize(static_cast<std::size_t>(sampled(y0, y1)) *
+                  static_cast<std::size_t>(sampled(x0, x1)));
+      float* t = tile.data();
+      std::size_t k = 0;
+      for (int y = y0 + first; y < y1; y += o.sample_step) {
         const float* row = image.data.data() + static_cast<std::size_t>(y) * image.width;
-        for (int x = x0 + o.sample_step / 2; x < x1; x += o.sample_step) {
-          float v = row[x];
-          saturated += v >= saturation;
-          if (std::isfinite(v)) {
-            tile.push_back(v);
-            // Integer test without a libm call per sample (nearbyint is one on baseline
-            // x86-64): floats of magnitude ≥ 2^24 are all integers.
-            integer_valued =
-                integer_valued && (std::fabs(v) >= 16777216.0f ||
-                                   static_cast<float>(static_cast<std::int32_t>(v)) == v);
-          } else
-            ++invalid;
-        }
+        for (int x = x0 + first; x < x1; x += o.sample_step) t[k++] = row[x];
+      }
+      // One branch-free pass over the tile's samples (vectorised): saturated, non-finite and
+      // non-integer ones. |v| < 2^23 is an integer iff rounding it to one (adding and then
+      // subtracting 2^23, exact in IEEE single precision) returns it; from 2^23 on every
+      // float is an integer; NaN and ∞ fail `a < 2^23` and count only as non-finite.
+      int saturated = 0, invalid = 0, fractional = 0;  // int: the loop vectorises
+      for (std::size_t i = 0; i < k; ++i) {
+        const float v = t[i];
+        const float a = std::fabs(v);
+        saturated += v >= saturation;
+        invalid += !(a <= 3.4028235e38f);
+        const float rounded = (a + 8388608.0f) - 8388608.0f;
+        fractional += (rounded != a) & (a < 8388608.0f);
+      }
+      integer_valued = integer_valued && fractional == 0;
+      if (invalid > 0) {  // rare: drop the non-finite samples
+        std::size_t kept = 0;
+        for (std::size_t i = 0; i < k; ++i)
+          if (std::isfinite(t[i])) t[kept++] = t[i];
+        k = kept;
+        tile.resize(k);
       }
       m.invalid_pixels += invalid;
       m.saturated_samples += saturated;
-      m.samples += static_cast<long long>(tile.size()) + invalid;
-      all.insert(all.end(), tile.begin(), tile.end());
+      m.samples += static_cast<long long>(k) + invalid;
+      // The global subset: every global_stride-th finite sample.
+      for (std::size_t i = (global_stride - finite_seen % global_stride) % global_stride; i < k;
+           i += global_stride)
+        all.push_back(t[i]);
+      finite_seen += k;
       const std::size_t ti = static_cast<std::size_t>(ty) * m.tiles_x + tx;
       if (tile.size() >= 3) {
         RobustStats s = robust_stats(tile, o.clip_sigma, o.clip_iterations);
@@ -274,15 +326,6 @@ BackgroundMap estimate_background(const Image& image, const BackgroundOptions& o
         tile_valid[ti] = 1;
       }
     }
-  }
-  // Global statistics from an evenly strided subset of at most kGlobalSamples samples (the
-  // clipped median and MAD of 8192 samples are within ~1 % σ of those of all).
-  constexpr std::size_t kGlobalSamples = 8192;
-  if (all.size() > kGlobalSamples) {
-    const std::size_t stride = (all.size() + kGlobalSamples - 1) / kGlobalSamples;
-    std::size_t k = 0;
-    for (std::size_t i = 0; i < all.size(); i += stride) all[k++] = all[i];
-    all.resize(k);
   }
   RobustStats g = robust_stats(all, o.clip_sigma, o.clip_iterations);
   m.global_level = g.median;

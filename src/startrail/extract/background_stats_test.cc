@@ -121,5 +121,49 @@ TEST(BackgroundStats, MedianFilterOfTileGridRemovesOneBrightTile) {
   EXPECT_GT(raw.level[3 * 8 + 4], 4000.0);  // without the filter the tile keeps the star
 }
 
+TEST(BackgroundStats, SampleScreeningCountsAndIntegerTest) {
+  // 256 × 256, 64 px tiles, every 5th pixel from 2: 13 × 13 samples per tile, 2704 in all.
+  auto rng = make_rng(11);
+  std::normal_distribution<double> noise(0, 5);
+  Image img(256, 256, 0.0f);
+  for (float& v : img.data) v = static_cast<float>(std::round(1000 + noise(rng)));
+  img.info.saturation = 1010;  // some samples at or above it
+  long long at_saturation = 0;
+  for (int y = 0; y < 256; ++y)
+    for (int x = 0; x < 256; ++x)
+      if (y % 64 % 5 == 2 && x % 64 % 5 == 2)  // each tile samples from 2, every 5th
+        at_saturation += img.at(x, y) >= 1010.0f;
+  const BackgroundOptions o;
+  const BackgroundMap m = estimate_background(img, o);
+  EXPECT_EQ(m.samples, 2704);
+  EXPECT_EQ(m.saturated_samples, at_saturation);
+  EXPECT_EQ(m.invalid_pixels, 0);
+  // Integer data: the level's error includes the median's rounding, 1/12 ADU². A value of
+  // 2.5e7 is an integer as a float either way; shifting the others by 0.25 makes the data
+  // fractional and leaves every statistic but that term unchanged.
+  Image whole = img;
+  whole.at(2, 2) = 2.5e7f;
+  Image frac = whole;
+  for (float& v : frac.data)
+    if (v < 1e7f) v += 0.25f;
+  const BackgroundMap mw = estimate_background(whole, o);
+  const BackgroundMap mf = estimate_background(frac, o);
+  for (std::size_t i = 0; i < m.level_error.size(); ++i)
+    EXPECT_NEAR(mw.level_error[i] * mw.level_error[i] - mf.level_error[i] * mf.level_error[i],
+                1.0 / 12.0, 1e-4)
+        << "tile " << i;
+  // Non-finite samples are counted and left out, in tile (0, 0) and the global statistics.
+  Image bad = img;
+  bad.at(2, 2) = NAN;
+  bad.at(7, 2) = INFINITY;
+  bad.at(12, 2) = -INFINITY;
+  const BackgroundMap mb = estimate_background(bad, o);
+  EXPECT_EQ(mb.invalid_pixels, 3);
+  EXPECT_EQ(mb.samples, 2704);
+  EXPECT_TRUE(std::isfinite(mb.global_level));
+  EXPECT_NEAR(mb.level[0], m.level[0], 1.0);
+  EXPECT_NEAR(mb.global_level, m.global_level, 0.5);
+}
+
 }  // namespace
 }  // namespace startrail
