@@ -38,6 +38,51 @@ inline std::uint32_t float_key(float f) {
   return (u & 0x80000000u) ? ~u : (u | 0x80000000u);
 }
 
+// Sorts v[0..n) ascending by counting when they are integers (below 2^23 in magnitude)
+// spanning fewer than kMaxCountingRange values, as a tile of sky background does (~10σ of
+// noise): one pass counts each value, one writes them out in order — about half the work of
+// the radix passes below, whose bucket scatter waits on its own counters. The values written
+// are the same floats. Returns false, nothing changed, for other samples.
+bool counting_sort_integers(float* v, std::size_t n) {
+  constexpr int kMaxCountingRange = 1024;
+  int fractional = 0;
+  for (std::size_t i = 0; i < n; ++i) {  // vectorised (no branch, integer sums)
+    const float a = std::fabs(v[i]);
+    fractional += ((a + 8388608.0f) - 8388608.0f != a) | !(a < 8388608.0f);
+  }
+  if (fractional != 0) return false;
+  // Integer min/max: vectorised, unlike float min/max without -ffinite-math-only.
+  int lo = static_cast<int>(v[0]), hi = lo;
+  for (std::size_t i = 0; i < n; ++i) {
+    const int x = static_cast<int>(v[i]);
+    lo = std::min(lo, x);
+    hi = std::max(hi, x);
+  }
+  if (hi - lo >= kMaxCountingRange) return false;
+  const int base = lo;
+  const std::size_t range = static_cast<std::size_t>(hi - base) + 1;
+  thread_local std::vector<std::uint32_t> count;
+  thread_local std::vector<float> out;
+  count.assign(range, 0);
+  out.resize(n + 8);
+  for (std::size_t i = 0; i < n; ++i)
+    ++count[static_cast<std::size_t>(static_cast<int>(v[i]) - base)];
+  // Each value is written 8 times, unconditionally, then the cursor moves by its count: no
+  // branch per value unless one occurs more than 8 times.
+  float* o = out.data();
+  std::size_t k = 0;
+  for (std::size_t b = 0; b < range; ++b) {
+    const float value = static_cast<float>(base + static_cast<int>(b));
+    const std::uint32_t c = count[b];
+    for (int j = 0; j < 8; ++j) o[k + j] = value;
+    if (c > 8) [[unlikely]]
+      for (std::uint32_t j = 8; j < c; ++j) o[k + j] = value;
+    k += c;
+  }
+  std::memcpy(v, o, n * sizeof(float));
+  return true;
+}
+
 // Sorts v[0..n) ascending (finite values): an LSD radix sort of the float keys over only the
 // bits that differ between them (integer-valued data leave the low mantissa bits constant,
 // and a tile's values share the top ones: typically 10–13 varying bits, two passes of 5–7
@@ -50,6 +95,7 @@ void sort_floats(float* v, std::size_t n) {
     std::sort(v, v + n);
     return;
   }
+  if (counting_sort_integers(v, n)) return;
   thread_local std::vector<std::uint32_t> keys, tmp;
   keys.resize(n);
   tmp.resize(n);
