@@ -33,7 +33,7 @@ struct ExperimentArgs {
   std::string out;
   bool quiet = false;
   bool force = false;
-  bool no_attitude = false;           // paper, transfer
+  bool no_attitude = false;
   std::vector<int> fit_trajectories;  // sweep
 };
 
@@ -72,12 +72,13 @@ ExperimentOptions options_of(const ExperimentArgs& a) {
   return o;
 }
 
-// paper and transfer: the attitude before vs after correction (the paper's Tables 6–7).
-void add_attitude_flag(CLI::App* cmd, ExperimentArgs& a) {
+// The attitude before vs after correction (the paper's Tables 6–7); `where`: what it writes.
+void add_attitude_flag(CLI::App* cmd, ExperimentArgs& a, const std::string& where) {
   cmd->add_flag("--no-attitude", a.no_attitude,
-                "skip the attitude before vs after correction (table6.csv, table7.csv: star "
-                "identification once per data set, the attitude re-estimated from the same "
-                "stars for the uncorrected, each method's corrected and the true positions)");
+                "skip the attitude before vs after correction (" + where +
+                    ": star identification once per data set, the attitude re-estimated from "
+                    "the same stars for the uncorrected, each method's corrected and the true "
+                    "positions)");
 }
 
 std::string attitude_files(const ExperimentArgs& a) {
@@ -105,7 +106,7 @@ void add_experiment_command(CLI::App& app) {
   auto* paper = cmd->add_subcommand(
       "paper", "The paper's simulation (Tables 1-2): preset paper, N = 100, epsilon = 2 px");
   add_common(paper, *pa, "experiment-paper");
-  add_attitude_flag(paper, *pa);
+  add_attitude_flag(paper, *pa, "table6.csv, table7.csv");
   paper
       ->add_option("--max-fit-trajectories", pa->max_fit_trajectories,
                    "fit on at most this many (longest) trajectories (0 = all)")
@@ -128,7 +129,7 @@ void add_experiment_command(CLI::App& app) {
       "The paper's real-data experiment (Tables 3-5): fit on paper-0702 (N = 120, epsilon = "
       "15 px), correct paper-0702 and paper-0712");
   add_common(transfer, *ta, "experiment-transfer");
-  add_attitude_flag(transfer, *ta);
+  add_attitude_flag(transfer, *ta, "table6.csv, table7.csv");
   transfer->callback([ta] {
     check_out_folder(ta->out, ta->force);
     const ExperimentResult r = run_transfer_experiment(options_of(*ta));
@@ -147,6 +148,9 @@ void add_experiment_command(CLI::App& app) {
       "The paper experiment over noise levels (mean_peak 5, 15 dB; image_power 5 (paper), 20, "
       "40 dB) and numbers of fitted trajectories");
   add_common(sweep, *sa, "experiment-sweep");
+  add_attitude_flag(sweep, *sa,
+                    "sweep.csv's attitude rows and columns; a level's cells share the "
+                    "identification of its data sets");
   sweep
       ->add_option("--fit-trajectories", sa->fit_trajectories,
                    "numbers of fitted trajectories, 0 = all (default 6 10 20 0)")

@@ -23,20 +23,13 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-// One identified star of one frame, with what every variant shares.
-struct MatchedStar {
-  std::size_t point = 0;     // index into chain.points
-  Eigen::Vector3d inertial;  // catalog direction, aberrated at the frame time
-  double sigma_rad = 0;      // the extracted centroid σ over the focal length
-  long long truth = -1;      // index into chain.truth (true-positions), -1 if none
-};
-
-struct IdentifiedFrame {
-  int frame = 0;
-  double time_s = 0;
-  std::vector<MatchedStar> stars;
-  FrameSolution* identification = nullptr;  // its dropped_* get step 2's counts
-};
+void check_variant_names(const std::vector<PositionVariant>& methods) {
+  for (const PositionVariant& m : methods) {
+    if (m.name == kUncorrectedVariant || m.name == kTruePositionsVariant)
+      throw Error(fmt::format("attitude comparison: '{}' is a reserved variant name", m.name));
+    if (!m.points) throw Error(fmt::format("attitude comparison: '{}' has no points", m.name));
+  }
+}
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
@@ -101,14 +94,18 @@ DatasetAttitude compare_attitude(const ChainResult& chain,
                                  const std::vector<PositionVariant>& methods,
                                  const PatternDatabase& database,
                                  const AttitudeComparisonOptions& options) {
-  for (const PositionVariant& m : methods) {
-    if (m.name == kUncorrectedVariant || m.name == kTruePositionsVariant)
-      throw Error(fmt::format("attitude comparison: '{}' is a reserved variant name", m.name));
-    if (!m.points) throw Error(fmt::format("attitude comparison: '{}' has no points", m.name));
-  }
-  DatasetAttitude out;
+  check_variant_names(methods);
+  return reestimate_attitude(
+      chain,
+      std::make_shared<const AttitudeStars>(identify_attitude_stars(chain, database, options)),
+      methods);
+}
+
+AttitudeStars identify_attitude_stars(const ChainResult& chain, const PatternDatabase& database,
+                                      const AttitudeComparisonOptions& options) {
+  AttitudeStars out;
+  out.chain_points = chain.points.size();
   const CameraModel& camera = chain.config.camera;
-  for (const FrameTruth& f : chain.frames) out.truth.push_back({f.frame, f.attitude});
 
   // 1. Identification, once, on every extracted point.
   auto t0 = std::chrono::steady_clock::now();
@@ -133,11 +130,9 @@ DatasetAttitude compare_attitude(const ChainResult& chain,
     input.push_back(chain.points[i]);
   }
   out.identification = solve_sequence(input, camera, database, so);
-  out.seconds_identify = seconds_since(t0);
 
   // solve_sequence groups the points by frame in the order given: a match's `point` indexes
   // that frame's list. The same grouping maps it back to chain.points.
-  t0 = std::chrono::steady_clock::now();
   std::map<int, std::vector<std::size_t>> frame_points;
   for (std::size_t i : used) frame_points[chain.points[i].frame].push_back(i);
   std::map<std::pair<int, long long>, long long> truth_of;  // (frame, hip) → truth; -1 twice
@@ -149,11 +144,15 @@ DatasetAttitude compare_attitude(const ChainResult& chain,
   }
   const double focal_px = camera.focal_px();
   out.focal_px = focal_px;
-  std::vector<IdentifiedFrame> frames;
   // Catalog stars with a neighbour within unresolved_radius_px (computed once per star).
   std::map<std::uint32_t, bool> unresolved;
   const double unresolved_rad = options.unresolved_radius_px / focal_px;
   std::vector<std::size_t> scratch;
+  OutlierRejectionOptions reject;
+  reject.k_sigma = options.reject_sigma;
+  reject.min_keep = 3;
+  reject.robust_scale = true;
+  std::vector<DirectionPair> fit;
   auto is_unresolved = [&](std::uint32_t star) {
     auto [it, fresh] = unresolved.emplace(star, false);
     if (fresh)
@@ -163,8 +162,7 @@ DatasetAttitude compare_attitude(const ChainResult& chain,
   for (FrameSolution& s : out.identification) {
     if (!s.solved) continue;
     ++out.frames_identified;
-    IdentifiedFrame f;
-    f.identification = &s;
+    AttitudeStars::Frame f;
     f.frame = s.frame;
     f.time_s = s.time_s;
     const std::vector<std::size_t>& in_frame = frame_points.at(s.frame);
@@ -183,7 +181,7 @@ DatasetAttitude compare_attitude(const ChainResult& chain,
         ++s.dropped_flagged;
         continue;
       }
-      MatchedStar st;
+      AttitudeStars::Star st;
       st.point = in_frame[m.point];
       const Eigen::Vector3d& u = database.unit(m.star);
       st.inertial = v.squaredNorm() > 0 ? aberrate(u, v) : u;
@@ -194,34 +192,45 @@ DatasetAttitude compare_attitude(const ChainResult& chain,
       if (t != truth_of.end()) st.truth = t->second;
       f.stars.push_back(st);
     }
-    frames.push_back(std::move(f));
-  }
-
-  // Outliers: matched stars whose residual from the fit of the measured positions exceeds
-  // reject_sigma × their σ, removed one at a time (the worst first, then refit), the same
-  // stars left out of every variant.
-  if (options.reject_sigma > 0) {
-    OutlierRejectionOptions ro;
-    ro.k_sigma = options.reject_sigma;
-    ro.min_keep = 3;
-    ro.robust_scale = true;
-    std::vector<DirectionPair> fit;
-    for (IdentifiedFrame& f : frames) {
+    // Outliers: matched stars whose residual from the fit of the measured positions exceeds
+    // reject_sigma × their σ, removed one at a time (the worst first, then refit), the same
+    // stars left out of every variant.
+    if (options.reject_sigma > 0) {
       fit.clear();
-      for (const MatchedStar& st : f.stars) {
+      for (const AttitudeStars::Star& st : f.stars) {
         const StarPoint& p = chain.points[st.point];
         fit.push_back({camera.pixel_to_direction({p.x, p.y}), st.inertial, st.sigma_rad});
       }
-      const OutlierRejection r = reject_outliers(fit, ro);
-      if (r.count == 0) continue;
-      std::size_t kept = 0;
-      for (std::size_t i = 0; i < f.stars.size(); ++i)
-        if (!r.rejected[i]) f.stars[kept++] = f.stars[i];
-      f.stars.resize(kept);
-      out.stars_rejected += r.count;
-      f.identification->dropped_outliers = r.count;
+      const OutlierRejection r = reject_outliers(fit, reject);
+      if (r.count > 0) {
+        std::size_t kept = 0;
+        for (std::size_t i = 0; i < f.stars.size(); ++i)
+          if (!r.rejected[i]) f.stars[kept++] = f.stars[i];
+        f.stars.resize(kept);
+        out.stars_rejected += r.count;
+        s.dropped_outliers = r.count;
+      }
     }
+    out.frames.push_back(std::move(f));
   }
+  out.seconds_identify = seconds_since(t0);
+  return out;
+}
+
+DatasetAttitude reestimate_attitude(const ChainResult& chain,
+                                    std::shared_ptr<const AttitudeStars> stars,
+                                    const std::vector<PositionVariant>& methods) {
+  check_variant_names(methods);
+  if (!stars || stars->chain_points != chain.points.size())
+    throw Error(
+        "attitude comparison: the identified stars are not of this data set (identify it first)");
+  const auto t0 = std::chrono::steady_clock::now();
+  const CameraModel& camera = chain.config.camera;
+  DatasetAttitude out;
+  for (const FrameTruth& f : chain.frames) out.truth.push_back({f.frame, f.attitude});
+  static_cast<AttitudeStarCounts&>(out) = *stars;
+  out.seconds_identify = stars->seconds_identify;
+  const double focal_px = stars->focal_px;
 
   // Positions of every variant, per extracted point.
   std::vector<Eigen::Vector2d> measured(chain.points.size());
@@ -259,11 +268,11 @@ DatasetAttitude compare_attitude(const ChainResult& chain,
     av.name = pv.name;
     double err2 = 0, common2 = 0, sigma2 = 0, post_c2 = 0, post_r2 = 0, chi2_sum = 0;
     int err_n = 0, common_n = 0, post_n = 0;
-    for (const IdentifiedFrame& f : frames) {
+    for (const AttitudeStars::Frame& f : stars->frames) {
       pairs.clear();
       Eigen::Vector2d err_sum = Eigen::Vector2d::Zero();
       int err_frame = 0;
-      for (const MatchedStar& st : f.stars) {
+      for (const AttitudeStars::Star& st : f.stars) {
         Eigen::Vector2d px;
         if (pv.px.empty()) {
           if (st.truth < 0) {
@@ -352,6 +361,7 @@ DatasetAttitude compare_attitude(const ChainResult& chain,
     av.fraction_frames_improved =
         both ? static_cast<double>(better) / both : std::numeric_limits<double>::quiet_NaN();
   }
+  out.stars = std::move(stars);
   out.seconds_estimate = seconds_since(t0);
   return out;
 }
@@ -421,7 +431,8 @@ std::vector<FrameSolution> variant_solutions(const DatasetAttitude& a, const Att
   std::map<int, const AttitudeRecord*> by_frame;
   for (const AttitudeRecord& r : v.frames) by_frame[r.frame] = &r;
   std::vector<FrameSolution> out;
-  for (const FrameSolution& id : a.identification) {
+  if (!a.stars) return out;
+  for (const FrameSolution& id : a.stars->identification) {
     FrameSolution s = id;
     s.matches.clear();
     auto it = by_frame.find(id.frame);

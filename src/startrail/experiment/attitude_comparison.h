@@ -27,6 +27,7 @@
 //     its Table 7), the error angle total / cross-boresight / roll (arcsec: mean, RMS, p95),
 //     and the fraction of frames solved. A frame that was not identified is unsolved in every
 //     variant, so fraction_solved is the identification's, the same in every row.
+#include <Eigen/Core>
 #include <map>
 #include <memory>
 #include <string>
@@ -131,32 +132,73 @@ struct AttitudeVariant {
   double fraction_frames_improved = 0;
 };
 
-struct DatasetAttitude {
-  std::vector<TruthAttitude> truth;  // every frame of the data set
-  // Every frame with points, frame order; identified with no screening of its own, its
-  // dropped_* are step 2's (the stars every variant leaves out).
-  std::vector<FrameSolution> identification;
-  std::vector<AttitudeVariant> variants;  // uncorrected, the methods in order, true-positions
+// Step 1 on one data set and the choice of stars of step 2: the identified frames and the
+// matched stars (with their catalog directions and weights) that every variant is re-estimated
+// from. Made once per data set (identify_attitude_stars) and shared by every re-estimation of
+// it: the variants of one comparison, and the cells of a sweep that correct the same data set
+// with different fits (experiment.h).
+// What the identification and screening kept and left out, per data set.
+struct AttitudeStarCounts {
   int frames_identified = 0;
   double focal_px = 0;               // focal length of every re-estimation (the camera's), px
   int points_dropped_edge = 0;       // extracted points left out (drop_edge_points)
   int stars_dropped_unresolved = 0;  // matched stars left out (unresolved_radius_px)
   int stars_dropped_blended = 0;     // matched stars left out (drop_blended_points)
   int stars_rejected = 0;            // matched stars left out (reject_sigma)
-  int corrected_unmatched = 0;       // corrected points not found among the extracted (0 expected)
-  int true_missing = 0;              // matched stars without a truth entry (dropped, 0 expected)
-  double seconds_identify = 0, seconds_estimate = 0;            // wall
+};
+
+struct AttitudeStars : AttitudeStarCounts {
+  struct Star {
+    std::size_t point = 0;     // index into chain.points
+    Eigen::Vector3d inertial;  // catalog direction, aberrated at the frame time
+    double sigma_rad = 0;      // the extracted centroid σ over the focal length
+    long long truth = -1;      // index into chain.truth (true-positions), -1 if none
+  };
+  struct Frame {
+    int frame = 0;
+    double time_s = 0;
+    std::vector<Star> stars;  // after the screening (unresolved, blended, reject_sigma)
+  };
+  // Every frame with points, frame order; identified with no screening of its own, its
+  // dropped_* are step 2's (the stars every variant leaves out).
+  std::vector<FrameSolution> identification;
+  std::vector<Frame> frames;     // the identified frames, frame order
+  std::size_t chain_points = 0;  // points of the chain identified (the re-estimation checks)
+  double seconds_identify = 0;   // wall: identification and screening
+};
+
+// The counts (AttitudeStarCounts) are those of `stars`.
+struct DatasetAttitude : AttitudeStarCounts {
+  std::vector<TruthAttitude> truth;  // every frame of the data set
+  // Step 1, shared with every other re-estimation of the data set.
+  std::shared_ptr<const AttitudeStars> stars;
+  std::vector<AttitudeVariant> variants;  // uncorrected, the methods in order, true-positions
+  int corrected_unmatched = 0;  // corrected points not found among the extracted (0 expected)
+  int true_missing = 0;         // matched stars without a truth entry (dropped, 0 expected)
+  // Wall: the identification (stars->seconds_identify, spent once however many
+  // re-estimations share it) and this re-estimation.
+  double seconds_identify = 0, seconds_estimate = 0;
   const AttitudeVariant* variant(std::string_view name) const;  // nullptr if absent
 };
 
-// The comparison of the header on one data set. `methods` are the variants' corrected points
-// (CorrectedPoint::point as extracted, i.e. equal to points of chain.points); their names must
-// differ from kUncorrectedVariant and kTruePositionsVariant. Throws Error for a database that
-// does not fit the camera.
+// The comparison of the header on one data set: identify_attitude_stars, then
+// reestimate_attitude. `methods` are the variants' corrected points (CorrectedPoint::point as
+// extracted, i.e. equal to points of chain.points); their names must differ from
+// kUncorrectedVariant and kTruePositionsVariant. Throws Error for a database that does not fit
+// the camera.
 DatasetAttitude compare_attitude(const ChainResult& chain,
                                  const std::vector<PositionVariant>& methods,
                                  const PatternDatabase& database,
                                  const AttitudeComparisonOptions& options = {});
+// Step 1 and the screening of step 2, once per data set.
+AttitudeStars identify_attitude_stars(const ChainResult& chain, const PatternDatabase& database,
+                                      const AttitudeComparisonOptions& options = {});
+// Steps 2–3 from identified stars: the uncorrected, each method's and the true positions.
+// `stars` must come from identify_attitude_stars on this `chain` (Error otherwise, and for a
+// reserved name or a method without points, as compare_attitude).
+DatasetAttitude reestimate_attitude(const ChainResult& chain,
+                                    std::shared_ptr<const AttitudeStars> stars,
+                                    const std::vector<PositionVariant>& methods);
 
 // The statistics of one variant on one data set, in a fixed order (NaN where undefined): the
 // keys of ExperimentResult::attitude_statistics() (experiment.h documents them), per seed.

@@ -124,6 +124,27 @@ TEST(AttitudeComparison, TruePositionsGiveTheTrueAttitudeAndAShiftTurnsTheBoresi
 
   // Reserved names are refused.
   EXPECT_THROW(compare_attitude(chain, {{kUncorrectedVariant, &shift}}, *db, o), Error);
+
+  // One identification re-estimated twice (as a sweep's cells do): the same rows as
+  // compare_attitude, whatever the other variants; stars of another chain are refused.
+  const auto stars = std::make_shared<const AttitudeStars>(identify_attitude_stars(chain, *db, o));
+  EXPECT_EQ(stars->frames_identified, 6);
+  const DatasetAttitude once = reestimate_attitude(chain, stars, {{"shift", &shift}});
+  const DatasetAttitude twice = reestimate_attitude(chain, stars, {});
+  EXPECT_EQ(once.stars, stars);
+  EXPECT_EQ(twice.variants.size(), 2u);  // uncorrected, true-positions
+  EXPECT_EQ(once.stars_rejected, a.stars_rejected);
+  for (const DatasetAttitude* x : {&once, &twice}) {
+    const AttitudeVariant& u = *x->variant(kUncorrectedVariant);
+    ASSERT_EQ(u.frames.size(), before.frames.size());
+    for (std::size_t i = 0; i < u.frames.size(); ++i)
+      EXPECT_EQ(u.frames[i].q.coeffs(), before.frames[i].q.coeffs());
+  }
+  EXPECT_EQ(once.variant("shift")->evaluation.cross.rms, s.evaluation.cross.rms);
+  ChainResult other = chain;
+  other.points.pop_back();
+  EXPECT_THROW(reestimate_attitude(other, stars, {}), Error);
+  EXPECT_THROW(reestimate_attitude(chain, nullptr, {}), Error);
 }
 
 TEST(AttitudeComparison, CovariancePredictsTheErrorOfIndependentCentroidNoise) {

@@ -27,6 +27,15 @@ nlohmann::json num(double v) {
 
 std::string csv_num(double v) { return std::isfinite(v) ? fmt::format("{:.6g}", v) : ""; }
 
+using Statistics = std::vector<std::pair<std::string, StatisticOverSeeds>>;
+std::map<std::string, StatisticOverSeeds> by_key(const Statistics& statistics) {
+  return {statistics.begin(), statistics.end()};
+}
+
+std::string mean_pm_std(const StatisticOverSeeds& x, int digits) {
+  return fmt::format("{:.{}f} ± {:.{}f}", x.mean, digits, x.std, digits);
+}
+
 // The `count` longest trajectories with ≥ min_points points (all when count = 0), longest
 // first, ties by id.
 std::vector<Trajectory> fit_selection(const std::vector<Trajectory>& all, int min_points,
@@ -71,27 +80,52 @@ void check_options(const ExperimentOptions& o) {
   }
 }
 
-// Fits every method on the fit data set's selection and corrects each data set.
-SeedRun evaluate_seed(
-    std::uint64_t seed,
-    const std::vector<std::pair<std::string, std::shared_ptr<const ChainResult>>>& datasets,
-    const ChainResult& fit_chain, const std::vector<CorrectionMethod>& methods, int min_fit_points,
-    int max_fit, const CorrectionEvaluationOptions& eo, AttitudeDatabaseCache* attitude_cache,
-    const AttitudeComparisonOptions& attitude_options) {
+// A data set of one seed to correct, with its identified stars when the attitude is compared.
+struct DatasetInput {
+  std::string name;
+  std::shared_ptr<const ChainResult> chain;
+  std::shared_ptr<const AttitudeStars> stars;  // null: attitude off
+};
+
+// Step 1 of the attitude comparison on one data set, against the run's database (null when the
+// attitude is off). Done once per data set and seed, whatever uses it.
+std::shared_ptr<const AttitudeStars> identify_stars(const ChainResult& chain,
+                                                    AttitudeDatabaseCache* cache,
+                                                    const AttitudeComparisonOptions& options) {
+  if (!cache) return nullptr;
+  return std::make_shared<const AttitudeStars>(
+      identify_attitude_stars(chain, cache->for_scenario(chain.config), options));
+}
+
+// The attitude rows: uncorrected, the methods in order, true-positions.
+std::vector<std::string> attitude_variants_of(const std::vector<std::string>& methods) {
+  std::vector<std::string> v = {kUncorrectedVariant};
+  v.insert(v.end(), methods.begin(), methods.end());
+  v.push_back(kTruePositionsVariant);
+  return v;
+}
+
+// Fits every method on the fit data set's selection and corrects each data set; where the
+// data set's stars are identified, re-estimates the attitude from each method's points
+// (SeedRun::seconds_attitude: the re-estimations; the caller adds the identifications).
+SeedRun evaluate_seed(std::uint64_t seed, const std::vector<DatasetInput>& datasets,
+                      const ChainResult& fit_chain, const std::vector<CorrectionMethod>& methods,
+                      int min_fit_points, int max_fit, const CorrectionEvaluationOptions& eo) {
   SeedRun s;
   s.seed = seed;
   const std::vector<Trajectory> fit_on =
       fit_selection(fit_chain.trajectories, min_fit_points, max_fit);
   s.fit_trajectories = static_cast<int>(fit_on.size());
-  for (const auto& [name, chain] : datasets) {
+  for (const DatasetInput& in : datasets) {
+    const ChainResult& chain = *in.chain;
     DatasetRun d;
-    d.name = name;
+    d.name = in.name;
     d.seed = seed;
-    d.chain = chain;
-    for (const Trajectory& t : chain->trajectories)
+    d.chain = in.chain;
+    for (const Trajectory& t : chain.trajectories)
       if (static_cast<int>(t.size()) >= min_fit_points) ++d.trajectories_long;
     for (const CorrectionMethod& m : methods) {
-      MethodOutcome out = m.run(fit_on, chain->trajectories);
+      MethodOutcome out = m.run(fit_on, chain.trajectories);
       MethodOnDataset r;
       r.method = m.name;
       r.error = out.error;
@@ -99,23 +133,30 @@ SeedRun evaluate_seed(
       r.seconds_fit = out.seconds_fit;
       r.seconds_per_point =
           out.points.empty() ? 0 : out.seconds_correct / static_cast<double>(out.points.size());
-      r.evaluation = evaluate_correction(out.points, chain->truth, eo);
+      r.evaluation = evaluate_correction(out.points, chain.truth, eo);
       r.points = std::move(out.points);
       d.methods.push_back(std::move(r));
     }
-    if (attitude_cache) {
+    if (in.stars) {
       std::vector<PositionVariant> variants;
       for (const MethodOnDataset& m : d.methods) variants.push_back({m.method, &m.points});
-      const PatternDatabase& db = attitude_cache->for_scenario(chain->config);
-      auto a = std::make_shared<const DatasetAttitude>(
-          compare_attitude(*chain, variants, db, attitude_options));
-      s.seconds_attitude += a->seconds_identify + a->seconds_estimate;
+      auto a =
+          std::make_shared<const DatasetAttitude>(reestimate_attitude(chain, in.stars, variants));
+      s.seconds_attitude += a->seconds_estimate;
       d.attitude = std::move(a);
     }
     s.datasets.push_back(std::move(d));
   }
   return s;
 }
+
+// How the positions of each attitude variant are chosen (summary.json).
+constexpr const char* kAttitudeRule =
+    "stars identified once per data set and seed from the extracted points; every variant "
+    "re-estimates each identified frame from the same matched stars and weights (extracted "
+    "centroid sigma), the camera's focal length; uncorrected = extracted centroids; a "
+    "method = its x_corr,y_corr where it corrected the point, the measured position "
+    "elsewhere; true-positions = the simulator's mid-exposure positions of the same stars";
 
 double group_stat(const CorrectionEvaluation& e, const char* group,
                   double (*get)(const CorrectionGroup&)) {
@@ -284,12 +325,7 @@ nlohmann::json ExperimentResult::summary_json() const {
   nlohmann::json att = {{"enabled", attitude}};
   if (attitude) {
     att["variants"] = attitude_variants;
-    att["rule"] =
-        "stars identified once per data set and seed from the extracted points; every variant "
-        "re-estimates each identified frame from the same matched stars and weights (extracted "
-        "centroid sigma), the camera's focal length; uncorrected = extracted centroids; a "
-        "method = its x_corr,y_corr where it corrected the point, the measured position "
-        "elsewhere; true-positions = the simulator's mid-exposure positions of the same stars";
+    att["rule"] = kAttitudeRule;
     att["database_seconds"] = seconds_attitude_database;
     att["database_builds"] = attitude_database_builds;
     std::vector<double> per_seed;
@@ -425,11 +461,7 @@ ExperimentResult run_experiment(const std::string& experiment, const std::string
             : o.methods;
     if (r.methods.empty()) {
       for (const CorrectionMethod& m : methods) r.methods.push_back(m.name);
-      if (r.attitude) {
-        r.attitude_variants.push_back(kUncorrectedVariant);
-        for (const CorrectionMethod& m : methods) r.attitude_variants.push_back(m.name);
-        r.attitude_variants.push_back(kTruePositionsVariant);
-      }
+      if (r.attitude) r.attitude_variants = attitude_variants_of(r.methods);
     }
     std::map<std::string, std::shared_ptr<const ChainResult>> chains;
     auto chain_of = [&](const std::string& preset) {
@@ -440,11 +472,17 @@ ExperimentResult run_experiment(const std::string& experiment, const std::string
     };
     const auto fit_chain = chain_of(fit_preset);
     r.frames = fit_chain->config.imaging.frames;
-    std::vector<std::pair<std::string, std::shared_ptr<const ChainResult>>> datasets;
-    for (const std::string& p : correct_presets) datasets.emplace_back(p, chain_of(p));
+    std::vector<DatasetInput> datasets;
+    double seconds_identify = 0;
+    for (const std::string& p : correct_presets) {
+      DatasetInput in{p, chain_of(p), nullptr};
+      in.stars = identify_stars(*in.chain, attitude_cache.get(), o.attitude);
+      if (in.stars) seconds_identify += in.stars->seconds_identify;
+      datasets.push_back(std::move(in));
+    }
     r.seeds.push_back(evaluate_seed(seed, datasets, *fit_chain, methods, min_points,
-                                    o.max_fit_trajectories, o.evaluation, attitude_cache.get(),
-                                    o.attitude));
+                                    o.max_fit_trajectories, o.evaluation));
+    r.seeds.back().seconds_attitude += seconds_identify;
     if (o.progress) {
       const MethodOnDataset& m = r.seeds.back().datasets.back().methods.front();
       const CorrectionGroup* g = m.evaluation.group("corrected");
@@ -698,6 +736,7 @@ void write_experiment(const ExperimentResult& r, const std::filesystem::path& di
 }
 
 SweepResult run_sweep(const SweepOptions& so) {
+  const auto t_run = std::chrono::steady_clock::now();
   SweepResult r;
   r.levels = so.levels;
   if (r.levels.empty()) {
@@ -713,6 +752,10 @@ SweepResult run_sweep(const SweepOptions& so) {
   const int samples = 100;
   const double eps = 2.0;
   const int min_points = so.base.min_fit_points > 0 ? so.base.min_fit_points : samples;
+  std::unique_ptr<AttitudeDatabaseCache> attitude_cache;
+  if (so.base.attitude.enabled)
+    attitude_cache = std::make_unique<AttitudeDatabaseCache>(so.base.attitude);
+  r.attitude = so.base.attitude.enabled;
   for (const SweepLevel& level : r.levels) {
     std::vector<ExperimentResult> cells(r.fit_trajectories.size());
     for (std::size_t j = 0; j < cells.size(); ++j) {
@@ -724,6 +767,7 @@ SweepResult run_sweep(const SweepOptions& so) {
       c.datasets = {"paper"};
       c.samples = samples;
       c.epsilon_px = eps;
+      c.attitude = r.attitude;
     }
     const auto t0 = std::chrono::steady_clock::now();
     for (int k = 0; k < so.base.seeds; ++k) {
@@ -739,14 +783,22 @@ SweepResult run_sweep(const SweepOptions& so) {
           std::make_shared<const ChainResult>(run_chain(scenario_for("paper", seed, o), o.chain));
       const std::vector<CorrectionMethod> methods =
           o.methods.empty() ? default_methods(samples, eps, seed) : o.methods;
+      // The stars of this data set, identified once for all its cells.
+      const DatasetInput dataset{"paper", chain,
+                                 identify_stars(*chain, attitude_cache.get(), o.attitude)};
+      if (dataset.stars) r.seconds_attitude_identify.push_back(dataset.stars->seconds_identify);
       for (std::size_t j = 0; j < cells.size(); ++j) {
         ExperimentResult& c = cells[j];
-        if (c.methods.empty())
+        if (c.methods.empty()) {
           for (const CorrectionMethod& m : methods) c.methods.push_back(m.name);
+          if (c.attitude) c.attitude_variants = attitude_variants_of(c.methods);
+        }
         c.frames = chain->config.imaging.frames;
-        c.seeds.push_back(evaluate_seed(seed, {{"paper", chain}}, *chain, methods, min_points,
-                                        r.fit_trajectories[j], o.evaluation, nullptr, o.attitude));
-        // The tables of a sweep keep statistics only: drop the per-point copies.
+        c.seeds.push_back(evaluate_seed(seed, {dataset}, *chain, methods, min_points,
+                                        r.fit_trajectories[j], o.evaluation));
+        r.seconds_attitude_estimate += c.seeds.back().seconds_attitude;
+        // The tables of a sweep keep statistics only: drop the per-point copies (the
+        // attitude has been re-estimated from them).
         for (DatasetRun& d : c.seeds.back().datasets)
           for (MethodOnDataset& m : d.methods) {
             m.points.clear();
@@ -756,8 +808,20 @@ SweepResult run_sweep(const SweepOptions& so) {
           }
       }
       if (so.base.progress) {
-        so.base.progress(fmt::format("{}: seed {} done ({} trajectories)", level.label, seed,
-                                     chain->trajectories.size()));
+        std::string line = fmt::format("{}: seed {} done ({} trajectories)", level.label, seed,
+                                       chain->trajectories.size());
+        if (dataset.stars) {
+          const DatasetAttitude& a = *cells.front().seeds.back().datasets.front().attitude;
+          line += fmt::format("; attitude: {} of {} frames identified ({:.2f} s)",
+                              dataset.stars->frames_identified, a.truth.size(),
+                              dataset.stars->seconds_identify);
+          for (const AttitudeVariant& v : a.variants)
+            line += fmt::format(" {} {:.3f}/{:.3f}", v.name, v.evaluation.cross.rms,
+                                v.evaluation.roll.rms);
+          line += " arcsec RMS cross/roll";
+          if (cells.size() > 1) line += " (first J)";
+        }
+        so.base.progress(line);
       }
     }
     for (ExperimentResult& c : cells) {
@@ -765,6 +829,13 @@ SweepResult run_sweep(const SweepOptions& so) {
       r.cells.push_back(std::move(c));
     }
   }
+  if (r.attitude) {
+    r.attitude_variants =
+        r.cells.empty() ? std::vector<std::string>{} : r.cells.front().attitude_variants;
+    r.seconds_attitude_database = attitude_cache->seconds_build();
+    r.attitude_database_builds = attitude_cache->builds();
+  }
+  r.seconds = seconds_since(t_run);
   return r;
 }
 
@@ -783,9 +854,34 @@ nlohmann::json SweepResult::summary_json() const {
       for (const auto& [k, v] : cells[i].statistics("paper", m)) s[k] = v.to_json();
       c["methods"][m] = s;
     }
+    if (attitude) {
+      nlohmann::json a = nlohmann::json::object();
+      for (const std::string& v : cells[i].attitude_variants) {
+        nlohmann::json s = nlohmann::json::object();
+        for (const auto& [k, x] : cells[i].attitude_statistics("paper", v)) s[k] = x.to_json();
+        a[v] = s;
+      }
+      c["attitude"] = a;
+    }
     cells_j.push_back(c);
   }
-  return {{"format", "startrail.sweep-summary"}, {"version", 1}, {"cells", cells_j}};
+  nlohmann::json att = {{"enabled", attitude}};
+  if (attitude) {
+    att["variants"] = attitude_variants;
+    att["rule"] = std::string(kAttitudeRule) +
+                  "; in the sweep the cells of one noise level share its data sets and their "
+                  "identification";
+    att["database_seconds"] = seconds_attitude_database;
+    att["database_builds"] = attitude_database_builds;
+    att["identifications"] = seconds_attitude_identify.size();
+    att["identify_seconds"] = over_seeds(seconds_attitude_identify).to_json();
+    att["estimate_seconds"] = seconds_attitude_estimate;
+  }
+  return {{"format", "startrail.sweep-summary"},
+          {"version", 1},
+          {"seconds", seconds},
+          {"cells", cells_j},
+          {"attitude", att}};
 }
 
 std::string SweepResult::to_text() const {
@@ -795,21 +891,51 @@ std::string SweepResult::to_text() const {
   s += fmt::format("{:<26} {:>4} {:<14} {:>17} {:>17} {:>17} {:>17} {:>8} {:>6}\n", "noise", "J",
                    "method", "corr. before px", "corr. after px", "all before px", "all after px",
                    "fraction", "helps");
-  for (std::size_t i = 0; i < cells.size(); ++i) {
+  auto label_of = [this](std::size_t i) {
     const SweepLevel& l = levels[i / fit_trajectories.size()];
     const int J = fit_trajectories[i % fit_trajectories.size()];
+    return std::make_pair(l.label, J ? std::to_string(J) : std::string("all"));
+  };
+  for (std::size_t i = 0; i < cells.size(); ++i) {
+    const auto [level, J] = label_of(i);
     for (const std::string& m : cells[i].methods) {
-      std::map<std::string, StatisticOverSeeds> st;
-      for (auto& [k, v] : cells[i].statistics("paper", m)) st[k] = v;
-      auto pm = [](const StatisticOverSeeds& v) {
-        return fmt::format("{:.4f} ± {:.4f}", v.mean, v.std);
-      };
+      auto st = by_key(cells[i].statistics("paper", m));
       const bool helps = st["rms_all_after_px"].mean < st["rms_all_before_px"].mean;
-      s += fmt::format("{:<26} {:>4} {:<14} {:>17} {:>17} {:>17} {:>17} {:>8.4f} {:>6}\n", l.label,
-                       J ? std::to_string(J) : std::string("all"), m, pm(st["rms_before_px"]),
-                       pm(st["rms_after_px"]), pm(st["rms_all_before_px"]),
-                       pm(st["rms_all_after_px"]), st["fraction_corrected"].mean,
+      s += fmt::format("{:<26} {:>4} {:<14} {:>17} {:>17} {:>17} {:>17} {:>8.4f} {:>6}\n", level, J,
+                       m, mean_pm_std(st["rms_before_px"], 4), mean_pm_std(st["rms_after_px"], 4),
+                       mean_pm_std(st["rms_all_before_px"], 4),
+                       mean_pm_std(st["rms_all_after_px"], 4), st["fraction_corrected"].mean,
                        helps ? "yes" : "no");
+    }
+  }
+  if (!attitude) return s + "attitude: not compared (--no-attitude)\n";
+  const StatisticOverSeeds id_s = over_seeds(seconds_attitude_identify);
+  s += fmt::format(
+      "\nattitude before vs after correction (the paper's Tables 6-7): mean ± std over seeds; "
+      "stars identified once per noise level and seed ({} identifications, {:.2f} ± {:.2f} s "
+      "each; shared by the J cells), every row re-estimated from the SAME matched stars and "
+      "weights ({:.2f} s for all cells), so only the point positions differ; arcsec; change = "
+      "this row − uncorrected, paired per seed; better = fraction of frames with a smaller error "
+      "than uncorrected; database built {} time(s) in {:.2f} s\n",
+      seconds_attitude_identify.size(), id_s.mean, id_s.std, seconds_attitude_estimate,
+      attitude_database_builds, seconds_attitude_database);
+  s += fmt::format("{:<26} {:>4} {:<15} {:>6} {:>20} {:>17} {:>17} {:>17} {:>17} {:>6}\n", "noise",
+                   "J", "points", "solved", "mean|dq| (Table 7)", "cross RMS", "roll RMS",
+                   "cross change", "roll change", "better");
+  for (std::size_t i = 0; i < cells.size(); ++i) {
+    const auto [level, J] = label_of(i);
+    for (const std::string& v : cells[i].attitude_variants) {
+      auto st = by_key(cells[i].attitude_statistics("paper", v));
+      const bool is_before = v == kUncorrectedVariant;
+      s +=
+          fmt::format("{:<26} {:>4} {:<15} {:>6.4f} {:>20} {:>17} {:>17} {:>17} {:>17} {:>6}\n",
+                      level, J, v, st["fraction_solved"].mean,
+                      fmt::format("{:.2e} ± {:.1e}", st["mean_abs_q"].mean, st["mean_abs_q"].std),
+                      mean_pm_std(st["cross_rms_arcsec"], 3), mean_pm_std(st["roll_rms_arcsec"], 3),
+                      is_before ? std::string("-") : mean_pm_std(st["cross_rms_change_arcsec"], 3),
+                      is_before ? std::string("-") : mean_pm_std(st["roll_rms_change_arcsec"], 3),
+                      is_before ? std::string("-")
+                                : fmt::format("{:.3f}", st["fraction_frames_improved"].mean));
     }
   }
   return s;
@@ -827,16 +953,33 @@ void write_sweep(const SweepResult& r, const std::filesystem::path& dir,
                           "paper_metric_after_px2", "rms_along_after_px", "rms_across_after_px",
                           "trajectories",           "fit_trajectories"};
     for (const char* k : keys) o << ',' << k << "_mean," << k << "_std";
+    if (r.attitude)
+      for (const char* k : kSweepAttitudeKeys) o << ',' << k << "_mean," << k << "_std";
     o << "\n";
     for (std::size_t i = 0; i < r.cells.size(); ++i) {
+      const ExperimentResult& c = r.cells[i];
       const SweepLevel& l = r.levels[i / r.fit_trajectories.size()];
       const int J = r.fit_trajectories[i % r.fit_trajectories.size()];
-      for (const std::string& m : r.cells[i].methods) {
-        std::map<std::string, StatisticOverSeeds> st;
-        for (auto& [k, v] : r.cells[i].statistics("paper", m)) st[k] = v;
+      // Rows: the methods, or with the attitude its variants (uncorrected, the methods,
+      // true-positions).
+      for (const std::string& m : r.attitude ? c.attitude_variants : c.methods) {
+        const bool is_method = std::find(c.methods.begin(), c.methods.end(), m) != c.methods.end();
+        const auto st = is_method ? by_key(c.statistics("paper", m))
+                                  : std::map<std::string, StatisticOverSeeds>{};
         o << '"' << l.label << "\"," << to_string(l.reference) << ',' << l.snr_db << ',' << J << ','
-          << m << ',' << r.cells[i].seeds.size();
-        for (const char* k : keys) o << ',' << csv_num(st[k].mean) << ',' << csv_num(st[k].std);
+          << m << ',' << c.seeds.size();
+        for (const char* k : keys) {
+          auto it = st.find(k);
+          if (it == st.end())
+            o << ",,";
+          else
+            o << ',' << csv_num(it->second.mean) << ',' << csv_num(it->second.std);
+        }
+        if (r.attitude) {
+          auto at = by_key(c.attitude_statistics("paper", m));
+          for (const char* k : kSweepAttitudeKeys)
+            o << ',' << csv_num(at[k].mean) << ',' << csv_num(at[k].std);
+        }
         o << "\n";
       }
     }

@@ -14,12 +14,14 @@
 // summaries are mean and sample standard deviation over the seeds (seeds whose statistic is
 // undefined — no corrected point — are left out of that statistic and counted).
 //
-// paper and transfer also compare the ATTITUDE before and after correction (the paper's
+// Every experiment also compares the ATTITUDE before and after correction (the paper's
 // Tables 6–7), unless ExperimentOptions::attitude.enabled is false: per data set and seed the
 // stars are identified once and the attitude of every frame re-estimated from the same matched
 // stars with the uncorrected points, each method's corrected points and the true positions
 // (experiment/attitude_comparison.h, which states the rules), then graded against the true
-// attitude. The sweep does not (its cells share data sets; attitude off).
+// attitude. The sweep's cells of one noise level share its data sets, and with them the
+// identification: one per (level, seed), then the re-estimation per cell (number of fitted
+// trajectories) — the same code path as paper and transfer.
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -51,7 +53,7 @@ struct ExperimentOptions {
   std::function<void(ScenarioConfig&)> configure;
   CorrectionEvaluationOptions evaluation;
   ChainOptions chain;
-  // Attitude before vs after correction (paper and transfer; enabled by default). The
+  // Attitude before vs after correction (every experiment; enabled by default). The
   // database is built once per camera for the whole run.
   AttitudeComparisonOptions attitude;
   // Called after each seed with a one-line progress message (may be empty).
@@ -97,7 +99,9 @@ struct SeedRun {
   std::uint64_t seed = 0;
   int fit_trajectories = 0;  // trajectories offered to the fit
   std::vector<DatasetRun> datasets;
-  double seconds_attitude = 0;  // identification + re-estimation of all its data sets, wall
+  // Identification + re-estimation of all its data sets, wall; in a sweep cell the
+  // re-estimation only (the identification, shared by the cells, is SweepResult's).
+  double seconds_attitude = 0;
 };
 
 struct ExperimentResult {
@@ -186,6 +190,25 @@ using BeforeCommit = std::function<void(const std::filesystem::path& staging)>;
 void write_experiment(const ExperimentResult& result, const std::filesystem::path& dir,
                       const BeforeCommit& before_commit = {}, bool force = false);
 
+// The attitude columns of sweep.csv (keys of ExperimentResult::attitude_statistics): frames
+// solved, error angle mean / RMS in arcsec, the paper's Table 7 mean |Δq| per component and
+// combined, and the change against uncorrected paired per seed.
+inline constexpr const char* kSweepAttitudeKeys[] = {"fraction_solved",
+                                                     "matched_per_frame",
+                                                     "cross_mean_arcsec",
+                                                     "cross_rms_arcsec",
+                                                     "roll_mean_arcsec",
+                                                     "roll_rms_arcsec",
+                                                     "total_rms_arcsec",
+                                                     "mean_abs_q0",
+                                                     "mean_abs_q1",
+                                                     "mean_abs_q2",
+                                                     "mean_abs_q3",
+                                                     "mean_abs_q",
+                                                     "cross_rms_change_arcsec",
+                                                     "roll_rms_change_arcsec",
+                                                     "fraction_frames_improved"};
+
 struct SweepLevel {
   std::string label;  // e.g. "image_power 5 dB (paper)"
   SnrReference reference = SnrReference::kImagePower;
@@ -202,14 +225,40 @@ struct SweepOptions {
 struct SweepResult {
   std::vector<SweepLevel> levels;
   std::vector<int> fit_trajectories;
-  std::vector<ExperimentResult> cells;  // level-major, then fit_trajectories
+  // Level-major, then fit_trajectories. With the attitude, each cell's attitude statistics
+  // are ExperimentResult::attitude_statistics("paper", variant).
+  std::vector<ExperimentResult> cells;
+  // Attitude (base.attitude.enabled): variants as in ExperimentResult; the identifications
+  // (one per level and seed, wall each, level-major), the cells' re-estimations (wall, all)
+  // and the one-off database build.
+  bool attitude = false;
+  std::vector<std::string> attitude_variants;
+  std::vector<double> seconds_attitude_identify;
+  double seconds_attitude_estimate = 0;
+  double seconds_attitude_database = 0;
+  int attitude_database_builds = 0;
+  double seconds = 0;  // the whole sweep, wall
+  // format startrail.sweep-summary v1: cells [{level, snr_reference, snr_db,
+  // fit_trajectories_max, seeds, methods {method: {key: {mean, std, seeds}}} (the keys of
+  // ExperimentResult::statistics), and with the attitude: attitude {variant: {key: {mean,
+  // std, seeds}}} (the keys of ExperimentResult::attitude_statistics)}], attitude {enabled;
+  // when enabled also variants, rule, database_seconds, database_builds, identifications,
+  // identify_seconds {mean, std, seeds} (per level and seed), estimate_seconds (all cells)}.
   nlohmann::json summary_json() const;
   std::string to_text() const;
 };
 // The paper experiment (N 100, ε 2) over the levels × numbers of trajectories. Each level's
-// data sets are simulated once and reused for every number of trajectories.
+// data sets are simulated once and reused for every number of trajectories, and so is the
+// identification of their stars (with the attitude).
 SweepResult run_sweep(const SweepOptions& options);
-// sweep.csv (one row per level × J × method) + summary.json + report.md into `dir`.
+// sweep.csv (one row per level × J × method: level, snr_reference, snr_db,
+// fit_trajectories_max, method, seeds, then <key>_mean, <key>_std for the point statistics
+// rms_before_px, rms_after_px, fraction_corrected, rms_all_before_px, rms_all_after_px,
+// paper_metric_before_px2, paper_metric_after_px2, rms_along_after_px, rms_across_after_px,
+// trajectories, fit_trajectories) + summary.json + report.md into `dir`. With the attitude the
+// rows of a cell are its attitude variants (uncorrected, the methods, true-positions; the
+// point columns empty in the two that are no method) and the columns go on with <key>_mean,
+// <key>_std for the attitude statistics of kSweepAttitudeKeys.
 void write_sweep(const SweepResult& result, const std::filesystem::path& dir,
                  const BeforeCommit& before_commit = {}, bool force = false);
 

@@ -66,6 +66,13 @@ std::map<std::string, StatisticOverSeeds> stats(const ExperimentResult& r, const
   return s;
 }
 
+std::map<std::string, StatisticOverSeeds> attitude_stats(const ExperimentResult& r,
+                                                         const std::string& variant) {
+  std::map<std::string, StatisticOverSeeds> s;
+  for (auto& [k, v] : r.attitude_statistics("paper", variant)) s[k] = v;
+  return s;
+}
+
 TEST(Experiment, PaperPipelineOnTinySettings) {
   ExperimentResult r;
   try {
@@ -194,6 +201,156 @@ TEST(Experiment, PaperPipelineOnTinySettings) {
   EXPECT_TRUE(std::filesystem::exists(dir / "table1.csv"));
   EXPECT_FALSE(std::filesystem::exists(dir / "table6.csv"));
   EXPECT_FALSE(std::filesystem::exists(dir / "table7.csv"));
+  std::filesystem::remove_all(dir);
+}
+
+// The noise of a sweep level, as run_sweep sets it (for the paper experiment to compare).
+void set_level(ScenarioConfig& c, const SweepLevel& l) {
+  c.noise.mode = NoiseMode::kSnr;
+  c.noise.snr_reference = l.reference;
+  c.noise.snr_db = l.snr_db;
+}
+
+// The sweep's attitude: one identification per (level, seed), shared by the cells of the
+// level; the same code path as the paper experiment (identical numbers for the same seeds,
+// noise and J); the true positions give the true attitude; sweep.csv's rows and columns, and
+// without the attitude the columns of before.
+TEST(Experiment, SweepComparesTheAttitudeWithOneIdentificationPerDataSet) {
+  SweepOptions so;
+  so.base = tiny();
+  so.levels = {{"image_power 5 dB (paper)", SnrReference::kImagePower, 5},
+               {"mean_peak 15 dB", SnrReference::kMeanPeak, 15}};
+  so.fit_trajectories = {6, 0};
+  SweepResult r;
+  try {
+    r = run_sweep(so);
+  } catch (const Error& e) {
+    if (std::string(e.what()).find("catalog") != std::string::npos) GTEST_SKIP() << e.what();
+    throw;
+  }
+  const std::vector<std::string> variants = {"uncorrected", "identity", "shift", "ellipsoid",
+                                             "true-positions"};
+  ASSERT_TRUE(r.attitude);
+  EXPECT_EQ(r.attitude_variants, variants);
+  EXPECT_EQ(r.attitude_database_builds, 1);
+  EXPECT_EQ(r.seconds_attitude_identify.size(), 2u * 2u);  // levels × seeds, not × J
+  ASSERT_EQ(r.cells.size(), 4u);
+  for (std::size_t level = 0; level < 2; ++level) {
+    const ExperimentResult& j6 = r.cells[2 * level];
+    const ExperimentResult& all = r.cells[2 * level + 1];
+    EXPECT_EQ(j6.attitude_variants, variants);
+    for (std::size_t k = 0; k < 2; ++k) {
+      const DatasetRun& a = j6.seeds[k].datasets.at(0);
+      const DatasetRun& b = all.seeds[k].datasets.at(0);
+      ASSERT_NE(a.attitude, nullptr);
+      ASSERT_NE(b.attitude, nullptr);
+      EXPECT_EQ(a.attitude->stars, b.attitude->stars);  // the same identification object
+      EXPECT_EQ(a.attitude->frames_identified, 25);
+      // Only the fit differs between the cells: the uncorrected attitudes are the same.
+      const AttitudeVariant& ua = *a.attitude->variant(kUncorrectedVariant);
+      const AttitudeVariant& ub = *b.attitude->variant(kUncorrectedVariant);
+      ASSERT_EQ(ua.frames.size(), ub.frames.size());
+      for (std::size_t i = 0; i < ua.frames.size(); ++i)
+        EXPECT_EQ(ua.frames[i].q.coeffs(), ub.frames[i].q.coeffs());
+    }
+    const auto before = attitude_stats(j6, kUncorrectedVariant);
+    const auto truth = attitude_stats(j6, kTruePositionsVariant);
+    EXPECT_EQ(before.at("fraction_solved").mean, 1.0);
+    EXPECT_EQ(before.at("cross_rms_arcsec").seeds, 2);
+    EXPECT_GT(before.at("cross_rms_arcsec").mean, 0.05);  // 0.03–0.3 px centroid errors
+    EXPECT_LT(truth.at("total_rms_arcsec").mean, 0.01);
+    EXPECT_LT(truth.at("total_rms_arcsec").mean, 0.05 * before.at("total_rms_arcsec").mean);
+    EXPECT_LT(truth.at("mean_abs_q").mean, 0.05 * before.at("mean_abs_q").mean);
+  }
+  // Heavier noise (mean_peak 15 dB) gives a larger uncorrected attitude error than the paper's.
+  EXPECT_GT(attitude_stats(r.cells[2], kUncorrectedVariant).at("cross_rms_arcsec").mean,
+            attitude_stats(r.cells[0], kUncorrectedVariant).at("cross_rms_arcsec").mean);
+
+  // The paper experiment with the same seed, noise and J gives the same numbers in every row
+  // (seed 2: the sweep's second).
+  ExperimentOptions po = tiny();
+  po.seeds = 1;
+  po.first_seed = 2;
+  const SweepLevel heavy = so.levels[1];
+  po.configure = [heavy](ScenarioConfig& c) { set_level(c, heavy); };
+  po.max_fit_trajectories = 6;
+  const ExperimentResult paper = run_paper_experiment(po);
+  const DatasetAttitude& in_paper = *paper.seeds.at(0).datasets.at(0).attitude;
+  const DatasetAttitude& in_sweep = *r.cells[2].seeds.at(1).datasets.at(0).attitude;
+  ASSERT_EQ(r.cells[2].seeds[1].seed, 2u);
+  for (const std::string& v : variants) {
+    const auto a = attitude_values(in_sweep, *in_sweep.variant(v));
+    const auto b = attitude_values(in_paper, *in_paper.variant(v));
+    ASSERT_EQ(a.size(), b.size()) << v;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      EXPECT_EQ(a[i].first, b[i].first);
+      if (std::isnan(b[i].second))
+        EXPECT_TRUE(std::isnan(a[i].second)) << v << " " << a[i].first;
+      else
+        EXPECT_EQ(a[i].second, b[i].second) << v << " " << a[i].first;
+    }
+  }
+
+  // Files: one row per level × J × attitude variant, the attitude columns after the point ones.
+  const auto dir = std::filesystem::temp_directory_path() / "startrail_sweep_test";
+  std::filesystem::remove_all(dir);
+  write_sweep(r, dir);
+  const CsvTable t = CsvTable::read(dir / "sweep.csv");
+  EXPECT_EQ(t.rows(), 2u * 2u * variants.size());
+  for (const char* c : {"cross_rms_arcsec_mean", "cross_rms_arcsec_std", "roll_rms_arcsec_mean",
+                        "cross_mean_arcsec_mean", "roll_mean_arcsec_std", "mean_abs_q0_mean",
+                        "mean_abs_q3_std", "mean_abs_q_mean", "fraction_solved_mean",
+                        "roll_rms_change_arcsec_mean", "rms_all_after_px_mean"})
+    EXPECT_TRUE(t.has_column(c)) << c;
+  const std::size_t method = t.column("method"), cross = t.column("cross_rms_arcsec_mean"),
+                    rms = t.column("rms_all_after_px_mean"),
+                    solved = t.column("fraction_solved_mean");
+  for (std::size_t i = 0; i < t.rows(); ++i) {
+    EXPECT_EQ(t.text(i, method), variants[i % variants.size()]);
+    EXPECT_EQ(t.number(i, solved), 1.0);
+    const bool is_method =
+        t.text(i, method) != "uncorrected" && t.text(i, method) != "true-positions";
+    EXPECT_EQ(t.text(i, rms).empty(), !is_method) << i;  // point statistics: methods only
+    if (t.text(i, method) == "true-positions") {
+      EXPECT_LT(t.number(i, cross), 0.01);
+      EXPECT_LT(t.number(i, cross), 0.05 * t.number(i - variants.size() + 1, cross));
+    }
+  }
+  std::ifstream js(dir / "summary.json");
+  const nlohmann::json j = nlohmann::json::parse(js);
+  EXPECT_EQ(j["attitude"]["identifications"], 4);
+  EXPECT_TRUE(j["cells"][1]["attitude"]["true-positions"]["roll_rms_arcsec"].contains("std"));
+  std::ifstream md(dir / "report.md");
+  const std::string report((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
+  EXPECT_NE(report.find("attitude before vs after correction"), std::string::npos);
+  std::filesystem::remove_all(dir);
+
+  // Attitude off: the columns and rows of before (no attitude), the same point statistics.
+  SweepOptions off = so;
+  off.base.attitude.enabled = false;
+  off.base.seeds = 1;
+  off.levels.resize(1);
+  const SweepResult q = run_sweep(off);
+  EXPECT_FALSE(q.attitude);
+  EXPECT_TRUE(q.seconds_attitude_identify.empty());
+  EXPECT_EQ(q.cells[0].seeds[0].datasets[0].attitude, nullptr);
+  EXPECT_EQ(q.cells[0].seeds[0].datasets[0].methods[2].evaluation.to_json().dump(),
+            r.cells[0].seeds[0].datasets[0].methods[2].evaluation.to_json().dump());
+  write_sweep(q, dir);
+  std::ifstream csv(dir / "sweep.csv");
+  std::string header;
+  std::getline(csv, header);
+  EXPECT_EQ(header,
+            "level,snr_reference,snr_db,fit_trajectories_max,method,seeds,rms_before_px_mean,"
+            "rms_before_px_std,rms_after_px_mean,rms_after_px_std,fraction_corrected_mean,"
+            "fraction_corrected_std,rms_all_before_px_mean,rms_all_before_px_std,"
+            "rms_all_after_px_mean,rms_all_after_px_std,paper_metric_before_px2_mean,"
+            "paper_metric_before_px2_std,paper_metric_after_px2_mean,paper_metric_after_px2_std,"
+            "rms_along_after_px_mean,rms_along_after_px_std,rms_across_after_px_mean,"
+            "rms_across_after_px_std,trajectories_mean,trajectories_std,fit_trajectories_mean,"
+            "fit_trajectories_std");
+  EXPECT_EQ(CsvTable::read(dir / "sweep.csv").rows(), 1u * 2u * 3u);  // level × J × method
+  EXPECT_FALSE(q.summary_json()["attitude"]["enabled"].get<bool>());
   std::filesystem::remove_all(dir);
 }
 
