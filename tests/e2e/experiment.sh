@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # End to end: `startrail experiment paper` on tiny settings (2 seeds, 25 frames) writes the
-# paper's Tables 1-2 equivalents and summary.json with mean/std over seeds; `evaluate
-# corrected` grades a corrected file per status; bad input exits 1 and writes nothing.
+# paper's Tables 1-2 equivalents and summary.json with mean/std over seeds; `experiment sweep`
+# (1 seed, 12 frames) its attitude rows and columns, and without them with --no-attitude;
+# `evaluate corrected` grades a corrected file per status; bad input exits 1 and writes nothing.
 set -euo pipefail
 bin=$1 scratch=$2
 [ -d /usr/share/stellarium/stars/default ] || { echo "SKIP: stellarium-data not installed"; exit 77; }
@@ -71,4 +72,38 @@ grep -q "x_corr" "$scratch/err.txt"
 # Bad option: zero seeds → exit 1, nothing written.
 if "$bin" experiment paper --seeds 0 --out "$scratch/bad" 2> "$scratch/err.txt"; then exit 1; fi
 [ ! -e "$scratch/bad" ]
+# The sweep (5 noise levels, 1 seed, 12 frames, J = all) with the attitude: rows per level ×
+# J × variant, the true positions give the true attitude; --no-attitude: the point columns only.
+"$bin" experiment sweep --seeds 1 --frames 12 --min-fit-points 10 --fit-trajectories 0 --quiet \
+  --out "$scratch/sweep" > "$scratch/sweep.txt"
+grep -q "attitude before vs after correction" "$scratch/sweep/report.md"
+"$bin" experiment sweep --seeds 1 --frames 12 --min-fit-points 10 --fit-trajectories 0 --quiet \
+  --no-attitude --out "$scratch/sweep-off" > /dev/null
+python3 - "$scratch/sweep" "$scratch/sweep-off" <<'PY'
+import csv, json, sys
+on, off = (list(csv.DictReader(open(f"{d}/sweep.csv"))) for d in sys.argv[1:3])
+variants = ["uncorrected", "ellipsoid", "ellipsoid-w31", "true-positions"]
+assert [r["method"] for r in on] == variants * 5, [r["method"] for r in on]
+assert [r["method"] for r in off] == ["ellipsoid", "ellipsoid-w31"] * 5
+point_cols = list(off[0].keys())
+assert list(on[0].keys())[:len(point_cols)] == point_cols
+assert "cross_rms_arcsec_mean" not in off[0] and "cross_rms_arcsec_mean" in on[0]
+for c in ("roll_rms_arcsec_std", "cross_mean_arcsec_mean", "mean_abs_q2_mean", "fraction_solved_mean"):
+    assert c in on[0], c
+for r in on:
+    if r["method"] == "true-positions":
+        assert float(r["cross_rms_arcsec_mean"]) < 0.01, r["cross_rms_arcsec_mean"]
+    if r["method"] in ("uncorrected", "true-positions"):
+        assert r["rms_all_after_px_mean"] == "", r
+    else:
+        assert r["rms_all_after_px_mean"] != ""
+# The same point statistics with and without the attitude.
+for a, b in zip([r for r in on if r["method"].startswith("ellipsoid")], off):
+    assert all(a[c] == b[c] for c in point_cols), (a, b)
+s = json.load(open(f"{sys.argv[1]}/summary.json"))
+assert s["attitude"]["enabled"] and s["attitude"]["identifications"] == 5, s["attitude"]
+assert "cross_rms_arcsec" in s["cells"][2]["attitude"]["uncorrected"]
+assert not json.load(open(f"{sys.argv[2]}/summary.json"))["attitude"]["enabled"]
+print("sweep ok")
+PY
 echo "e2e experiment ok"
