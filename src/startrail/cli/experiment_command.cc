@@ -74,11 +74,12 @@ ExperimentOptions options_of(const ExperimentArgs& a) {
 
 // The attitude before vs after correction (the paper's Tables 6–7); `where`: what it writes.
 void add_attitude_flag(CLI::App* cmd, ExperimentArgs& a, const std::string& where) {
-  cmd->add_flag("--no-attitude", a.no_attitude,
-                "skip the attitude before vs after correction (" + where +
-                    ": star identification once per data set, the attitude re-estimated from "
-                    "the same stars for the uncorrected, each method's corrected and the true "
-                    "positions)");
+  cmd->add_flag(
+      "--no-attitude", a.no_attitude,
+      "skip the attitude before vs after correction (" + where +
+          ": star identification once per data set and seed, the attitude re-estimated from "
+          "the same stars for the uncorrected, each method's corrected and the true "
+          "positions)");
 }
 
 std::string attitude_files(const ExperimentArgs& a) {
@@ -148,9 +149,7 @@ void add_experiment_command(CLI::App& app) {
       "The paper experiment over noise levels (mean_peak 5, 15 dB; image_power 5 (paper), 20, "
       "40 dB) and numbers of fitted trajectories");
   add_common(sweep, *sa, "experiment-sweep");
-  add_attitude_flag(sweep, *sa,
-                    "sweep.csv's attitude rows and columns; a level's cells share the "
-                    "identification of its data sets");
+  add_attitude_flag(sweep, *sa, "sweep.csv's attitude rows and columns");
   sweep
       ->add_option("--fit-trajectories", sa->fit_trajectories,
                    "numbers of fitted trajectories, 0 = all (default 6 10 20 0)")
