@@ -257,7 +257,7 @@ SweepResult run_sweep(const SweepOptions& options);
 // paper_metric_before_px2, paper_metric_after_px2, rms_along_after_px, rms_across_after_px,
 // trajectories, fit_trajectories) + summary.json + report.md into `dir`. With the attitude the
 // rows of a cell are its attitude variants (uncorrected, the methods, true-positions; the
-// point columns empty in the two that are no method) and the columns go on with <key>_mean,
+// point columns empty in the two that are not methods) and the columns go on with <key>_mean,
 // <key>_std for the attitude statistics of kSweepAttitudeKeys.
 void write_sweep(const SweepResult& result, const std::filesystem::path& dir,
                  const BeforeCommit& before_commit = {}, bool force = false);
