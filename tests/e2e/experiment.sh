@@ -82,9 +82,9 @@ grep -q "attitude before vs after correction" "$scratch/sweep/report.md"
 python3 - "$scratch/sweep" "$scratch/sweep-off" <<'PY'
 import csv, json, sys
 on, off = (list(csv.DictReader(open(f"{d}/sweep.csv"))) for d in sys.argv[1:3])
-variants = ["uncorrected", "ellipsoid", "ellipsoid-w31", "true-positions"]
+variants = ["uncorrected", "ellipsoid", "ellipsoid-w31", "kinematic", "true-positions"]
 assert [r["method"] for r in on] == variants * 5, [r["method"] for r in on]
-assert [r["method"] for r in off] == ["ellipsoid", "ellipsoid-w31"] * 5
+assert [r["method"] for r in off] == ["ellipsoid", "ellipsoid-w31", "kinematic"] * 5
 point_cols = list(off[0].keys())
 assert list(on[0].keys())[:len(point_cols)] == point_cols
 assert "cross_rms_arcsec_mean" not in off[0] and "cross_rms_arcsec_mean" in on[0]
@@ -98,7 +98,7 @@ for r in on:
     else:
         assert r["rms_all_after_px_mean"] != ""
 # The same point statistics with and without the attitude.
-for a, b in zip([r for r in on if r["method"].startswith("ellipsoid")], off):
+for a, b in zip([r for r in on if r["method"] not in ("uncorrected", "true-positions")], off):
     assert all(a[c] == b[c] for c in point_cols), (a, b)
 s = json.load(open(f"{sys.argv[1]}/summary.json"))
 assert s["attitude"]["enabled"] and s["attitude"]["identifications"] == 5, s["attitude"]

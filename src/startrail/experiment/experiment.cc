@@ -779,10 +779,11 @@ SweepResult run_sweep(const SweepOptions& so) {
         c.noise.snr_reference = level.reference;
         c.noise.snr_db = level.snr_db;
       };
-      const auto chain =
-          std::make_shared<const ChainResult>(run_chain(scenario_for("paper", seed, o), o.chain));
+      const ScenarioConfig scenario = scenario_for("paper", seed, o);
+      const auto chain = std::make_shared<const ChainResult>(run_chain(scenario, o.chain));
+      // The paper experiment's methods: both ellipsoid variants and the kinematic model.
       const std::vector<CorrectionMethod> methods =
-          o.methods.empty() ? default_methods(samples, eps, seed) : o.methods;
+          o.methods.empty() ? default_methods(samples, eps, seed, scenario) : o.methods;
       // The stars of this data set, identified once for all its cells.
       const DatasetInput dataset{"paper", chain,
                                  identify_stars(*chain, attitude_cache.get(), o.attitude)};
