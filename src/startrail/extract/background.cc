@@ -196,7 +196,8 @@ double truncated_variance_ratio(double t) {
 // the previous addition, and this sum is most of robust_stats' time per tile. For integer
 // samples (c is one of them) every term and partial sum is exact, so the order of
 // summation changes nothing; s² = (Σd² − (Σd)²/n) / (n − 1) with d = x − c.
-double clipped_standard_deviation(const float* s, std::size_t n, double half_width) {
+double clipped_standard_deviation(const float* s, std::size_t n, double half_width,
+                                  double* mean_out) {
   if (n < 3) return 0;
   const double c = s[n / 2];
   double sum[4] = {0, 0, 0, 0}, sum2[4] = {0, 0, 0, 0};
@@ -215,6 +216,7 @@ double clipped_standard_deviation(const float* s, std::size_t n, double half_wid
   const double total = (sum[0] + sum[1]) + (sum[2] + sum[3]);
   const double total2 = (sum2[0] + sum2[1]) + (sum2[2] + sum2[3]);
   const double nd = static_cast<double>(n);
+  *mean_out = c + total / nd;
   const double sd = std::sqrt(std::max(0.0, total2 - total * total / nd) / (nd - 1));
   double sigma = sd;
   for (int it = 0; it < 8 && sigma > 0; ++it) {
@@ -264,13 +266,29 @@ RobustStats robust_stats(std::vector<float>& values, double clip_sigma, int iter
     b = b1;
     clip_half_width = clip_sigma * sigma;
   }
-  s.clipped_std = clipped_standard_deviation(v + a, b - a, clip_half_width);
+  s.clipped_mean = med;
+  s.clipped_std = clipped_standard_deviation(v + a, b - a, clip_half_width, &s.clipped_mean);
   if (a > 0) std::copy(v + a, v + b, v);  // the clipped samples first, sorted
   s.median = med;
   s.sigma = sigma;
   s.used = b - a;
   return s;
 }
+
+namespace {
+
+// The level of a set of samples: their clipped median, except for integers whose σ is below
+// 1 ADU. The median of integers is an integer, off the mean pixel value by up to ½ ADU —
+// more than ½σ there, and the matched filter passes a level error whole while it divides
+// the noise by ~3.7 (σ = 1 px): at σ = 0.55 ADU such an error is ~2σ_f, a threshold of 5σ_f
+// becomes 3σ_f and the frame fills with false detections. The clipped mean is the
+// expected pixel value, rounding included. Above 1 ADU the median is kept (its error ≤ ½σ,
+// and level_error states it).
+double quantized_level(const RobustStats& s, bool integers) {
+  return integers && s.sigma < 1.0 && s.used >= 3 ? s.clipped_mean : s.median;
+}
+
+}  // namespace
 
 BackgroundMap estimate_background(const Image& image, const BackgroundOptions& o) {
   if (o.tile_size < 4)
@@ -279,6 +297,9 @@ BackgroundMap estimate_background(const Image& image, const BackgroundOptions& o
     throw Error(fmt::format("background: sample_step must be >= 1, got {}", o.sample_step));
   if (!(o.clip_sigma > 0))
     throw Error(fmt::format("background: clip_sigma must be > 0, got {}", o.clip_sigma));
+  if (!(o.quantized_noise_floor >= 0) || !std::isfinite(o.quantized_noise_floor))
+    throw Error(fmt::format("background: quantized_noise_floor must be >= 0 ADU, got {}",
+                            o.quantized_noise_floor));
   BackgroundMap m;
   m.width = image.width;
   m.height = image.height;
@@ -365,7 +386,7 @@ BackgroundMap estimate_background(const Image& image, const BackgroundOptions& o
       const std::size_t ti = static_cast<std::size_t>(ty) * m.tiles_x + tx;
       if (tile.size() >= 3) {
         RobustStats s = robust_stats(tile, o.clip_sigma, o.clip_iterations);
-        m.level[ti] = static_cast<float>(s.median);
+        m.level[ti] = static_cast<float>(quantized_level(s, fractional == 0));
         m.noise[ti] = static_cast<float>(s.sigma);
         m.pixel_noise[ti] = static_cast<float>(s.clipped_std > 0 ? s.clipped_std : s.sigma);
         tile_count[ti] = static_cast<float>(s.used);
@@ -374,7 +395,7 @@ BackgroundMap estimate_background(const Image& image, const BackgroundOptions& o
     }
   }
   RobustStats g = robust_stats(all, o.clip_sigma, o.clip_iterations);
-  m.global_level = g.median;
+  m.global_level = quantized_level(g, integer_valued);
   m.global_noise = g.sigma;
   // Tiles without enough valid samples take the global values.
   for (std::size_t i = 0; i < ntiles; ++i)
@@ -413,6 +434,11 @@ BackgroundMap estimate_background(const Image& image, const BackgroundOptions& o
     filter(m.level);
     filter(m.noise);
     filter(m.pixel_noise);
+  }
+  if (integer_valued && o.quantized_noise_floor > 0 && !all.empty()) {
+    const float noise_floor = static_cast<float>(o.quantized_noise_floor);
+    for (float& s : m.noise) s = std::max(s, noise_floor);
+    m.global_noise = std::max(m.global_noise, o.quantized_noise_floor);
   }
   // Error of the level (background.h): the median of n samples has variance (π/2)σ²/n, the
   // 3 × 3 median filter divides it by ≈ 9·2/π; integer data add the median's rounding.

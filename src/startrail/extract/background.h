@@ -4,9 +4,12 @@
 // The frame is cut into square tiles. In each tile a subsample of the pixels (every
 // `sample_step`-th pixel in x and y) is sigma-clipped about its median; the tile's level is
 // the clipped median and its noise σ = 1.4826·MAD (median absolute deviation; the clipped
-// standard deviation when the MAD is 0, e.g. for coarsely quantised data). A 3 × 3 median
-// filter over the tile grid removes tiles dominated by a bright star. Values between tile
-// centres are bilinear interpolations (constant beyond the outer tile centres).
+// standard deviation when the MAD is 0, e.g. for coarsely quantised data). For integer samples
+// with σ < 1 ADU the level is their clipped mean instead: the median of integers is an
+// integer, up to ½ ADU (> ½σ) off the mean pixel value, an error the matched filter passes
+// whole (background.cc, quantized_level). A 3 × 3 median filter over the tile grid removes
+// tiles dominated by a bright star. Values between tile centres are bilinear interpolations
+// (constant beyond the outer tile centres).
 // The global level and noise are the same clipped statistics of the frame's samples (an evenly
 // strided subset of at most 8192 of them).
 // Non-finite pixels (NaN, ±inf) are ignored.
@@ -34,6 +37,15 @@ struct BackgroundOptions {
   double clip_sigma = 3.0;    // clip samples farther than this many σ from the median
   int clip_iterations = 3;    // clipping passes
   bool median_filter = true;  // 3 × 3 median filter of the tile grid
+  // Integer-valued frames: the noise grid (what detection thresholds use, not pixel_noise) is
+  // at least this, ADU; 0 = off. Below ~½ ADU the pixels are a few discrete values, not
+  // Gaussian noise (the quantisation theorem's condition for treating rounding as added
+  // noise is σ ≳ ½ LSB): the paper preset at image_power 20 dB has σ = 0.36 ADU (87 % of the
+  // sky one value, 1.8 % one above) and chance clusters of +1 values cross the matched
+  // filter's 5σ_f threshold: 125 points of ≤ 4 ADU in 20 frames, none on a star; at 40 dB
+  // the clipped samples are all one value, σ = 0, and the threshold 0. With the floor: none
+  // in either. Frames with σ ≥ ½ ADU are unaffected.
+  double quantized_noise_floor = 0.5;
 };
 
 struct BackgroundMap {
@@ -82,6 +94,7 @@ struct RobustStats {
   // at the final clip bounds (median ± clip_sigma·sigma): the pixel scatter including any
   // quantisation of the values. 0 for fewer than 3 samples.
   double clipped_std = 0;
+  double clipped_mean = 0;  // mean of the clipped samples
 };
 RobustStats robust_stats(std::vector<float>& values, double clip_sigma, int iterations);
 

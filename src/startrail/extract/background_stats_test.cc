@@ -8,8 +8,11 @@
 #include <cmath>
 #include <vector>
 
+#include "startrail/core/error.h"
 #include "startrail/core/random.h"
 #include "startrail/extract/background.h"
+#include "startrail/extract/extractor.h"
+#include "startrail/extract/synthetic_test_frames.h"
 
 namespace startrail {
 namespace {
@@ -163,6 +166,85 @@ TEST(BackgroundStats, SampleScreeningCountsAndIntegerTest) {
   EXPECT_TRUE(std::isfinite(mb.global_level));
   EXPECT_NEAR(mb.level[0], m.level[0], 1.0);
   EXPECT_NEAR(mb.global_level, m.global_level, 0.5);
+}
+
+// Integer frames whose noise is below 1 ADU, with 16 stars of 40 ADU (peak ≈ 6 ADU) per
+// 512² frame: false detections and stars found, with the given background options.
+struct SubAduCounts {
+  int stars = 0, found = 0, spurious = 0;
+};
+SubAduCounts count_sub_adu(double level, double sigma, const BackgroundOptions& bo,
+                           std::vector<float>* levels = nullptr, int frames = 4) {
+  auto rng = make_rng(21);
+  std::normal_distribution<double> noise(0, sigma);
+  SubAduCounts c;
+  for (int frame = 0; frame < frames; ++frame) {
+    Image img(512, 512, 0.0f);
+    std::vector<std::pair<double, double>> truth;
+    for (int i = 0; i < 16; ++i) {
+      const double x = 40 + 140 * (i % 4) + 0.37 * frame, y = 40 + 140 * (i / 4) + 0.21 * i;
+      synthetic::add_star(img, x, y, 1.0, 40.0);
+      truth.emplace_back(x, y);
+    }
+    for (float& v : img.data) v = static_cast<float>(std::round(level + v + noise(rng)));
+    c.stars += static_cast<int>(truth.size());
+    ExtractOptions o;
+    o.background = bo;
+    for (const StarPoint& p : extract_star_points(img, o).points) {
+      bool near = false;
+      for (const auto& [x, y] : truth) near = near || std::hypot(p.x - x, p.y - y) < 1.5;
+      (near ? c.found : c.spurious) += 1;
+    }
+    if (levels && frame == 0) *levels = estimate_background(img, bo).level;
+  }
+  return c;
+}
+
+TEST(Background, SubAduIntegerFramesLevelIsTheMeanPixelValue) {
+  // 100.4 ± 0.2 rounded: 69 % of the sky is 100, 31 % is 101, a mean of 100.31. The median
+  // (100) would sit 0.56σ below it, ~2σ_f after the matched filter.
+  std::vector<float> levels;
+  const SubAduCounts c = count_sub_adu(100.4, 0.2, BackgroundOptions{}, &levels);
+  for (float l : levels) EXPECT_NEAR(l, 100.31, 0.05);
+  EXPECT_EQ(c.found, c.stars);
+  EXPECT_EQ(c.spurious, 0);
+}
+
+TEST(Background, SubAduIntegerFramesNoiseFloorStopsChanceClusters) {
+  // Levels just below an integer with σ = 0.28–0.33 ADU, rounded: 90 %+ of the sky one value.
+  // The measured σ is then ~0.3 ADU, or 0 when clipping leaves one value, and the 5σ_f
+  // threshold for Gaussian noise is crossed by chance clusters of +1 values, or by every
+  // star's wing; with σ floored at ½ ADU none is, and every star is found.
+  BackgroundOptions off;
+  off.quantized_noise_floor = 0;
+  int spurious_without = 0;
+  for (double level : {100.85, 100.9, 100.95})
+    for (double sigma : {0.28, 0.3, 0.33}) {
+      spurious_without += count_sub_adu(level, sigma, off).spurious;
+      const SubAduCounts with = count_sub_adu(level, sigma, BackgroundOptions{});
+      EXPECT_EQ(with.spurious, 0) << level << " ± " << sigma;
+      EXPECT_EQ(with.found, with.stars) << level << " ± " << sigma;
+    }
+  EXPECT_GT(spurious_without, 8) << "the case the floor is for no longer arises";
+}
+
+TEST(Background, QuantizedNoiseFloorOnlyForIntegerFramesAndChecked) {
+  auto rng = make_rng(22);
+  std::normal_distribution<double> noise(0, 0.1);
+  Image img(256, 256, 0.0f);
+  for (float& v : img.data) v = static_cast<float>(100.2 + noise(rng));  // not integers
+  const BackgroundMap m = estimate_background(img, BackgroundOptions{});
+  EXPECT_NEAR(m.global_noise, 0.1, 0.02);
+  for (float& v : img.data) v = std::round(v);  // almost all 100
+  const BackgroundMap q = estimate_background(img, BackgroundOptions{});
+  EXPECT_EQ(q.global_noise, 0.5);
+  for (float s : q.noise) EXPECT_EQ(s, 0.5f);
+  for (float s : q.pixel_noise) EXPECT_LT(s, 0.5f);  // the centroid errors keep the measured σ
+  BackgroundOptions bad;
+  bad.quantized_noise_floor = -1;
+  EXPECT_THROW(estimate_background(img, bad), Error);
+  bad.quantized_noise_floor = NAN;
+  EXPECT_THROW(estimate_background(img, bad), Error);
 }
 
 }  // namespace
