@@ -111,9 +111,12 @@ def main():
                 v = rotate(q, unit(ra, dec))
                 u, w = v[0] / v[2], v[1] / v[2]
                 r2 = u * u + w * w
-                radial = 1 + c['k1'] * r2 + c['k2'] * r2 * r2
-                px = c['cx_px'] + c['focal_px'] * u * radial
-                py = c['cy_px'] + c['focal_px'] * w * radial
+                k3, p1, p2 = c.get('k3', 0.0), c.get('p1', 0.0), c.get('p2', 0.0)
+                radial = 1 + r2 * (c['k1'] + r2 * (c['k2'] + r2 * k3))
+                ud = u * radial + 2 * p1 * u * w + p2 * (r2 + 2 * u * u)
+                wd = w * radial + p1 * (r2 + 2 * w * w) + 2 * p2 * u * w
+                px = c['cx_px'] + c['focal_px'] * ud
+                py = c['cy_px'] + c['focal_px'] * wd
                 s2 += (px - x) ** 2 + (py - y) ** 2
             dist = ' / '.join(f'{separation_arcsec((j["ra_deg"], j["dec_deg"]), centres[t]):.1f}'
                               for t in sorted(centres))

@@ -27,9 +27,12 @@ TEST(AttitudeFile, RefinedCameraAndDropCountsRoundTrip) {
   s.camera.cx = 523.25;
   s.camera.cy = 503.125;
   s.camera.k1 = -0.0987;
+  s.camera.k3 = 0.0125;
+  s.camera.p1 = 2.5e-4;
+  s.camera.p2 = -1.25e-4;
   s.camera.focal_length_mm = 2886.5 * s.camera.pixel_pitch_mm;
   s.focal_px = s.camera.focal_px();
-  s.camera_refined = parse_camera_parameters("focal+center+k1");
+  s.camera_refined = parse_camera_parameters("focal+center+k1+tangential");
   s.dropped_unresolved = 2;
   s.dropped_flagged = 1;
   s.dropped_outliers = 3;
@@ -41,7 +44,10 @@ TEST(AttitudeFile, RefinedCameraAndDropCountsRoundTrip) {
 
   const CsvTable t = CsvTable::read(path);
   EXPECT_EQ(t.column("reason"), t.header().size() - 1);
-  EXPECT_EQ(t.text(0, t.column("camera_refined")), "focal+center+k1");
+  EXPECT_EQ(t.text(0, t.column("camera_refined")), "focal+center+k1+tangential");
+  // k3, p1, p2 come after k2, before reason (added columns; the former order is kept).
+  EXPECT_EQ(t.column("k3"), t.column("k2") + 1);
+  EXPECT_EQ(t.column("p2"), t.column("reason") - 1);
   EXPECT_EQ(t.text(1, t.column("camera_refined")), "none");
   EXPECT_EQ(t.integer(0, t.column("dropped_unresolved")), 2);
   EXPECT_EQ(t.integer(0, t.column("dropped_flagged")), 1);
@@ -51,10 +57,13 @@ TEST(AttitudeFile, RefinedCameraAndDropCountsRoundTrip) {
   const std::vector<AttitudeRecord> back = read_attitude_csv(path);
   ASSERT_EQ(back.size(), 2u);
   EXPECT_TRUE(back[0].solved);
-  EXPECT_EQ(back[0].camera_refined, "focal+center+k1");
+  EXPECT_EQ(back[0].camera_refined, "focal+center+k1+tangential");
   EXPECT_DOUBLE_EQ(back[0].cx_px, 523.25);
   EXPECT_DOUBLE_EQ(back[0].cy_px, 503.125);
   EXPECT_DOUBLE_EQ(back[0].k1, -0.0987);
+  EXPECT_DOUBLE_EQ(back[0].k3, 0.0125);
+  EXPECT_DOUBLE_EQ(back[0].p1, 2.5e-4);
+  EXPECT_DOUBLE_EQ(back[0].p2, -1.25e-4);
   EXPECT_NEAR(back[0].focal_px, 2886.5, 1e-4);  // written with 4 decimals
   EXPECT_LT(back[0].q.angularDistance(s.q), 1e-12);
   EXPECT_FALSE(back[1].solved);

@@ -6,6 +6,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 
 #include "startrail/core/error.h"
@@ -14,7 +15,7 @@
 namespace startrail {
 
 CameraParameters parse_camera_parameters(std::string_view text) {
-  CameraParameters p{false, false, false, false};
+  CameraParameters p{.focal = false};
   if (text == "none") return p;
   std::size_t start = 0;
   while (start <= text.size()) {
@@ -28,14 +29,19 @@ CameraParameters parse_camera_parameters(std::string_view text) {
       p.k1 = true;
     else if (tok == "k2")
       p.k2 = true;
+    else if (tok == "k3")
+      p.k3 = true;
+    else if (tok == "tangential")
+      p.tangential = true;
     else
       throw Error(fmt::format(
-          "camera refinement '{}': unknown parameter '{}' (use none or focal, center, k1, k2 "
-          "joined by '+', e.g. focal+center+k1)",
+          "camera refinement '{}': unknown parameter '{}' (use none or focal, center, k1, k2, "
+          "k3, tangential joined by '+', e.g. focal+center+k1)",
           text, tok));
     start = end + 1;
   }
   if (p.k2 && !p.k1) throw Error(fmt::format("camera refinement '{}': k2 needs k1", text));
+  if (p.k3 && !p.k2) throw Error(fmt::format("camera refinement '{}': k3 needs k2", text));
   return p;
 }
 
@@ -50,6 +56,8 @@ std::string to_string(const CameraParameters& p) {
   add(p.center, "center");
   add(p.k1, "k1");
   add(p.k2, "k2");
+  add(p.k3, "k3");
+  add(p.tangential, "tangential");
   return s.empty() ? "none" : s;
 }
 
@@ -68,7 +76,8 @@ Eigen::Matrix2d distortion_jacobian(const CameraModel& c, const Eigen::Vector2d&
 
 namespace {
 
-enum class Param { kFocal, kCx, kCy, kK1, kK2 };
+enum class Param { kFocal, kCx, kCy, kK1, kK2, kK3, kP1, kP2 };
+constexpr int kParamCount = 8;
 
 std::vector<Param> param_list(const CameraParameters& s) {
   std::vector<Param> p;
@@ -76,6 +85,8 @@ std::vector<Param> param_list(const CameraParameters& s) {
   if (s.center) p.push_back(Param::kCx), p.push_back(Param::kCy);
   if (s.k1) p.push_back(Param::kK1);
   if (s.k2) p.push_back(Param::kK2);
+  if (s.k3) p.push_back(Param::kK3);
+  if (s.tangential) p.push_back(Param::kP1), p.push_back(Param::kP2);
   return p;
 }
 
@@ -138,6 +149,17 @@ bool residuals(const std::vector<CameraObservation>& obs, const CameraModel& cam
         case Param::kK2:
           J->block<2, 1>(row, col) = f * r2 * r2 * uv;
           break;
+        case Param::kK3:
+          J->block<2, 1>(row, col) = f * r2 * r2 * r2 * uv;
+          break;
+        case Param::kP1:
+          J->block<2, 1>(row, col) =
+              f * Eigen::Vector2d(2 * uv.x() * uv.y(), r2 + 2 * uv.y() * uv.y());
+          break;
+        case Param::kP2:
+          J->block<2, 1>(row, col) =
+              f * Eigen::Vector2d(r2 + 2 * uv.x() * uv.x(), 2 * uv.x() * uv.y());
+          break;
       }
     }
   }
@@ -164,6 +186,15 @@ void apply_step(const Eigen::VectorXd& dx, const std::vector<Param>& params, Cam
         break;
       case Param::kK2:
         cam.k2 += s;
+        break;
+      case Param::kK3:
+        cam.k3 += s;
+        break;
+      case Param::kP1:
+        cam.p1 += s;
+        break;
+      case Param::kP2:
+        cam.p2 += s;
         break;
     }
   }
@@ -295,6 +326,89 @@ double corner_radius(const CameraModel& c) {
   return rho;
 }
 
+// ∂(u_d, v_d)/∂(p1, p2) at normalised (u, v): the tangential displacement is M · (p1, p2).
+Eigen::Matrix2d tangential_matrix(double u, double v) {
+  const double r2 = u * u + v * v;
+  Eigen::Matrix2d M;
+  M << 2 * u * v, r2 + 2 * u * u, r2 + 2 * v * v, 2 * u * v;
+  return M;
+}
+
+// Normalised coordinates of the four image corners.
+std::vector<Eigen::Vector2d> corners_of(const CameraModel& c) {
+  std::vector<Eigen::Vector2d> out;
+  for (double x : {-0.5, c.width - 0.5})
+    for (double y : {-0.5, c.height - 0.5})
+      out.emplace_back((x - c.principal_x()) / c.focal_px(), (y - c.principal_y()) / c.focal_px());
+  return out;
+}
+
+// Largest 1-σ tangential displacement (px) at a corner, any direction, for the (p1, p2)
+// covariance C: √λmax(f² M C Mᵀ), maximised over the corners.
+double tangential_corner_sigma_px(const CameraModel& c, const Eigen::Matrix2d& C) {
+  double worst = 0;
+  for (const Eigen::Vector2d& k : corners_of(c)) {
+    const Eigen::Matrix2d M = tangential_matrix(k.x(), k.y());
+    const Eigen::Matrix2d S = M * C * M.transpose();
+    worst = std::max(worst, Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(S).eigenvalues()(1));
+  }
+  return c.focal_px() * std::sqrt(std::max(worst, 0.0));
+}
+
+// Largest tangential displacement at a corner relative to the corner's radius.
+double tangential_corner_fraction(const CameraModel& c) {
+  double worst = 0;
+  for (const Eigen::Vector2d& k : corners_of(c))
+    worst = std::max(
+        worst, (tangential_matrix(k.x(), k.y()) * Eigen::Vector2d(c.p1, c.p2)).norm() / k.norm());
+  return worst;
+}
+
+// The parameter groups, most fragile first: the order in which the guards test them and
+// drop one when the fit is degenerate or unphysical.
+enum class Group { kK3, kK2, kTangential, kCenter, kK1, kFocal };
+constexpr Group kDropOrder[] = {Group::kK3,     Group::kK2, Group::kTangential,
+                                Group::kCenter, Group::kK1, Group::kFocal};
+const char* name_of(Group g) {
+  switch (g) {
+    case Group::kK3:
+      return "k3";
+    case Group::kK2:
+      return "k2";
+    case Group::kTangential:
+      return "tangential distortion";
+    case Group::kCenter:
+      return "principal point";
+    case Group::kK1:
+      return "k1";
+    case Group::kFocal:
+      break;
+  }
+  return "focal length";
+}
+bool& flag_of(CameraParameters& p, Group g) {
+  switch (g) {
+    case Group::kK3:
+      return p.k3;
+    case Group::kK2:
+      return p.k2;
+    case Group::kTangential:
+      return p.tangential;
+    case Group::kCenter:
+      return p.center;
+    case Group::kK1:
+      return p.k1;
+    case Group::kFocal:
+      break;
+  }
+  return p.focal;
+}
+
+// Mahalanobis distance of d from 0 under the 2 × 2 covariance C.
+double mahalanobis(const Eigen::Vector2d& d, const Eigen::Matrix2d& C) {
+  return std::sqrt(d.dot(C.ldlt().solve(d)));
+}
+
 }  // namespace
 
 CameraRefinementSummary refine_camera(const std::vector<CameraObservation>& obs,
@@ -302,12 +416,13 @@ CameraRefinementSummary refine_camera(const std::vector<CameraObservation>& obs,
                                       const CameraRefinementOptions& o) {
   CameraRefinementSummary s;
   s.requested = o.parameters;
-  s.freed = CameraParameters{false, false, false, false};
+  s.freed = CameraParameters{.focal = false};
   s.camera = start;
   s.q = q;
   s.stars = static_cast<int>(obs.size());
   const double nan = std::numeric_limits<double>::quiet_NaN();
   s.sigma_focal_px = s.sigma_cx_px = s.sigma_cy_px = s.sigma_k1 = s.sigma_k2 = nan;
+  s.sigma_k3 = s.sigma_p1 = s.sigma_p2 = nan;
   s.center_attitude_correlation = nan;
   for (const auto& ob : obs)
     if (!ob.pixel.allFinite() || !ob.inertial.allFinite() || !(ob.sigma_px > 0)) {
@@ -323,22 +438,42 @@ CameraRefinementSummary refine_camera(const std::vector<CameraObservation>& obs,
   const double rho = corner_radius(start);
   // Counts and spread (guard 1).
   int outer = 0;
-  int cells[9] = {};
+  int cells[9] = {}, quadrants[4] = {};
   for (const auto& ob : obs) {
     const Eigen::Vector2d d(ob.pixel.x() - start.principal_x(), ob.pixel.y() - start.principal_y());
-    if (d.norm() / f0 >= o.outer_radius_fraction * rho) ++outer;
+    if (d.norm() / f0 >= o.outer_radius_fraction * rho) {
+      ++outer;
+      quadrants[2 * int(d.y() >= 0) + int(d.x() >= 0)] = 1;
+    }
     const int cx = std::clamp(static_cast<int>(3 * (ob.pixel.x() + 0.5) / start.width), 0, 2);
     const int cy = std::clamp(static_cast<int>(3 * (ob.pixel.y() + 0.5) / start.height), 0, 2);
     cells[3 * cy + cx] = 1;
   }
   const int occupied = static_cast<int>(std::count(cells, cells + 9, 1));
+  const int outer_quadrants = static_cast<int>(std::count(quadrants, quadrants + 4, 1));
   CameraParameters set = o.parameters;
+  auto outer_note = [&](const char* what, int need_stars, int need_outer) {
+    s.notes.push_back(
+        fmt::format("{} fixed: {} stars, {} beyond {:.0f} % of the corner radius (need {} and {})",
+                    what, n, outer, 100 * o.outer_radius_fraction, need_stars, need_outer));
+  };
+  if (set.k3 && (n < o.min_stars_k3 || outer < o.min_outer_stars_k3)) {
+    set.k3 = false;
+    outer_note("k3", o.min_stars_k3, o.min_outer_stars_k3);
+  }
   if (set.k2 && (n < o.min_stars_k2 || outer < o.min_outer_stars)) {
     set.k2 = false;
-    s.notes.push_back(
-        fmt::format("k2 fixed: {} stars, {} beyond {:.0f} % of the corner radius "
-                    "(need {} and {})",
-                    n, outer, 100 * o.outer_radius_fraction, o.min_stars_k2, o.min_outer_stars));
+    outer_note("k2", o.min_stars_k2, o.min_outer_stars);
+    if (set.k3) set.k3 = false, s.notes.push_back("k3 fixed: needs k2");
+  }
+  if (set.tangential && (n < o.min_stars_tangential || outer < o.min_outer_stars ||
+                         outer_quadrants < o.min_outer_quadrants_tangential)) {
+    set.tangential = false;
+    s.notes.push_back(fmt::format(
+        "tangential distortion fixed: {} stars, {} beyond {:.0f} % of the corner radius in {} of "
+        "4 quadrants (need {}, {} in {})",
+        n, outer, 100 * o.outer_radius_fraction, outer_quadrants, o.min_stars_tangential,
+        o.min_outer_stars, o.min_outer_quadrants_tangential));
   }
   if (set.center && (n < o.min_stars_center || occupied < o.min_occupied_cells)) {
     set.center = false;
@@ -347,36 +482,34 @@ CameraRefinementSummary refine_camera(const std::vector<CameraObservation>& obs,
                     occupied, o.min_stars_center, o.min_occupied_cells));
   }
   if (set.k1 && (n < o.min_stars_k1 || outer < o.min_outer_stars)) {
-    set.k1 = set.k2 = false;
-    s.notes.push_back(
-        fmt::format("k1 fixed: {} stars, {} beyond {:.0f} % of the corner radius "
-                    "(need {} and {})",
-                    n, outer, 100 * o.outer_radius_fraction, o.min_stars_k1, o.min_outer_stars));
+    set.k1 = false;
+    outer_note("k1", o.min_stars_k1, o.min_outer_stars);
   }
+  if (!set.k1 && set.k2) set.k2 = false, s.notes.push_back("k2 fixed: needs k1");
+  if (!set.k2 && set.k3) set.k3 = false, s.notes.push_back("k3 fixed: needs k2");
   if (set.focal && n < o.min_stars_focal) {
     set.focal = false;
     s.notes.push_back(fmt::format("focal length fixed: {} stars (need {})", n, o.min_stars_focal));
   }
   // The focal-only (or attitude-only) fit: the "before" residual.
-  const CameraParameters base_set{set.focal, false, false, false};
+  const CameraParameters base_set{.focal = set.focal};
   const Fit base = fit_camera(obs, start, q, base_set, o);
   if (!base.ok) {
     s.notes.push_back("the focal-only fit failed (star behind the camera or too few stars)");
     return s;
   }
   s.rms_before_px = base.rms_px;
-  // Drop order when a parameter is not supported: k2, principal point, k1, focal length.
-  auto drop_one = [&](const std::string& why) {
-    std::string what;
-    if (set.k2)
-      set.k2 = false, what = "k2";
-    else if (set.center)
-      set.center = false, what = "principal point";
-    else if (set.k1)
-      set.k1 = false, what = "k1";
-    else
-      set.focal = false, what = "focal length";
-    s.notes.push_back(what + " fixed: " + why);
+  // A parameter that fails its check is dropped, with those that need it (k2 needs k1, k3
+  // needs k2); a degenerate or unphysical fit drops the most fragile one.
+  auto drop = [&](Group g, const std::string& why) {
+    flag_of(set, g) = false;
+    s.notes.push_back(std::string(name_of(g)) + " fixed: " + why);
+    if (!set.k1 && set.k2) set.k2 = false, s.notes.push_back("k2 fixed: needs k1");
+    if (!set.k2 && set.k3) set.k3 = false, s.notes.push_back("k3 fixed: needs k2");
+  };
+  auto drop_most_fragile = [&](const std::string& why) {
+    for (Group g : kDropOrder)
+      if (flag_of(set, g)) return drop(g, why);
   };
   for (;;) {
     const Fit fit = set == base_set ? base : fit_camera(obs, start, q, set, o);
@@ -386,19 +519,20 @@ CameraRefinementSummary refine_camera(const std::vector<CameraObservation>& obs,
         s.notes.push_back("attitude-only fit degenerate");
         return s;
       }
-      drop_one(fit.ok ? "degenerate normal matrix" : "fit failed");
+      drop_most_fragile(fit.ok ? "degenerate normal matrix" : "fit failed");
       continue;
     }
-    // σ as pixel displacements at the corner (guard 2), in drop order.
+    // σ (guard 2): focal length and distortion as pixel displacements at the corner.
     const double f = fit.cam.focal_px();
-    double sig[5] = {nan, nan, nan, nan, nan};
-    for (std::size_t k = 0; k < fit.params.size(); ++k)
-      sig[static_cast<int>(fit.params[k])] = std::sqrt(
-          fit.covariance(static_cast<Eigen::Index>(3 + k), static_cast<Eigen::Index>(3 + k)));
-    const double corner_k2 = sig[4] * f * std::pow(rho, 5);
-    const double corner_c = std::max(sig[1], sig[2]);
-    const double corner_k1 = sig[3] * f * std::pow(rho, 3);
-    const double corner_f = sig[0] * rho;
+    double sig[kParamCount];
+    std::fill(sig, sig + kParamCount, nan);
+    Eigen::Index col[kParamCount] = {};
+    for (std::size_t k = 0; k < fit.params.size(); ++k) {
+      const auto kk = static_cast<Eigen::Index>(3 + k);
+      sig[static_cast<int>(fit.params[k])] = std::sqrt(fit.covariance(kk, kk));
+      col[static_cast<int>(fit.params[k])] = kk;
+    }
+    auto sigma_of = [&](Param p) { return sig[static_cast<int>(p)]; };
     const double lim = o.max_corner_sigma_px;
     // A radial term is kept when its σ at the corner is small and it differs from the start
     // significantly; otherwise the reason it is dropped.
@@ -410,42 +544,59 @@ CameraRefinementSummary refine_camera(const std::vector<CameraObservation>& obs,
                            delta, std::abs(delta) / sigma, o.min_significance);
       return std::string();
     };
-    if (set.k2) {
-      const std::string why = radial_reason("k2", fit.cam.k2 - start.k2, sig[4], corner_k2);
-      if (!why.empty()) {
-        drop_one(why);
-        continue;
-      }
-    }
-    if (set.center && !(corner_c <= o.max_center_sigma_px)) {
-      drop_one(fmt::format("σ {:.2f} px > {:.2f} px", corner_c, o.max_center_sigma_px));
-      continue;
-    }
-    if (set.center) {
-      // Mahalanobis distance of the shift from the start point (2 × 2 block).
-      Eigen::Index ix = 0;
-      for (std::size_t k = 0; k < fit.params.size(); ++k)
-        if (fit.params[k] == Param::kCx) ix = static_cast<Eigen::Index>(3 + k);
-      const Eigen::Matrix2d C = fit.covariance.block<2, 2>(ix, ix);
-      const Eigen::Vector2d d(fit.cam.principal_x() - start.principal_x(),
-                              fit.cam.principal_y() - start.principal_y());
-      const double m = std::sqrt(d.dot(C.ldlt().solve(d)));
-      if (!(m >= o.min_significance)) {
-        drop_one(fmt::format("shift ({:.2f}, {:.2f}) px is {:.1f} σ (< {:.1f} σ: not significant)",
-                             d.x(), d.y(), m, o.min_significance));
-        continue;
-      }
-    }
-    if (set.k1) {
-      const std::string why = radial_reason("k1", fit.cam.k1 - start.k1, sig[3], corner_k1);
-      if (!why.empty()) {
-        drop_one(why);
-        continue;
-      }
-    }
-    if (set.focal && !(corner_f <= lim)) {
-      drop_one(
-          fmt::format("σ {:.3g} px = {:.2f} px at the corner > {:.2f} px", sig[0], corner_f, lim));
+    // A pair (principal point, tangential) is kept when it differs from the start by ≥
+    // min_significance in Mahalanobis distance.
+    auto pair_reason = [&](Param first, const Eigen::Vector2d& d, const char* unit) {
+      const Eigen::Index i = col[static_cast<int>(first)];
+      const double m = mahalanobis(d, fit.covariance.block<2, 2>(i, i));
+      if (m >= o.min_significance) return std::string();
+      return fmt::format("shift ({:.3g}, {:.3g}){} is {:.1f} σ (< {:.1f} σ: not significant)",
+                         d.x(), d.y(), unit, m, o.min_significance);
+    };
+    std::string why;
+    Group failed = Group::kFocal;
+    auto check = [&](Group g, bool on, const std::function<std::string()>& reason) {
+      if (!why.empty() || !on) return;
+      why = reason();
+      failed = g;
+    };
+    check(Group::kK3, set.k3, [&] {
+      return radial_reason("k3", fit.cam.k3 - start.k3, sigma_of(Param::kK3),
+                           sigma_of(Param::kK3) * f * std::pow(rho, 7));
+    });
+    check(Group::kK2, set.k2, [&] {
+      return radial_reason("k2", fit.cam.k2 - start.k2, sigma_of(Param::kK2),
+                           sigma_of(Param::kK2) * f * std::pow(rho, 5));
+    });
+    check(Group::kTangential, set.tangential, [&] {
+      const Eigen::Index i = col[static_cast<int>(Param::kP1)];
+      const double corner = tangential_corner_sigma_px(fit.cam, fit.covariance.block<2, 2>(i, i));
+      if (!(corner <= lim))
+        return fmt::format("σ (p1, p2) = ({:.2g}, {:.2g}) = {:.2f} px at the corner > {:.2f} px",
+                           sigma_of(Param::kP1), sigma_of(Param::kP2), corner, lim);
+      return pair_reason(Param::kP1, {fit.cam.p1 - start.p1, fit.cam.p2 - start.p2}, "");
+    });
+    check(Group::kCenter, set.center, [&] {
+      const double corner_c = std::max(sigma_of(Param::kCx), sigma_of(Param::kCy));
+      if (!(corner_c <= o.max_center_sigma_px))
+        return fmt::format("σ {:.2f} px > {:.2f} px", corner_c, o.max_center_sigma_px);
+      return pair_reason(Param::kCx,
+                         {fit.cam.principal_x() - start.principal_x(),
+                          fit.cam.principal_y() - start.principal_y()},
+                         " px");
+    });
+    check(Group::kK1, set.k1, [&] {
+      return radial_reason("k1", fit.cam.k1 - start.k1, sigma_of(Param::kK1),
+                           sigma_of(Param::kK1) * f * std::pow(rho, 3));
+    });
+    check(Group::kFocal, set.focal, [&] {
+      const double corner_f = sigma_of(Param::kFocal) * rho;
+      if (corner_f <= lim) return std::string();
+      return fmt::format("σ {:.3g} px = {:.2f} px at the corner > {:.2f} px",
+                         sigma_of(Param::kFocal), corner_f, lim);
+    });
+    if (!why.empty()) {
+      drop(failed, why);
       continue;
     }
     // Physical sanity (guard 3).
@@ -457,31 +608,39 @@ CameraRefinementSummary refine_camera(const std::vector<CameraObservation>& obs,
         std::hypot(c.principal_x() - start.principal_x(), c.principal_y() - start.principal_y());
     if (bad.empty() && shift > o.max_center_shift_fraction * std::min(start.width, start.height))
       bad = fmt::format("principal point moved {:.1f} px", shift);
-    if (bad.empty() && (set.k1 || set.k2)) {
-      // Radial map ρ(1 + k1ρ² + k2ρ⁴) monotonic up to the corner and within bounds there.
+    if (bad.empty() && (set.k1 || set.k2 || set.k3)) {
+      // Radial map ρ(1 + k1ρ² + k2ρ⁴ + k3ρ⁶) monotonic up to the corner and within bounds.
       const double rc = corner_radius(c);
       const double rad = 1 + rc * rc * (c.k1 + rc * rc * (c.k2 + rc * rc * c.k3));
       const double slope = 1 + rc * rc * (3 * c.k1 + rc * rc * (5 * c.k2 + 7 * c.k3 * rc * rc));
       if (std::abs(rad - 1) > o.max_distortion_fraction || !(slope > 0))
         bad = fmt::format("distortion {:.1f} % at the corner", 100 * (rad - 1));
     }
+    if (bad.empty() && set.tangential) {
+      const double t = tangential_corner_fraction(c);
+      if (!(t <= o.max_distortion_fraction))
+        bad = fmt::format("tangential distortion {:.1f} % of the radius at a corner", 100 * t);
+    }
     if (!bad.empty()) {
       if (!set.any()) {
         s.notes.push_back("attitude-only fit not physical: " + bad);
         return s;
       }
-      drop_one("result not physical (" + bad + ")");
+      drop_most_fragile("result not physical (" + bad + ")");
       continue;
     }
     s.valid = true;
     s.freed = set;
     s.camera = fit.cam;
     s.q = fit.q;
-    s.sigma_focal_px = sig[0];
-    s.sigma_cx_px = sig[1];
-    s.sigma_cy_px = sig[2];
-    s.sigma_k1 = sig[3];
-    s.sigma_k2 = sig[4];
+    s.sigma_focal_px = sigma_of(Param::kFocal);
+    s.sigma_cx_px = sigma_of(Param::kCx);
+    s.sigma_cy_px = sigma_of(Param::kCy);
+    s.sigma_k1 = sigma_of(Param::kK1);
+    s.sigma_k2 = sigma_of(Param::kK2);
+    s.sigma_k3 = sigma_of(Param::kK3);
+    s.sigma_p1 = sigma_of(Param::kP1);
+    s.sigma_p2 = sigma_of(Param::kP2);
     s.attitude_covariance_rad2 = fit.covariance.topLeftCorner<3, 3>();
     if (set.center) {
       double corr = 0;

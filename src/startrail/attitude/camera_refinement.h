@@ -56,13 +56,17 @@ struct CameraParameters {
   bool center = false;  // principal point cx, cy
   bool k1 = false;
   bool k2 = false;
-  bool any() const { return focal || center || k1 || k2; }
-  bool beyond_focal() const { return center || k1 || k2; }
-  int count() const { return int(focal) + 2 * int(center) + int(k1) + int(k2); }
+  bool k3 = false;
+  bool tangential = false;  // p1, p2 (one group)
+  bool any() const { return focal || beyond_focal(); }
+  bool beyond_focal() const { return center || k1 || k2 || k3 || tangential; }
+  int count() const {
+    return int(focal) + 2 * int(center) + int(k1) + int(k2) + int(k3) + 2 * int(tangential);
+  }
   bool operator==(const CameraParameters&) const = default;
 };
-// "none" or '+'-joined names among focal, center, k1, k2 (e.g. "focal+center+k1"); k2
-// requires k1. Throws Error naming the bad token.
+// "none" or '+'-joined names among focal, center, k1, k2, k3, tangential (e.g.
+// "focal+center+k1"); k2 requires k1, k3 requires k2. Throws Error naming the bad token.
 CameraParameters parse_camera_parameters(std::string_view text);
 std::string to_string(const CameraParameters& p);  // "none", "focal", "focal+k1", …
 
@@ -74,21 +78,30 @@ struct CameraRefinementOptions {
   int min_stars_k1 = 12;
   int min_stars_k2 = 30;
   int min_stars_center = 20;
+  int min_stars_k3 = 60;
+  int min_stars_tangential = 20;
   // Distortion: at least min_outer_stars beyond this fraction of the corner radius.
   double outer_radius_fraction = 0.6;
   int min_outer_stars = 4;
+  int min_outer_stars_k3 = 8;
+  // Tangential distortion: the outer stars in at least this many of the 4 quadrants around
+  // the principal point (its pattern changes sign across the image; stars on one side only
+  // cannot tell it from a focal length / principal point change).
+  int min_outer_quadrants_tangential = 3;
   // Principal point: stars in at least this many cells of a 3 × 3 grid over the image.
   int min_occupied_cells = 7;
   // Largest σ of a freed focal length or distortion coefficient, as its pixel displacement
   // at the image corner (px), and of a freed principal point (px).
   double max_corner_sigma_px = 1.0;
   double max_center_sigma_px = 5.0;
-  // Principal point, k1, k2: freed only when they differ from the start by ≥ this many σ.
+  // Principal point, k1, k2, k3, tangential: freed only when they differ from the start by
+  // ≥ this many σ (Mahalanobis distance for the pairs (cx, cy) and (p1, p2)).
   double min_significance = 3.0;
   // Sanity bounds of the result.
   double max_focal_change = 0.05;          // relative to the start focal length
   double max_center_shift_fraction = 0.2;  // of min(width, height), from the start point
-  double max_distortion_fraction = 0.2;    // |radial − 1| at the image corner
+  double max_distortion_fraction = 0.2;    // |radial − 1| at the image corner, and the
+                                           // tangential displacement / radius there
   // Huber threshold in robust standard deviations of the normalised residuals.
   double huber_k = 3.0;
   int max_iterations = 50;  // Levenberg–Marquardt iterations per reweighting round
@@ -109,6 +122,7 @@ struct CameraRefinementSummary {
   Eigen::Quaterniond q = Eigen::Quaterniond::Identity();  // refined attitude, inertial → sensor
   // σ of the freed parameters (NaN where fixed); focal and centre in pixels.
   double sigma_focal_px = 0, sigma_cx_px = 0, sigma_cy_px = 0, sigma_k1 = 0, sigma_k2 = 0;
+  double sigma_k3 = 0, sigma_p1 = 0, sigma_p2 = 0;
   // Marginal attitude covariance (rad², sensor axes) including the freed camera parameters.
   Eigen::Matrix3d attitude_covariance_rad2 = Eigen::Matrix3d::Zero();
   // Largest |correlation| between a principal-point coordinate and an attitude angle

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <random>
 
 #include "startrail/core/error.h"
@@ -83,7 +84,13 @@ TEST(CameraRefinement, ParsesParameterSets) {
   EXPECT_EQ(to_string(parse_camera_parameters("focal")), "focal");
   EXPECT_EQ(to_string(parse_camera_parameters("k1+focal+center")), "focal+center+k1");
   EXPECT_EQ(to_string(parse_camera_parameters("focal+center+k1+k2")), "focal+center+k1+k2");
-  EXPECT_THROW(parse_camera_parameters("focal+k3"), Error);
+  EXPECT_EQ(to_string(parse_camera_parameters("tangential+k3+k2+k1+center+focal")),
+            "focal+center+k1+k2+k3+tangential");
+  EXPECT_EQ(to_string(parse_camera_parameters("focal+tangential")), "focal+tangential");
+  EXPECT_EQ(parse_camera_parameters("focal+tangential").count(), 3);
+  EXPECT_THROW(parse_camera_parameters("focal+k3"), Error);  // k3 needs k2
+  EXPECT_THROW(parse_camera_parameters("focal+k1+k3"), Error);
+  EXPECT_THROW(parse_camera_parameters("focal+p1"), Error);  // p1, p2 go together
   EXPECT_THROW(parse_camera_parameters("focal+k2"), Error);
   EXPECT_THROW(parse_camera_parameters(""), Error);
 }
@@ -181,6 +188,158 @@ TEST(CameraRefinement, RefusesParametersTheStarsCannotSupport) {
     ASSERT_FALSE(s.notes.empty());
     EXPECT_NE(s.notes.back().find("principal point fixed"), std::string::npos) << s.notes.back();
     EXPECT_LT(attitude_error(s.q, f.q_true).cross_boresight_arcsec, 5);
+  }
+}
+
+// A lens with every term: a 60° camera, principal point (+14, −9) px, k1 −0.15, k2 0.05,
+// k3 −0.03 (≈ 7 px at the corner) and decentring p1 6·10⁻⁴, p2 −4·10⁻⁴ (≈ 1 px at the
+// corner), 300 stars at 0.1 px (k3 is strongly correlated with k1, k2: at 0.3 px its σ is
+// 1.1–1.8 px at the corner and the guard keeps it fixed).
+CameraModel full_lens(double p1, double p2, double k3) {
+  CameraModel c = camera_with(60, 525.5, 502.5, -0.15);
+  c.k2 = 0.05;
+  c.k3 = k3;
+  c.p1 = p1;
+  c.p2 = p2;
+  return c;
+}
+Frame lens_frame(const CameraModel& truth, std::uint64_t seed, int n = 300,
+                 Eigen::Vector4d region = {0, 0, 1023, 1023}) {
+  return make_frame(truth, n, 0.1, seed, region);
+}
+CameraModel nominal_full(const CameraModel& truth) {
+  CameraModel c = nominal_of(truth);
+  c.k2 = c.k3 = c.p1 = c.p2 = 0;
+  return c;
+}
+int seeds_or(int n) {  // STARTRAIL_REFINEMENT_SEEDS=200 for the figures in the header
+  const char* e = std::getenv("STARTRAIL_REFINEMENT_SEEDS");
+  return e ? std::max(1, std::atoi(e)) : n;
+}
+
+// p1, p2, k3 recovered within their σ (normalised errors of unit RMS); the attitude better
+// than the radial-only fit's, which the unmodelled decentring biases.
+TEST(CameraRefinement, RecoversTangentialAndK3WithinTheirSigma) {
+  const CameraModel truth = full_lens(6e-4, -4e-4, -0.03);
+  CameraRefinementOptions o, radial;
+  o.parameters = parse_camera_parameters("focal+center+k1+k2+k3+tangential");
+  radial.parameters = parse_camera_parameters("focal+center+k1+k2");
+  const int seeds = seeds_or(20);
+  double z2[3] = {}, err_full = 0, err_radial = 0, rms_full = 0, rms_radial = 0;
+  int freed = 0;
+  for (int seed = 0; seed < seeds; ++seed) {
+    const Frame f = lens_frame(truth, 300 + static_cast<std::uint64_t>(seed));
+    const CameraModel start = nominal_full(truth);
+    const auto s = refine_camera(f.obs, start, perturbed(f.q_true), o);
+    ASSERT_TRUE(s.valid);
+    if (!(s.freed == o.parameters)) {
+      for (const auto& note : s.notes) std::printf("seed %d: %s\n", seed, note.c_str());
+      continue;
+    }
+    ++freed;
+    const double z[3] = {(s.camera.p1 - truth.p1) / s.sigma_p1,
+                         (s.camera.p2 - truth.p2) / s.sigma_p2,
+                         (s.camera.k3 - truth.k3) / s.sigma_k3};
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_LT(std::abs(z[k]), 4.5) << "seed " << seed << " parameter " << k;
+      z2[k] += z[k] * z[k];
+    }
+    const auto b = refine_camera(f.obs, start, perturbed(f.q_true), radial);
+    ASSERT_TRUE(b.valid);
+    err_full += attitude_error(s.q, f.q_true).total_arcsec;
+    err_radial += attitude_error(b.q, f.q_true).total_arcsec;
+    rms_full += s.rms_after_px;
+    rms_radial += b.rms_after_px;
+    EXPECT_LT(s.rms_after_px, b.rms_after_px) << "seed " << seed;
+  }
+  std::printf(
+      "freed in %d of %d; normalised error RMS: p1 %.2f, p2 %.2f, k3 %.2f; mean attitude error "
+      "%.1f″ (radial only %.1f″); residual %.3f px (radial only %.3f px)\n",
+      freed, seeds, std::sqrt(z2[0] / freed), std::sqrt(z2[1] / freed), std::sqrt(z2[2] / freed),
+      err_full / freed, err_radial / freed, rms_full / freed, rms_radial / freed);
+  ASSERT_GE(freed, seeds * 9 / 10);
+  for (int k = 0; k < 3; ++k) {
+    const double rms_z = std::sqrt(z2[k] / freed);
+    EXPECT_GT(rms_z, 0.5) << "parameter " << k;
+    EXPECT_LT(rms_z, 1.6) << "parameter " << k;
+  }
+  EXPECT_NEAR(rms_full / freed, 0.1 * std::sqrt(2.0), 0.02);
+  EXPECT_LT(err_full, 0.2 * err_radial);
+}
+
+// An ideal lens (no decentring, k3 = 0) with them requested: the significance test keeps
+// them fixed in nearly all seeds (a 3 σ test: ≈ 1 % for the pair, 0.3 % for k3), and the
+// attitude is no worse than the radial-only fit's.
+TEST(CameraRefinement, IdealLensKeepsTangentialAndK3Fixed) {
+  const CameraModel truth = full_lens(0, 0, 0);
+  CameraRefinementOptions o, radial;
+  o.parameters = parse_camera_parameters("focal+center+k1+k2+k3+tangential");
+  radial.parameters = parse_camera_parameters("focal+center+k1+k2");
+  const int seeds = seeds_or(40);
+  int freed_t = 0, freed_k3 = 0;
+  double err_full = 0, err_radial = 0;
+  for (int seed = 0; seed < seeds; ++seed) {
+    const Frame f = lens_frame(truth, 500 + static_cast<std::uint64_t>(seed));
+    const CameraModel start = nominal_full(truth);
+    const auto s = refine_camera(f.obs, start, perturbed(f.q_true), o);
+    const auto b = refine_camera(f.obs, start, perturbed(f.q_true), radial);
+    ASSERT_TRUE(s.valid && b.valid);
+    ASSERT_TRUE(s.freed.k2 && s.freed.center) << "seed " << seed;  // the truth has them
+    freed_t += s.freed.tangential;
+    freed_k3 += s.freed.k3;
+    err_full += attitude_error(s.q, f.q_true).total_arcsec;
+    err_radial += attitude_error(b.q, f.q_true).total_arcsec;
+  }
+  std::printf(
+      "%d seeds: tangential freed in %d, k3 in %d; mean attitude error %.2f″ (radial only "
+      "%.2f″)\n",
+      seeds, freed_t, freed_k3, err_full / seeds, err_radial / seeds);
+  EXPECT_LE(freed_t, std::max(2, seeds / 20));
+  EXPECT_LE(freed_k3, std::max(2, seeds / 20));
+  EXPECT_LE(err_full, 1.1 * err_radial);
+}
+
+TEST(CameraRefinement, RefusesTangentialAndK3WithoutTheStars) {
+  const CameraModel truth = full_lens(6e-4, -4e-4, -0.03);
+  CameraRefinementOptions o;
+  o.parameters = parse_camera_parameters("focal+center+k1+k2+k3+tangential");
+  auto has_note = [](const CameraRefinementSummary& s, const std::string& what) {
+    for (const auto& note : s.notes)
+      if (note.find(what) != std::string::npos) return true;
+    return false;
+  };
+  {  // 15 stars: fewer than either needs (20, 60).
+    const Frame f = lens_frame(truth, 11, 15);
+    const auto s = refine_camera(f.obs, nominal_full(truth), perturbed(f.q_true), o);
+    ASSERT_TRUE(s.valid);
+    EXPECT_FALSE(s.freed.tangential || s.freed.k3 || s.freed.k2);
+    EXPECT_TRUE(has_note(s, "tangential distortion fixed: 15 stars"));
+    EXPECT_TRUE(has_note(s, "k3 fixed: 15 stars"));
+    EXPECT_TRUE(std::isnan(s.sigma_p1) && std::isnan(s.sigma_p2) && std::isnan(s.sigma_k3));
+  }
+  {  // 300 stars on the left third only: the outer stars lie in 2 of 4 quadrants.
+    const Frame f = lens_frame(truth, 12, 300, {0, 0, 340, 1023});
+    const auto s = refine_camera(f.obs, nominal_full(truth), perturbed(f.q_true), o);
+    ASSERT_TRUE(s.valid);
+    EXPECT_FALSE(s.freed.tangential);
+    EXPECT_FALSE(s.freed.center);
+    EXPECT_TRUE(has_note(s, "in 2 of 4 quadrants"));
+  }
+  {  // 300 stars in the central quarter: nothing beyond the focal length.
+    const Frame f = lens_frame(truth, 13, 300, {380, 380, 640, 640});
+    const auto s = refine_camera(f.obs, nominal_full(truth), perturbed(f.q_true), o);
+    ASSERT_TRUE(s.valid);
+    EXPECT_EQ(to_string(s.freed), "focal");
+    EXPECT_TRUE(has_note(s, "tangential distortion fixed"));
+  }
+  {  // 25 stars at 1 px: counts and spread suffice, but σ(p1, p2) is several px at the corner.
+    const Frame f = make_frame(truth, 25, 1.0, 14);
+    CameraRefinementOptions ot;
+    ot.parameters = parse_camera_parameters("focal+k1+tangential");
+    const auto s = refine_camera(f.obs, nominal_full(truth), perturbed(f.q_true), ot);
+    ASSERT_TRUE(s.valid);
+    EXPECT_FALSE(s.freed.tangential);
+    EXPECT_TRUE(has_note(s, "px at the corner >"));
   }
 }
 

@@ -91,7 +91,8 @@ void add_attitude_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--refine", a->refine,
                   "camera parameters refined with the attitude per frame: none, focal, or focal "
-                  "joined by '+' with center, k1, k2 (e.g. focal+center+k1); freed only when "
+                  "joined by '+' with center, k1, k2, k3, tangential (e.g. focal+center+k1); freed "
+                  "only when "
                   "the frame's stars support them (the summary says how often)")
       ->check(check_camera_refinement)
       ->capture_default_str();
@@ -180,10 +181,10 @@ void add_attitude_command(CLI::App& app) {
       if (last)
         std::printf(
             "; last (frame %d, %s): focal %.2f px, principal point (%.2f, %.2f) px, "
-            "k1 %.5f, k2 %.5f",
+            "k1 %.5f, k2 %.5f, k3 %.5f, p1 %.3g, p2 %.3g",
             last->frame, to_string(last->camera_refinement.freed).c_str(), last->camera.focal_px(),
             last->camera.principal_x(), last->camera.principal_y(), last->camera.k1,
-            last->camera.k2);
+            last->camera.k2, last->camera.k3, last->camera.p1, last->camera.p2);
       std::printf("\n");
     }
   });

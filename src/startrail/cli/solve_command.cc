@@ -56,7 +56,8 @@ void add_solve_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--refine", a->refine,
                   "camera parameters refined with the attitude from the matched stars: none, "
-                  "focal, or focal joined by '+' with center, k1, k2 (e.g. focal+center+k1); "
+                  "focal, or focal joined by '+' with center, k1, k2, k3, tangential (e.g. "
+                  "focal+center+k1); "
                   "parameters the stars cannot support (too few, too clustered, σ too large, "
                   "not significant) stay fixed, and the refined camera is used only if it "
                   "passes the same checks as the answer")
@@ -141,12 +142,18 @@ void add_solve_command(CLI::App& app) {
       jc["cy_px"] = s.camera.principal_y();
       jc["k1"] = s.camera.k1;
       jc["k2"] = s.camera.k2;
+      jc["k3"] = s.camera.k3;
+      jc["p1"] = s.camera.p1;
+      jc["p2"] = s.camera.p2;
       if (cr.valid) {
         jc["sigma_focal_px"] = cr.sigma_focal_px;
         jc["sigma_cx_px"] = cr.sigma_cx_px;
         jc["sigma_cy_px"] = cr.sigma_cy_px;
         jc["sigma_k1"] = cr.sigma_k1;
         jc["sigma_k2"] = cr.sigma_k2;
+        jc["sigma_k3"] = cr.sigma_k3;
+        jc["sigma_p1"] = cr.sigma_p1;
+        jc["sigma_p2"] = cr.sigma_p2;
         jc["rms_before_px"] = cr.rms_before_px;
         jc["rms_after_px"] = cr.rms_after_px;
         jc["center_attitude_correlation"] = cr.center_attitude_correlation;
@@ -172,13 +179,16 @@ void add_solve_command(CLI::App& app) {
       const bool on = cr.valid;
       std::printf(
           "camera (--refine %s; refined %s): focal %s px, principal point (%s, %s) px, "
-          "k1 %s, k2 %s\n",
+          "k1 %s, k2 %s, k3 %s, p1 %s, p2 %s\n",
           to_string(refine).c_str(), jc["refined"].get<std::string>().c_str(),
           pm(s.camera.focal_px(), on ? cr.sigma_focal_px : NAN).c_str(),
           pm(s.camera.principal_x(), on ? cr.sigma_cx_px : NAN).c_str(),
           pm(s.camera.principal_y(), on ? cr.sigma_cy_px : NAN).c_str(),
           pm(s.camera.k1, on ? cr.sigma_k1 : NAN).c_str(),
-          pm(s.camera.k2, on ? cr.sigma_k2 : NAN).c_str());
+          pm(s.camera.k2, on ? cr.sigma_k2 : NAN).c_str(),
+          pm(s.camera.k3, on ? cr.sigma_k3 : NAN).c_str(),
+          pm(s.camera.p1, on ? cr.sigma_p1 : NAN).c_str(),
+          pm(s.camera.p2, on ? cr.sigma_p2 : NAN).c_str());
       if (on)
         std::printf(
             "camera fit residual %.3f px RMS focal-only -> %.3f px; boresight RA %.6f, "
