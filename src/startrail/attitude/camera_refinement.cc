@@ -404,6 +404,42 @@ bool& flag_of(CameraParameters& p, Group g) {
   return p.focal;
 }
 
+std::vector<Param> params_of(Group g) {
+  switch (g) {
+    case Group::kK3:
+      return {Param::kK3};
+    case Group::kK2:
+      return {Param::kK2};
+    case Group::kTangential:
+      return {Param::kP1, Param::kP2};
+    case Group::kCenter:
+      return {Param::kCx, Param::kCy};
+    case Group::kK1:
+      return {Param::kK1};
+    case Group::kFocal:
+      break;
+  }
+  return {Param::kFocal};
+}
+
+// Largest |correlation| between a parameter of group a and one of group b in the fit.
+double group_correlation(const Fit& fit, Group a, Group b) {
+  auto index = [&](Param p) -> Eigen::Index {
+    for (std::size_t k = 0; k < fit.params.size(); ++k)
+      if (fit.params[k] == p) return static_cast<Eigen::Index>(3 + k);
+    return -1;
+  };
+  double r = 0;
+  for (Param pa : params_of(a))
+    for (Param pb : params_of(b)) {
+      const Eigen::Index i = index(pa), j = index(pb);
+      if (i < 0 || j < 0) continue;
+      const auto& C = fit.covariance;
+      r = std::max(r, std::abs(C(i, j)) / std::sqrt(C(i, i) * C(j, j)));
+    }
+  return r;
+}
+
 // Mahalanobis distance of d from 0 under the 2 × 2 covariance C.
 double mahalanobis(const Eigen::Vector2d& d, const Eigen::Matrix2d& C) {
   return std::sqrt(d.dot(C.ldlt().solve(d)));
@@ -596,7 +632,21 @@ CameraRefinementSummary refine_camera(const std::vector<CameraObservation>& obs,
                          sigma_of(Param::kFocal), corner_f, lim);
     });
     if (!why.empty()) {
-      drop(failed, why);
+      // A parameter may fail only because a more fragile one, strongly correlated with it,
+      // takes its signal (on a narrow field the decentring pattern ≈ a principal-point shift
+      // under k1): that one goes first.
+      for (Group h : kDropOrder) {
+        if (h == failed) break;
+        if (!flag_of(set, h)) continue;
+        const double r = group_correlation(fit, failed, h);
+        if (r >= o.fragile_correlation) {
+          drop(h, fmt::format("correlated {:.2f} with the {}, which is not supported ({})", r,
+                              name_of(failed), why));
+          why.clear();
+          break;
+        }
+      }
+      if (!why.empty()) drop(failed, why);
       continue;
     }
     // Physical sanity (guard 3).

@@ -97,6 +97,9 @@ struct CameraRefinementOptions {
   // Principal point, k1, k2, k3, tangential: freed only when they differ from the start by
   // ≥ this many σ (Mahalanobis distance for the pairs (cx, cy) and (p1, p2)).
   double min_significance = 3.0;
+  // When a parameter fails the checks above and a more fragile freed one (drop order) is
+  // correlated with it by at least this much, the fragile one is dropped instead.
+  double fragile_correlation = 0.9;
   // Sanity bounds of the result.
   double max_focal_change = 0.05;          // relative to the start focal length
   double max_center_shift_fraction = 0.2;  // of min(width, height), from the start point
