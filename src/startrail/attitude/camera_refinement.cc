@@ -8,6 +8,7 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <random>
 
 #include "startrail/core/error.h"
 #include "startrail/geometry/rotation.h"
@@ -708,6 +709,67 @@ CameraRefinementSummary refine_camera(const std::vector<CameraObservation>& obs,
     s.downweighted = fit.downweighted;
     return s;
   }
+}
+
+CameraHoldoutSummary holdout_camera_refinement(const std::vector<CameraObservation>& obs,
+                                               const CameraModel& start,
+                                               const Eigen::Quaterniond& q,
+                                               const CameraRefinementOptions& o, int repeats,
+                                               int folds, std::uint64_t seed) {
+  CameraHoldoutSummary h;
+  h.rms_px = h.rms_sd_px = std::numeric_limits<double>::quiet_NaN();
+  const std::size_t n = obs.size();
+  if (folds < 2 || static_cast<std::size_t>(folds) > n || repeats < 1) return h;
+  h.repeats = repeats;
+  h.folds = folds;
+  std::vector<std::size_t> idx(n);
+  double sum2_all = 0;
+  std::vector<double> rms_of_repeat;
+  for (int r = 0; r < repeats; ++r) {
+    for (std::size_t i = 0; i < n; ++i) idx[i] = i;
+    std::mt19937_64 rng(seed + static_cast<std::uint64_t>(r));
+    std::shuffle(idx.begin(), idx.end(), rng);
+    double sum2 = 0;
+    int count = 0;
+    for (int fold = 0; fold < folds; ++fold) {
+      // Group `fold`: the shuffled positions k with k mod folds == fold.
+      std::vector<CameraObservation> fit_obs, test_obs;
+      for (std::size_t k = 0; k < n; ++k)
+        (static_cast<int>(k % static_cast<std::size_t>(folds)) == fold ? test_obs : fit_obs)
+            .push_back(obs[idx[k]]);
+      const CameraRefinementSummary s = refine_camera(fit_obs, start, q, o);
+      if (!s.valid) continue;
+      ++h.fits;
+      const std::string set = to_string(s.freed);
+      auto it = std::find_if(h.freed.begin(), h.freed.end(),
+                             [&](const auto& e) { return e.first == set; });
+      if (it == h.freed.end())
+        h.freed.emplace_back(set, 1);
+      else
+        ++it->second;
+      for (const auto& t : test_obs) {
+        const auto p = s.camera.project_to_pixel(s.q * t.inertial);
+        if (!p) continue;
+        sum2 += (t.pixel - *p).squaredNorm();
+        ++count;
+      }
+    }
+    if (count == 0) continue;
+    h.predictions += count;
+    sum2_all += sum2;
+    rms_of_repeat.push_back(std::sqrt(sum2 / count));
+  }
+  std::stable_sort(h.freed.begin(), h.freed.end(),
+                   [](const auto& a, const auto& b) { return a.second > b.second; });
+  if (h.predictions == 0) return h;
+  h.rms_px = std::sqrt(sum2_all / h.predictions);
+  double mean = 0, var = 0;
+  for (double v : rms_of_repeat) mean += v / static_cast<double>(rms_of_repeat.size());
+  for (double v : rms_of_repeat) var += (v - mean) * (v - mean);
+  h.rms_sd_px = rms_of_repeat.size() > 1
+                    ? std::sqrt(var / static_cast<double>(rms_of_repeat.size() - 1))
+                    : 0.0;
+  return h;
 }
 
 }  // namespace startrail

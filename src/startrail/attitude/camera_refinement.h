@@ -42,8 +42,10 @@
 // the image centre pixel is determined equally well by both fits.
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <cstdint>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "startrail/geometry/camera.h"
@@ -145,6 +147,29 @@ struct CameraRefinementSummary {
 CameraRefinementSummary refine_camera(const std::vector<CameraObservation>& observations,
                                       const CameraModel& start, const Eigen::Quaterniond& q,
                                       const CameraRefinementOptions& options = {});
+
+// Held-out check of a refinement (k-fold cross-validation): the stars are split at random
+// into `folds` groups, `repeats` times (seeded: repeat r uses seed + r); the stars outside
+// each group are refined from `start`, `q` with `options` (the guards see only them) and
+// predict the pixels of the group's stars. A camera model that fits noise predicts held-out
+// stars worse, one that captures the lens better. folds = 2: halves; folds = the number of
+// stars: leave-one-out.
+struct CameraHoldoutSummary {
+  int repeats = 0, folds = 0;
+  int fits = 0;         // valid fits (folds per repeat at most)
+  int predictions = 0;  // held-out stars predicted
+  // How often each parameter set was freed, most frequent first ("focal+center+k1", count).
+  std::vector<std::pair<std::string, int>> freed;
+  // RMS of the held-out residuals (px, per star: √(mean |m − p|²)) over all predictions, and
+  // the SD over the repeats of each repeat's RMS. NaN without a valid fit.
+  double rms_px = 0, rms_sd_px = 0;
+};
+CameraHoldoutSummary holdout_camera_refinement(const std::vector<CameraObservation>& observations,
+                                               const CameraModel& start,
+                                               const Eigen::Quaterniond& q,
+                                               const CameraRefinementOptions& options = {},
+                                               int repeats = 20, int folds = 2,
+                                               std::uint64_t seed = 1);
 
 // ∂distort/∂(u, v) at normalised (u, v), analytic (exposed for its test).
 Eigen::Matrix2d distortion_jacobian(const CameraModel& camera, const Eigen::Vector2d& uv);

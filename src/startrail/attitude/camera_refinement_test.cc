@@ -343,6 +343,82 @@ TEST(CameraRefinement, RefusesTangentialAndK3WithoutTheStars) {
   }
 }
 
+// The real images' geometry (attitude/README.md): 11.4° across 1024 × 768, k1 0.1, the
+// principal point (+8, +10) px off, no decentring; 120 stars at 0.1 px (with 64 at 0.16 px
+// σ(cx, cy) is 5–6 px even alone and the guard keeps the centre fixed). The decentring
+// pattern and a principal-point shift are strongly correlated there: asked for both, the
+// decentring is dropped (not significant, or correlated with the principal point when that
+// fails) and the principal point kept.
+TEST(CameraRefinement, NarrowFieldPrefersThePrincipalPointOverDecentring) {
+  CameraModel truth;
+  truth.width = 1024;
+  truth.height = 768;
+  truth.pixel_pitch_mm = 0.01;
+  truth.focal_length_mm = 512.0 / std::tan(5.7 * kDegToRad) * truth.pixel_pitch_mm;
+  truth.cx = 519.5;
+  truth.cy = 393.5;
+  truth.k1 = 0.1;
+  CameraRefinementOptions o;
+  o.parameters = parse_camera_parameters("focal+center+k1+tangential");
+  const int seeds = 20;
+  int center_kept = 0, correlated_note = 0;
+  for (int seed = 0; seed < seeds; ++seed) {
+    const Frame f =
+        make_frame(truth, 120, 0.1, 700 + static_cast<std::uint64_t>(seed), {0, 0, 1023, 767});
+    const auto s = refine_camera(f.obs, nominal_of(truth), perturbed(f.q_true), o);
+    ASSERT_TRUE(s.valid);
+    EXPECT_FALSE(s.freed.tangential) << "seed " << seed;
+    center_kept += to_string(s.freed) == "focal+center+k1";
+    for (const auto& note : s.notes)
+      correlated_note += note.find("tangential distortion fixed: correlated") == 0;
+  }
+  std::printf("%d seeds: focal+center+k1 freed in %d, decentring dropped as correlated in %d\n",
+              seeds, center_kept, correlated_note);
+  EXPECT_GE(center_kept, seeds * 3 / 4);
+}
+
+// Held-out check: on a distorted, off-centre lens the refined camera predicts held-out stars
+// better than the focal-only one (to ≈ the noise, σ√2 per star); on an ideal lens asking for
+// more parameters predicts no worse; the same seed gives the same figures.
+TEST(CameraRefinement, HoldoutPredictsHeldOutStars) {
+  CameraRefinementOptions focal, joint, all;
+  joint.parameters = parse_camera_parameters("focal+center+k1");
+  all.parameters = parse_camera_parameters("focal+center+k1+k2+k3+tangential");
+  {
+    const CameraModel truth = camera_with(40, 525.5, 502.5, -0.08);
+    const Frame f = make_frame(truth, 150, 0.3, 21);
+    const auto a =
+        holdout_camera_refinement(f.obs, nominal_of(truth), perturbed(f.q_true), focal, 4);
+    const auto b =
+        holdout_camera_refinement(f.obs, nominal_of(truth), perturbed(f.q_true), joint, 4);
+    EXPECT_EQ(b.repeats, 4);
+    EXPECT_EQ(b.fits, 8);
+    EXPECT_EQ(b.predictions, 4 * 150);
+    ASSERT_FALSE(b.freed.empty());
+    EXPECT_EQ(b.freed[0].first, "focal+center+k1");
+    EXPECT_GT(a.rms_px, 3 * b.rms_px);
+    EXPECT_NEAR(b.rms_px, 0.3 * std::sqrt(2.0), 0.06);
+    const auto again =
+        holdout_camera_refinement(f.obs, nominal_of(truth), perturbed(f.q_true), joint, 4);
+    EXPECT_EQ(again.rms_px, b.rms_px);
+  }
+  {
+    const CameraModel ideal = camera_with(40, 511.5, 511.5, 0);
+    const Frame f = make_frame(ideal, 150, 0.3, 22);
+    const auto a =
+        holdout_camera_refinement(f.obs, nominal_of(ideal), perturbed(f.q_true), focal, 4);
+    const auto c = holdout_camera_refinement(f.obs, nominal_of(ideal), perturbed(f.q_true), all, 4);
+    EXPECT_LT(c.rms_px, 1.05 * a.rms_px);
+  }
+  {  // More groups than stars: nothing done.
+    const CameraModel truth = camera_with(40, 511.5, 511.5, 0);
+    const Frame f = make_frame(truth, 5, 0.3, 23);
+    const auto h = holdout_camera_refinement(f.obs, truth, f.q_true, focal, 2, 6);
+    EXPECT_EQ(h.fits, 0);
+    EXPECT_TRUE(std::isnan(h.rms_px));
+  }
+}
+
 TEST(CameraRefinement, RefusesAnUnphysicalResult) {
   // Real distortion of ≈ 7 % at the corner against a bound of 1 %: k1 is dropped with a note,
   // the focal-only fit returned.

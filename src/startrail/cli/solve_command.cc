@@ -25,6 +25,7 @@ void add_solve_command(CLI::App& app) {
     double fov = 0, mag = 6.5, epoch = 2000.0, fov_tolerance = SolveOptions{}.fov_tolerance;
     std::string refine = "focal+center+k1";
     bool json = false;
+    int holdout = 0, holdout_folds = 2;
   };
   auto a = std::make_shared<Args>();
   auto screening = std::make_shared<ScreeningArgs>();
@@ -62,6 +63,17 @@ void add_solve_command(CLI::App& app) {
                   "not significant) stay fixed, and the refined camera is used only if it "
                   "passes the same checks as the answer")
       ->check(check_camera_refinement)
+      ->capture_default_str();
+  cmd->add_option("--holdout", a->holdout,
+                  "held-out check of the camera refinement: split the matched stars at random "
+                  "into groups N times, refine without each group from the nominal camera and "
+                  "report the RMS residual of the group's stars (0 = off)")
+      ->check(CLI::Range(0, 1000))
+      ->capture_default_str();
+  cmd->add_option("--holdout-folds", a->holdout_folds,
+                  "groups of the held-out check (2: halves; more: each group predicted from "
+                  "the others; at most the number of matched stars: leave-one-out)")
+      ->check(CLI::Range(2, 100000))
       ->capture_default_str();
   add_screening_options(cmd, screening);
   cmd->add_flag("--json", a->json, "print one JSON object on the last line of stdout");
@@ -159,6 +171,26 @@ void add_solve_command(CLI::App& app) {
         jc["center_attitude_correlation"] = cr.center_attitude_correlation;
       }
       jc["notes"] = cr.notes;
+      CameraHoldoutSummary hold;
+      if (a->holdout > 0) {
+        // The final fit's stars, from the nominal camera (as the identifier's refinement).
+        std::vector<CameraObservation> obs;
+        for (const StarMatch& m : s.matches) {
+          const StarPoint& p = ex.points[m.point];
+          CameraObservation ob;
+          ob.pixel = Eigen::Vector2d(p.x, p.y);
+          ob.inertial = db.catalog()[m.star].unit;
+          ob.sigma_px = p.sigma_xy > 0 ? p.sigma_xy : o.default_sigma_px;
+          obs.push_back(ob);
+        }
+        hold = holdout_camera_refinement(obs, cam, s.q, o.camera_refinement, a->holdout,
+                                         std::min<int>(a->holdout_folds, int(obs.size())));
+        nlohmann::json freed = nlohmann::json::object();
+        for (const auto& [set, count] : hold.freed) freed[set] = count;
+        jc["holdout"] = {{"repeats", hold.repeats}, {"folds", hold.folds},
+                         {"fits", hold.fits},       {"freed", freed},
+                         {"rms_px", hold.rms_px},   {"rms_sd_px", hold.rms_sd_px}};
+      }
       j["camera"] = jc;
       std::printf(
           "solved: %d of %zu stars matched, residual %.2f arcsec RMS, false-match bound %.1e\n"
@@ -195,6 +227,15 @@ void add_solve_command(CLI::App& app) {
             "Dec %.6f deg\n",
             cr.rms_before_px, cr.rms_after_px, bra, bdec);
       for (const auto& note : cr.notes) std::printf("camera: %s\n", note.c_str());
+      if (a->holdout > 0) {
+        std::string freed;
+        for (const auto& [set, count] : hold.freed)
+          freed += fmt::format("{}{} {}", freed.empty() ? "" : ", ", set, count);
+        std::printf(
+            "held-out check (%d × %d-fold, %zu stars): RMS %.3f px (SD over repeats %.3f); "
+            "freed: %s\n",
+            hold.repeats, hold.folds, s.matches.size(), hold.rms_px, hold.rms_sd_px, freed.c_str());
+      }
       if (s.dropped_unresolved + s.dropped_flagged + s.dropped_outliers > 0)
         std::printf(
             "left out of the fit: %d with an unresolved catalog neighbour, %d flagged blended, "
