@@ -1,33 +1,60 @@
 #pragma once
-// Joint refinement of the camera (focal length, principal point, radial distortion k1, k2)
-// and the attitude from identified stars, by robust weighted nonlinear least squares
-// (Levenberg–Marquardt on the normal equations, Eigen only).
+// Joint refinement of the camera (focal length, principal point, radial distortion k1, k2,
+// k3, tangential distortion p1, p2) and the attitude from identified stars, by robust
+// weighted nonlinear least squares (Levenberg–Marquardt on the normal equations, Eigen only).
 //
 // Model: a matched star with catalog direction r (inertial) and measured centroid m (pixels,
 // σ per axis) is predicted at p = camera.project_to_pixel(δq(δθ) ⊗ q · r): pinhole + the
 // Brown–Conrady distortion of geometry/camera.h; free parameters δθ (3, sensor axes, rad)
-// plus a chosen subset of {f, cx, cy, k1, k2}; k3, p1, p2 stay at the camera's values.
-// Cost Σ wᵢ |mᵢ − pᵢ|² / σᵢ² with Huber weights wᵢ (IRLS, threshold huber_k × the robust
-// scale of the normalised residuals), so a misidentified star cannot drag the fit.
+// plus a chosen subset of {f, (cx, cy), k1, k2, k3, (p1, p2)}; the others stay at the
+// camera's values. Cost Σ wᵢ |mᵢ − pᵢ|² / σᵢ² with Huber weights wᵢ (IRLS, threshold
+// huber_k × the robust scale of the normalised residuals), so a misidentified star cannot
+// drag the fit. No aspect (fx ≠ fy) or anisotropic-scale term: geometry/camera.h has one
+// focal length (focal_length_mm / pixel_pitch_mm) shared by the simulator, the corrections
+// and the camera JSON, and differential refraction is a compression along the vertical,
+// which is at an arbitrary angle in the image, not along an image axis.
 //
 // Guards — free only what the data support:
 //  1. counts and spread before fitting: the focal length needs min_stars_focal stars;
 //     k1 min_stars_k1 (k2 min_stars_k2) of which min_outer_stars lie beyond
-//     outer_radius_fraction of the corner radius (distortion is only seen at large radius);
-//     the principal point min_stars_center stars occupying min_occupied_cells of a 3 × 3
-//     grid over the image;
+//     outer_radius_fraction of the corner radius (distortion is only seen at large radius),
+//     k3 min_stars_k3 with min_outer_stars_k3 outer; the principal point min_stars_center
+//     stars occupying min_occupied_cells of a 3 × 3 grid over the image; the tangential
+//     pair min_stars_tangential with min_outer_stars outer in ≥ min_outer_quadrants_tangential
+//     of the 4 quadrants around the principal point. k2 needs k1 and k3 needs k2;
 //  2. after fitting, every freed parameter's σ (from the inverse normal matrix, scaled by
 //     the fit's reduced χ²) must be small: the focal length's and distortion's as the pixel
-//     displacement they cause at the image corner ≤ max_corner_sigma_px, the principal
-//     point's ≤ max_center_sigma_px; and the scaled normal matrix must not be (numerically)
+//     displacement they cause at the image corner ≤ max_corner_sigma_px (for (p1, p2) the
+//     largest 1-σ displacement over the corners and directions), the principal point's
+//     ≤ max_center_sigma_px; and the scaled normal matrix must not be (numerically)
 //     singular. Parameters beyond the focal length must also be significant: the principal
-//     point's shift from the start (Mahalanobis, 2-D) and |k1|/σ, |k2|/σ ≥ min_significance
-//     — a parameter the data cannot tell from its start value adds noise and no accuracy.
-//     Otherwise the least supported parameter is dropped (order: k2, principal point, k1,
-//     focal length) and the fit repeated;
+//     point's and (p1, p2)'s shift from the start (Mahalanobis, 2-D) and |k1|/σ, |k2|/σ,
+//     |k3|/σ ≥ min_significance — a parameter the data cannot tell from its start value
+//     adds noise and no accuracy. The checks run most fragile first (k3, k2, tangential,
+//     principal point, k1, focal length); the first parameter that fails is dropped (with
+//     those that need it) and the fit repeated — unless a more fragile freed parameter is
+//     correlated with it by ≥ fragile_correlation, which is dropped instead (on the real
+//     11.4° images the decentring pair and the principal point are correlated 0.96: with
+//     both free σ(cx, cy) grows from 2 to 7.5 px). A degenerate fit drops the most fragile;
 //  3. a physically sane result: focal length within ±max_focal_change, principal point
-//     within max_center_shift_fraction of the image size, distortion monotonic and below
-//     max_distortion_fraction at the corner; otherwise refused (the start camera is kept).
+//     within max_center_shift_fraction of the image size, radial distortion monotonic and
+//     below max_distortion_fraction at the corner, the tangential displacement at a corner
+//     below max_distortion_fraction of its radius; otherwise the most fragile parameter is
+//     dropped (the start camera is kept when nothing is left).
+//
+// Measured (camera_refinement_test.cc; STARTRAIL_REFINEMENT_SEEDS=200 for 200 seeds):
+// a 60° lens with principal point (+14, −9) px, k1 −0.15, k2 0.05, k3 −0.03 (≈ 7 px at the
+// corner), p1 6·10⁻⁴, p2 −4·10⁻⁴ (≈ 1 px at the corner), 300 stars at 0.1 px, all asked:
+// all freed in 199 of 200 seeds, normalised errors (est − truth)/σ RMS p1 1.05, p2 1.00,
+// k3 1.13 (20 seeds: 1.01, 1.37, 1.01); attitude error 33.4 ± 18.3″ (mean ± SD) vs
+// 601 ± 33″ for focal+center+k1+k2 (the unmodelled decentring biases the principal point
+// and the attitude), residual 0.141 px (= σ√2) vs 0.227 px. At 0.3 px, k3's σ is 1.1–1.8 px
+// at the corner (k1, k2, k3 strongly correlated) and the guard keeps it fixed. Same lens
+// without decentring and k3 = 0, all asked: tangential freed in 4 of 200 seeds, k3 in 1
+// (a 3 σ test: ≈ 1 % and 0.3 % expected); attitude error 19.7 ± 11.6″ vs 18.6 ± 8.4″
+// radial-only (40 seeds: none freed, identical 17.5 ± 9.3″). Refused: 15 stars (counts),
+// stars on the left third (outer stars in 2 of 4 quadrants), stars in the central quarter,
+// 25 stars at 1 px (σ(p1, p2) 1.5 px at the corner).
 //
 // Principal point vs attitude: for a narrow field a shift of the principal point by δ px is
 // almost the same as a rotation by δ/f (they differ only by the perspective term, ∝ the

@@ -212,6 +212,9 @@ CameraModel nominal_full(const CameraModel& truth) {
   c.k2 = c.k3 = c.p1 = c.p2 = 0;
   return c;
 }
+double sd_of(double sum, double sum2, int n) {  // sample SD from Σx, Σx²
+  return n > 1 ? std::sqrt(std::max(0.0, (sum2 - sum * sum / n) / (n - 1))) : 0.0;
+}
 int seeds_or(int n) {  // STARTRAIL_REFINEMENT_SEEDS=200 for the figures in the header
   const char* e = std::getenv("STARTRAIL_REFINEMENT_SEEDS");
   return e ? std::max(1, std::atoi(e)) : n;
@@ -226,6 +229,7 @@ TEST(CameraRefinement, RecoversTangentialAndK3WithinTheirSigma) {
   radial.parameters = parse_camera_parameters("focal+center+k1+k2");
   const int seeds = seeds_or(20);
   double z2[3] = {}, err_full = 0, err_radial = 0, rms_full = 0, rms_radial = 0;
+  double err2_full = 0, err2_radial = 0;
   int freed = 0;
   for (int seed = 0; seed < seeds; ++seed) {
     const Frame f = lens_frame(truth, 300 + static_cast<std::uint64_t>(seed));
@@ -246,17 +250,20 @@ TEST(CameraRefinement, RecoversTangentialAndK3WithinTheirSigma) {
     }
     const auto b = refine_camera(f.obs, start, perturbed(f.q_true), radial);
     ASSERT_TRUE(b.valid);
-    err_full += attitude_error(s.q, f.q_true).total_arcsec;
-    err_radial += attitude_error(b.q, f.q_true).total_arcsec;
+    const double e_full = attitude_error(s.q, f.q_true).total_arcsec;
+    const double e_radial = attitude_error(b.q, f.q_true).total_arcsec;
+    err_full += e_full, err2_full += e_full * e_full;
+    err_radial += e_radial, err2_radial += e_radial * e_radial;
     rms_full += s.rms_after_px;
     rms_radial += b.rms_after_px;
     EXPECT_LT(s.rms_after_px, b.rms_after_px) << "seed " << seed;
   }
   std::printf(
-      "freed in %d of %d; normalised error RMS: p1 %.2f, p2 %.2f, k3 %.2f; mean attitude error "
-      "%.1f″ (radial only %.1f″); residual %.3f px (radial only %.3f px)\n",
+      "freed in %d of %d; normalised error RMS: p1 %.2f, p2 %.2f, k3 %.2f; attitude error "
+      "%.1f ± %.1f″ (radial only %.1f ± %.1f″); residual %.3f px (radial only %.3f px)\n",
       freed, seeds, std::sqrt(z2[0] / freed), std::sqrt(z2[1] / freed), std::sqrt(z2[2] / freed),
-      err_full / freed, err_radial / freed, rms_full / freed, rms_radial / freed);
+      err_full / freed, sd_of(err_full, err2_full, freed), err_radial / freed,
+      sd_of(err_radial, err2_radial, freed), rms_full / freed, rms_radial / freed);
   ASSERT_GE(freed, seeds * 9 / 10);
   for (int k = 0; k < 3; ++k) {
     const double rms_z = std::sqrt(z2[k] / freed);
@@ -277,7 +284,7 @@ TEST(CameraRefinement, IdealLensKeepsTangentialAndK3Fixed) {
   radial.parameters = parse_camera_parameters("focal+center+k1+k2");
   const int seeds = seeds_or(40);
   int freed_t = 0, freed_k3 = 0;
-  double err_full = 0, err_radial = 0;
+  double err_full = 0, err_radial = 0, err2_full = 0, err2_radial = 0;
   for (int seed = 0; seed < seeds; ++seed) {
     const Frame f = lens_frame(truth, 500 + static_cast<std::uint64_t>(seed));
     const CameraModel start = nominal_full(truth);
@@ -287,13 +294,16 @@ TEST(CameraRefinement, IdealLensKeepsTangentialAndK3Fixed) {
     ASSERT_TRUE(s.freed.k2 && s.freed.center) << "seed " << seed;  // the truth has them
     freed_t += s.freed.tangential;
     freed_k3 += s.freed.k3;
-    err_full += attitude_error(s.q, f.q_true).total_arcsec;
-    err_radial += attitude_error(b.q, f.q_true).total_arcsec;
+    const double e_full = attitude_error(s.q, f.q_true).total_arcsec;
+    const double e_radial = attitude_error(b.q, f.q_true).total_arcsec;
+    err_full += e_full, err2_full += e_full * e_full;
+    err_radial += e_radial, err2_radial += e_radial * e_radial;
   }
   std::printf(
-      "%d seeds: tangential freed in %d, k3 in %d; mean attitude error %.2f″ (radial only "
-      "%.2f″)\n",
-      seeds, freed_t, freed_k3, err_full / seeds, err_radial / seeds);
+      "%d seeds: tangential freed in %d, k3 in %d; attitude error %.2f ± %.2f″ (radial only "
+      "%.2f ± %.2f″)\n",
+      seeds, freed_t, freed_k3, err_full / seeds, sd_of(err_full, err2_full, seeds),
+      err_radial / seeds, sd_of(err_radial, err2_radial, seeds));
   EXPECT_LE(freed_t, std::max(2, seeds / 20));
   EXPECT_LE(freed_k3, std::max(2, seeds / 20));
   EXPECT_LE(err_full, 1.1 * err_radial);
