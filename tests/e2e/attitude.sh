@@ -162,6 +162,20 @@ import json, sys
 j = json.loads(sys.stdin.read())
 assert j['solved'] and j['camera']['refined'] == 'none', j
 " || fail "solve --refine none"
+  # Everything asked on the last frame (Alt60, 18 stars): k3 and tangential refused by the
+  # counts (need 60 and 20), with notes; the JSON has k3, p1, p2 and the held-out check.
+  "$bin" solve "$f" --fov-deg 11.0 --database "$dir/db11.bin" --epoch 2019.57 \
+    --refine focal+center+k1+k2+k3+tangential --holdout 3 --json | tail -1 | python3 -c "
+import json, sys
+j = json.loads(sys.stdin.read())
+c = j['camera']
+assert j['solved'] and 'k1' in c['refined'], c
+assert 'k3' not in c['refined'] and 'tangential' not in c['refined'], c
+assert any(n.startswith('tangential distortion fixed') for n in c['notes']), c
+assert c['k3'] == 0 and c['p1'] == 0 and c['p2'] == 0 and c['sigma_p1'] is None, c
+h = c['holdout']
+assert h['repeats'] == 3 and h['folds'] == 2 and h['fits'] == 6 and 0.02 < h['rms_px'] < 1, h
+" || fail "solve --refine with k3, tangential and --holdout"
   "$bin" solve "$f" --fov-deg 11.0 --refine focal+k3 > /dev/null 2>&1
   [ $? -eq 2 ] || fail "solve --refine focal+k3: exit status not 2"
 else
