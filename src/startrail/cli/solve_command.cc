@@ -25,6 +25,7 @@ void add_solve_command(CLI::App& app) {
     double fov = 0, mag = 6.5, epoch = 2000.0, fov_tolerance = SolveOptions{}.fov_tolerance;
     std::string refine = "focal+center+k1";
     bool json = false;
+    int holdout = 0, holdout_folds = 2;
   };
   auto a = std::make_shared<Args>();
   auto screening = std::make_shared<ScreeningArgs>();
@@ -56,11 +57,23 @@ void add_solve_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--refine", a->refine,
                   "camera parameters refined with the attitude from the matched stars: none, "
-                  "focal, or focal joined by '+' with center, k1, k2 (e.g. focal+center+k1); "
+                  "focal, or focal joined by '+' with center, k1, k2, k3, tangential (e.g. "
+                  "focal+center+k1); "
                   "parameters the stars cannot support (too few, too clustered, σ too large, "
                   "not significant) stay fixed, and the refined camera is used only if it "
                   "passes the same checks as the answer")
       ->check(check_camera_refinement)
+      ->capture_default_str();
+  cmd->add_option("--holdout", a->holdout,
+                  "held-out check of the camera refinement: split the matched stars at random "
+                  "into groups N times, refine without each group from the nominal camera and "
+                  "report the RMS residual of the group's stars (0 = off)")
+      ->check(CLI::Range(0, 1000))
+      ->capture_default_str();
+  cmd->add_option("--holdout-folds", a->holdout_folds,
+                  "groups of the held-out check (2: halves; more: each group predicted from "
+                  "the others; at most the number of matched stars: leave-one-out)")
+      ->check(CLI::Range(2, 100000))
       ->capture_default_str();
   add_screening_options(cmd, screening);
   cmd->add_flag("--json", a->json, "print one JSON object on the last line of stdout");
@@ -141,17 +154,43 @@ void add_solve_command(CLI::App& app) {
       jc["cy_px"] = s.camera.principal_y();
       jc["k1"] = s.camera.k1;
       jc["k2"] = s.camera.k2;
+      jc["k3"] = s.camera.k3;
+      jc["p1"] = s.camera.p1;
+      jc["p2"] = s.camera.p2;
       if (cr.valid) {
         jc["sigma_focal_px"] = cr.sigma_focal_px;
         jc["sigma_cx_px"] = cr.sigma_cx_px;
         jc["sigma_cy_px"] = cr.sigma_cy_px;
         jc["sigma_k1"] = cr.sigma_k1;
         jc["sigma_k2"] = cr.sigma_k2;
+        jc["sigma_k3"] = cr.sigma_k3;
+        jc["sigma_p1"] = cr.sigma_p1;
+        jc["sigma_p2"] = cr.sigma_p2;
         jc["rms_before_px"] = cr.rms_before_px;
         jc["rms_after_px"] = cr.rms_after_px;
         jc["center_attitude_correlation"] = cr.center_attitude_correlation;
       }
       jc["notes"] = cr.notes;
+      CameraHoldoutSummary hold;
+      if (a->holdout > 0) {
+        // The final fit's stars, from the nominal camera (as the identifier's refinement).
+        std::vector<CameraObservation> obs;
+        for (const StarMatch& m : s.matches) {
+          const StarPoint& p = ex.points[m.point];
+          CameraObservation ob;
+          ob.pixel = Eigen::Vector2d(p.x, p.y);
+          ob.inertial = db.catalog()[m.star].unit;
+          ob.sigma_px = p.sigma_xy > 0 ? p.sigma_xy : o.default_sigma_px;
+          obs.push_back(ob);
+        }
+        hold = holdout_camera_refinement(obs, cam, s.q, o.camera_refinement, a->holdout,
+                                         std::min<int>(a->holdout_folds, int(obs.size())));
+        nlohmann::json freed = nlohmann::json::object();
+        for (const auto& [set, count] : hold.freed) freed[set] = count;
+        jc["holdout"] = {{"repeats", hold.repeats}, {"folds", hold.folds},
+                         {"fits", hold.fits},       {"freed", freed},
+                         {"rms_px", hold.rms_px},   {"rms_sd_px", hold.rms_sd_px}};
+      }
       j["camera"] = jc;
       std::printf(
           "solved: %d of %zu stars matched, residual %.2f arcsec RMS, false-match bound %.1e\n"
@@ -172,19 +211,31 @@ void add_solve_command(CLI::App& app) {
       const bool on = cr.valid;
       std::printf(
           "camera (--refine %s; refined %s): focal %s px, principal point (%s, %s) px, "
-          "k1 %s, k2 %s\n",
+          "k1 %s, k2 %s, k3 %s, p1 %s, p2 %s\n",
           to_string(refine).c_str(), jc["refined"].get<std::string>().c_str(),
           pm(s.camera.focal_px(), on ? cr.sigma_focal_px : NAN).c_str(),
           pm(s.camera.principal_x(), on ? cr.sigma_cx_px : NAN).c_str(),
           pm(s.camera.principal_y(), on ? cr.sigma_cy_px : NAN).c_str(),
           pm(s.camera.k1, on ? cr.sigma_k1 : NAN).c_str(),
-          pm(s.camera.k2, on ? cr.sigma_k2 : NAN).c_str());
+          pm(s.camera.k2, on ? cr.sigma_k2 : NAN).c_str(),
+          pm(s.camera.k3, on ? cr.sigma_k3 : NAN).c_str(),
+          pm(s.camera.p1, on ? cr.sigma_p1 : NAN).c_str(),
+          pm(s.camera.p2, on ? cr.sigma_p2 : NAN).c_str());
       if (on)
         std::printf(
             "camera fit residual %.3f px RMS focal-only -> %.3f px; boresight RA %.6f, "
             "Dec %.6f deg\n",
             cr.rms_before_px, cr.rms_after_px, bra, bdec);
       for (const auto& note : cr.notes) std::printf("camera: %s\n", note.c_str());
+      if (a->holdout > 0) {
+        std::string freed;
+        for (const auto& [set, count] : hold.freed)
+          freed += fmt::format("{}{} {}", freed.empty() ? "" : ", ", set, count);
+        std::printf(
+            "held-out check (%d × %d-fold, %zu stars): RMS %.3f px (SD over repeats %.3f); "
+            "freed: %s\n",
+            hold.repeats, hold.folds, s.matches.size(), hold.rms_px, hold.rms_sd_px, freed.c_str());
+      }
       if (s.dropped_unresolved + s.dropped_flagged + s.dropped_outliers > 0)
         std::printf(
             "left out of the fit: %d with an unresolved catalog neighbour, %d flagged blended, "
