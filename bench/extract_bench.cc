@@ -55,6 +55,41 @@ void BM_ExtractCogNoFilter(benchmark::State& s) {
   run(s, CentroidMethod::kCog, DetectionFilter::kNone);
 }
 void BM_ExtractIwcog(benchmark::State& s) { run(s, CentroidMethod::kIwcog); }
+
+// The streak path (extract/streak_fragments.h) on and off: on the static frame above its gate
+// must cost nothing (BM_ExtractCog vs BM_ExtractCogNoStreaks, same run); on a streaked frame
+// (the same 30 stars as 10 px streaks at 30°, plus 30 faint ones) what the merging and the
+// re-centring cost.
+const Image& streaked_frame() {
+  static const Image img = [] {
+    Image im(1024, 1024);
+    auto rng = make_rng(2024);
+    std::uniform_real_distribution<double> pos(20, 1004), lf(std::log(2000.0), std::log(6e4));
+    for (int i = 0; i < 30; ++i)
+      synthetic::add_streak(im, pos(rng), pos(rng), 10, 0.52, 1.2, std::exp(lf(rng)));
+    for (int i = 0; i < 30; ++i) synthetic::add_streak(im, pos(rng), pos(rng), 10, 0.52, 1.2, 900);
+    synthetic::add_noise(im, rng, 100, 5);
+    for (float& v : im.data) v = std::clamp(std::round(v), 0.0f, 65535.0f);
+    return im;
+  }();
+  return img;
+}
+void run_streaks(benchmark::State& state, const Image& img, bool streaks) {
+  ExtractOptions o;
+  o.streaks.enabled = streaks;
+  std::size_t points = 0;
+  for (auto _ : state) {
+    ExtractResult r = extract_star_points(img, o);
+    points = r.points.size();
+    benchmark::DoNotOptimize(r.points.data());
+  }
+  state.counters["points"] = static_cast<double>(points);
+}
+void BM_ExtractCogNoStreaks(benchmark::State& s) { run_streaks(s, frame(), false); }
+void BM_ExtractCogStreaked(benchmark::State& s) { run_streaks(s, streaked_frame(), true); }
+void BM_ExtractCogStreakedNoStreaks(benchmark::State& s) {
+  run_streaks(s, streaked_frame(), false);
+}
 void BM_ExtractGauss(benchmark::State& s) { run(s, CentroidMethod::kGauss); }
 void BM_ExtractStreak(benchmark::State& s) { run(s, CentroidMethod::kStreak); }
 
@@ -142,6 +177,9 @@ BENCHMARK(BM_OverlayFrame)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_OverlayFrameRgbBaseline)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ExtractCog)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ExtractCogNoFilter)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ExtractCogNoStreaks)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ExtractCogStreaked)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ExtractCogStreakedNoStreaks)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ExtractIwcog)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ExtractGauss)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ExtractStreak)->Unit(benchmark::kMillisecond);

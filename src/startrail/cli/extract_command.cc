@@ -45,6 +45,7 @@ struct ExtractArgs {
   double sigma_k = 5.0;
   int min_pixels = 3;
   bool split_blends = BlendSplitOptions{}.enabled;
+  bool streaks = StreakFragmentOptions{}.enabled;
   unsigned threads = 0;
   double frame_rate_hz = 0;
   std::string times_csv;
@@ -147,6 +148,7 @@ void run_extract(const ExtractArgs& a) {
   opt.centroid.gain = a.gain;
   opt.saturation = a.saturation;
   opt.split.enabled = a.split_blends;
+  opt.streaks.enabled = a.streaks;
 
   // Every output checked and staged before any frame is read (core/output_plan.h).
   OutputPlan plan;
@@ -261,8 +263,9 @@ void add_extract_command(CLI::App& app) {
       "rejection, then the "
       "chosen centroid method. Writes a CSV: frame,time_s,x,y,flux,peak,pixels,sigma_xy,flags,"
       "streak_length,streak_angle_deg,hip (pixels: x right, y down, (0,0) = centre of the "
-      "top-left pixel; flags: 1 saturated, 2 edge, 4 blended, 8 streak fit, 16 fit failed, 32 "
-      "split from a close pair).");
+      "top-left pixel; flags: 1 saturated, 2 edge, 4 blended, 8 streak fit or centred along "
+      "the frame's streaks, 16 fit failed, 32 split from a close pair, 64 fragments of one streak "
+      "merged).");
   cmd->add_option("inputs", args->inputs,
                   "Image files (FITS, PNG, TIFF, JPEG, PGM) or folders (their image files, "
                   "sorted by name); frames are numbered in this order from 0")
@@ -296,6 +299,11 @@ void add_extract_command(CLI::App& app) {
                   "Split close pairs merged into one component into two star points when a "
                   "two-PSF fit beats one PSF (and a streak) by the detection threshold "
                   "(flag 32; never with --method streak): true|false")
+      ->capture_default_str();
+  cmd->add_option("--streaks", args->streaks,
+                  "In frames whose bright stars are streaks (a slew): merge the fragments of one "
+                  "streak into one point and centre every point along its streak (flags 8, 64); "
+                  "frames of round stars are untouched: true|false")
       ->capture_default_str();
   cmd->add_option("--threads", args->threads, "Frames processed in parallel (0 = all cores)")
       ->capture_default_str()

@@ -21,6 +21,8 @@ enum StarPointFlag : std::uint32_t {
   kFlagStreak = 1u << 3,     // centroid from the streak (smeared star) fit
   kFlagFitFailed = 1u << 4,  // the requested fit failed; centroid is the centre of gravity
   kFlagSplit = 1u << 5,      // one of two stars split from one component (two-PSF fit)
+  kFlagMerged = 1u << 6,     // several components merged: fragments of one streak
+                             // (extract/streak_fragments.h)
 };
 
 struct StarPoint {

@@ -32,6 +32,85 @@ bool add_split_pair(const Image& image, const Component& c, const ExtractOptions
   return true;
 }
 
+StarPoint component_point(const Component& c, const CentroidEstimate& e, double time_s,
+                          ExtractDiagnostics& d) {
+  StarPoint p;
+  p.frame = 0;
+  p.time_s = time_s;
+  p.x = e.x;
+  p.y = e.y;
+  p.flux = e.flux;
+  p.peak = c.peak_value - c.background;
+  p.pixels = c.pixels;
+  p.sigma_xy = e.sigma_xy;
+  p.flags = e.flags;
+  if (c.saturated) p.flags |= kFlagSaturated;
+  if (c.touches_edge) p.flags |= kFlagEdge;
+  if (c.blended) {
+    p.flags |= kFlagBlended;
+    ++d.blended;
+  }
+  if (e.flags & kFlagFitFailed) ++d.fit_failed;
+  p.streak_length = e.streak_length;
+  p.streak_angle = e.streak_angle;
+  return p;
+}
+
+// A streaked frame: fragments merged, each group re-centred along the local streak (or, in
+// kStreak mode, the merged component fitted). A point whose re-centring fails keeps the
+// centroid method's estimate of the (merged) component.
+void add_streaked_points(const Image& image, const std::vector<Component>& components,
+                         const StreakField& field, const Centroider& centroider,
+                         const ExtractOptions& o, double time_s, ExtractResult& result) {
+  ExtractDiagnostics& d = result.diagnostics;
+  const std::size_t n = components.size();
+  std::vector<double> cx(n), cy(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const CentroidEstimate e = centre_of_gravity(image, components[i], o.centroid);
+    cx[i] = e.x;
+    cy[i] = e.y;
+  }
+  const std::vector<std::vector<int>> groups =
+      group_streak_fragments(components, cx, cy, field, o.streaks);
+  const bool refit = o.method == CentroidMethod::kStreak;
+  for (const std::vector<int>& g : groups) {
+    const Component c = merge_components(components, g);
+    d.streak_merged += static_cast<int>(g.size()) - 1;
+    StarPoint p;
+    bool centred = false;
+    if (!refit && !c.saturated) {
+      double x0 = 0, y0 = 0, w = 0;  // start: the members' flux-weighted centre
+      for (int i : g) {
+        const std::size_t u = static_cast<std::size_t>(i);
+        const double f = std::max(1.0, static_cast<double>(components[u].pixels));
+        x0 += f * cx[u];
+        y0 += f * cy[u];
+        w += f;
+      }
+      const LocalStreak st = field.at(x0 / w, y0 / w, o.streaks.neighbours);
+      const StreakCentroid sc =
+          streak_weighted_centroid(image, x0 / w, y0 / w, st, c.background, c.pixel_noise,
+                                   c.level_error, o.centroid.gain, o.streaks);
+      if (sc.ok) {
+        CentroidEstimate e;
+        e.x = sc.x;
+        e.y = sc.y;
+        e.flux = sc.flux;
+        e.sigma_xy = sc.sigma_xy;
+        e.flags = kFlagStreak;
+        e.streak_length = st.length;
+        e.streak_angle = st.angle();
+        p = component_point(c, e, time_s, d);
+        centred = true;
+        ++d.streak_centred;
+      }
+    }
+    if (!centred) p = component_point(c, centroider.estimate(image, c), time_s, d);
+    if (g.size() > 1) p.flags |= kFlagMerged;
+    result.points.push_back(p);
+  }
+}
+
 }  // namespace
 
 ExtractResult extract_star_points(const Image& input, const ExtractOptions& o) {
@@ -67,30 +146,20 @@ ExtractResult extract_star_points(const Image& input, const ExtractOptions& o) {
   auto centroider = make_centroider(o.method, o.centroid);
   result.points.reserve(det.components.size());
   const double time_s = image->info.time_s.value_or(0.0);
-  const bool split = o.split.enabled && o.method != CentroidMethod::kStreak;
-  for (const Component& c : det.components) {
-    if (split && add_split_pair(*image, c, o, time_s, result)) continue;
-    const CentroidEstimate e = centroider->estimate(*image, c);
-    StarPoint p;
-    p.frame = 0;
-    p.time_s = time_s;
-    p.x = e.x;
-    p.y = e.y;
-    p.flux = e.flux;
-    p.peak = c.peak_value - c.background;
-    p.pixels = c.pixels;
-    p.sigma_xy = e.sigma_xy;
-    p.flags = e.flags;
-    if (c.saturated) p.flags |= kFlagSaturated;
-    if (c.touches_edge) p.flags |= kFlagEdge;
-    if (c.blended) {
-      p.flags |= kFlagBlended;
-      ++d.blended;
+  // Streaked frames (streak_fragments.h): measured from the bright components; a static
+  // frame stops at the gate (mask moments of <= 32 components), its points untouched.
+  const StreakField field = measure_streak_field(*image, det.components, o.streaks);
+  d.streak_mask_length = field.mask_length;
+  d.streak_length = field.length;
+  d.streaked = field.streaked;
+  if (field.streaked) {
+    add_streaked_points(*image, det.components, field, *centroider, o, time_s, result);
+  } else {
+    const bool split = o.split.enabled && o.method != CentroidMethod::kStreak;
+    for (const Component& c : det.components) {
+      if (split && add_split_pair(*image, c, o, time_s, result)) continue;
+      result.points.push_back(component_point(c, centroider->estimate(*image, c), time_s, d));
     }
-    if (e.flags & kFlagFitFailed) ++d.fit_failed;
-    p.streak_length = e.streak_length;
-    p.streak_angle = e.streak_angle;
-    result.points.push_back(p);
   }
   d.elapsed_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();

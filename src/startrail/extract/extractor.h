@@ -11,6 +11,7 @@
 #include "startrail/extract/blend_split.h"
 #include "startrail/extract/centroid.h"
 #include "startrail/extract/detection.h"
+#include "startrail/extract/streak_fragments.h"
 #include "startrail/image/image.h"
 
 namespace startrail {
@@ -20,9 +21,13 @@ struct ExtractOptions {
   DetectionOptions detection;    // matched filter (PSF σ 1 px), k = 5σ_f, ≥ 3 pixels,
                                  // hot-pixel and blend tests
   CentroidMethod method = CentroidMethod::kCog;
-  CentroidOptions centroid;  // windows, PSF σ, iterations, gain
-  BlendSplitOptions split;   // close pairs split into two stars (blend_split.h); off by
-                             // default, never with CentroidMethod::kStreak
+  CentroidOptions centroid;       // windows, PSF σ, iterations, gain
+  BlendSplitOptions split;        // close pairs split into two stars (blend_split.h); off by
+                                  // default, never with CentroidMethod::kStreak, nor in a
+                                  // streaked frame (a streak is not a pair)
+  StreakFragmentOptions streaks;  // streaked frames: fragments merged, points re-centred
+                                  // along the streak (streak_fragments.h); on by default,
+                                  // static frames untouched
   // Saturation level, ADU; NaN = use image.info.saturation.
   double saturation = NAN;
 };
@@ -39,6 +44,11 @@ struct ExtractDiagnostics {
   int split_candidates = 0;       // components the blend splitting fitted
   int split = 0;                  // components split into two star points (kFlagSplit)
   int fit_failed = 0;             // fit fell back to the centre of gravity
+  bool streaked = false;          // the frame's stars are streaks (streak_fragments.h)
+  double streak_length = 0;       // their median length, px (0: not measured)
+  double streak_mask_length = 0;  // the gate's median mask length, px (0: not measured)
+  int streak_merged = 0;          // components merged into another (fragments of a streak)
+  int streak_centred = 0;         // points re-centred along the streak (kFlagStreak)
   long long invalid_pixels = 0;   // non-finite pixels among the background samples
   double saturated_fraction = 0;  // fraction of the background samples at saturation
   bool empty_image = false;       // no pixels at all

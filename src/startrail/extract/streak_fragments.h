@@ -1,0 +1,127 @@
+#pragma once
+// Streaked frames: one star point per smeared star, at the streak's centre.
+//
+// Why: in a slew every star of a frame is smeared into a streak of nearly one length and
+// direction (locally; a roll about the boresight turns the direction across the field). A
+// faint streak's pixels sit near the detection threshold, so it is detected as one or more
+// pieces ("fragments"): each piece's centre of gravity is the centre of the piece, not of the
+// streak, 1–3 px off along it (the paper sensor in a 2°/s slew, 10 px streaks, frame 45 of
+// the seeds: its noise is 14.7 ADU, Vega being in the field, and half its stars are 4–20 σ
+// off; attitude/README.md).
+//
+// What is done, only when the frame is streaked (so static frames are untouched, bit for bit):
+// 1. The frame's streaks are measured from its bright components (measure_streak_field):
+//    the references are the max_references components of highest detection SNR, at least
+//    reference_snr, neither saturated nor on the border. A cheap gate first: the second
+//    moments of their pixel masks (closed form per run, no pixel read); a round star's mask
+//    gives L_mask = √(12(λ₁ − λ₂)) ≈ 0–2 px, so frames whose median L_mask is below
+//    min_length_sigma·1 px stop here. Otherwise the intensity-weighted moments of each
+//    reference (background-subtracted, its component pixels): across-streak variance
+//    s² = λ₂ (the PSF σ² + 1/12 px² of the pixel), streak tensor A = M − λ₂·I, which for a
+//    Gaussian moved uniformly over a segment of length L along u is (L²/12)·u·uᵀ. The frame
+//    is streaked when ≥ min_references references have a median L ≥ min_length_sigma·s.
+//    References whose L is off the median by more than 40 % are dropped (blends, cosmic rays).
+//    The streak at a point (at()): the mean tensor of the `neighbours` nearest references,
+//    recomputed without those whose direction differs by > 15° from that mean (so a roll,
+//    which turns the streaks across the field, is followed), and L, u from its eigenvectors.
+// 2. Fragments are merged (union-find over pairs): two components whose centres of gravity
+//    lie on one line along the local direction (across offset ≤ across_tolerance_sigma·s) and
+//    whose pixels together span no more along it than one streak,
+//      extent(i ∪ j) ≤ L + 2·length_slack_sigma·s + 1 px
+//    (a streak's pixels reach ≈ 2 s beyond the segment's ends at the threshold). A group that
+//    is longer than that as a whole is not merged. Two stars aligned along the streaks at
+//    centre distance D > L span ≥ D + L: never merged while D + L > L + 2·slack·s + 1.
+//    Saturated components are left alone (neither merged nor re-centred).
+// 3. Each group (and each single component) is re-centred by a streak-weighted centre of
+//    gravity (streak_weighted_centroid): weights W = P(a)·exp(−t²/2s²) with
+//    P(a) = Φ((a + L/2)/s) − Φ((a − L/2)/s), a along and t across the local direction, from
+//    the current centre, over the pixels with |a| ≤ L/2 + 3s, |t| ≤ 3s, iterated to its fixed
+//    point (for a streak symmetric about its centre the fixed point is the centre, whatever
+//    mismatch in L or s; from a fragment at one end it moves half the remaining offset per
+//    iteration). The point keeps the pixels outside the fragments too: the parts of the
+//    streak below the threshold pull it to the centre. Uncertainty: linear propagation of
+//    the pixel noise (and the background level's error) through the fixed point, as the IWCoG
+//    does (centroid.h). Flux: the background-subtracted sum over the same pixels.
+// Flags: re-centred points carry kFlagStreak (centroid from the streak model) with
+// streak_length / streak_angle = the local L and direction; merged ones also kFlagMerged.
+// In kStreak centroid mode only the merging is done (the group's pixels go to the streak fit).
+//
+// Measured: see the figures in extractor.h / attitude/README.md (and streak_fragments_test.cc).
+#include <cstdint>
+#include <vector>
+
+#include "startrail/extract/centroid.h"
+#include "startrail/extract/detection.h"
+#include "startrail/image/image.h"
+
+namespace startrail {
+
+struct StreakFragmentOptions {
+  bool enabled = true;            // off: every component is centroided on its own
+  double reference_snr = 20.0;    // detection SNR (σ of the thresholded image) of a reference
+  int max_references = 32;        // at most that many references (the highest SNR)
+  int min_references = 3;         // fewer: the frame is not treated as streaked
+  double min_length_sigma = 3.0;  // streaked when the median L ≥ this × the across σ s
+  int neighbours = 5;             // references averaged for the local streak
+  double across_tolerance_sigma = 1.5;  // merge: across offset of the two centres, in s
+  double length_slack_sigma = 2.0;      // merge: allowed reach beyond each end, in s
+  int max_iterations = 40;              // of the streak-weighted centroid
+  double tolerance_px = 1e-3;           // its convergence, pixels
+};
+
+// The local streak: unit direction (ux, uy), length L (px), across σ s (px).
+struct LocalStreak {
+  double ux = 1, uy = 0;
+  double length = 0;
+  double sigma = 1;
+  double angle() const;  // radians from +x toward +y, in (−π/2, π/2]
+};
+
+struct StreakReference {
+  double x = 0, y = 0;               // intensity centre of gravity, px
+  double axx = 0, axy = 0, ayy = 0;  // streak tensor A = M − λ₂·I, px²
+  double length = 0;                 // √(12·λ₁(A)), px
+  double sigma = 0;                  // √λ₂, px
+};
+
+struct StreakField {
+  bool streaked = false;
+  double length = 0;       // median L of the references, px (0 when not measured)
+  double sigma = 0;        // median across σ s, px
+  double mask_length = 0;  // median L of the references' pixel masks (the gate), px
+  std::vector<StreakReference> references;  // kept references (empty when not streaked)
+  // The streak at (x, y) (see the header); needs streaked.
+  LocalStreak at(double x, double y, int neighbours) const;
+};
+
+// Step 1. Cheap on a static frame: the mask moments of ≤ max_references components.
+StreakField measure_streak_field(const Image& image, const std::vector<Component>& components,
+                                 const StreakFragmentOptions& options = {});
+
+// One result of the streak-weighted centroid (step 3).
+struct StreakCentroid {
+  bool ok = false;  // false: no positive weighted flux, runaway, or no convergence
+  double x = 0, y = 0, flux = 0, sigma_xy = 0;
+  int iterations = 0;
+};
+// From the start (x0, y0), with the component's background level, noise and level error
+// (Component fields) and the gain (0: background noise only).
+StreakCentroid streak_weighted_centroid(const Image& image, double x0, double y0,
+                                        const LocalStreak& streak, double background,
+                                        double pixel_noise, double level_error, double gain,
+                                        const StreakFragmentOptions& options = {});
+
+// Step 2: groups of component indices, each a streak's fragments (most are one component),
+// in the order of their first member. Saturated components stay alone.
+// centres: each component's centre of gravity (x, y), as computed by the caller.
+std::vector<std::vector<int>> group_streak_fragments(const std::vector<Component>& components,
+                                                     const std::vector<double>& centre_x,
+                                                     const std::vector<double>& centre_y,
+                                                     const StreakField& field,
+                                                     const StreakFragmentOptions& options = {});
+
+// The union of the components' pixels as one component (runs sorted by row then column,
+// bounding box, pixel count; peak, background, noise and flags from the brightest member).
+Component merge_components(const std::vector<Component>& components, const std::vector<int>& group);
+
+}  // namespace startrail
