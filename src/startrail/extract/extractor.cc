@@ -88,9 +88,11 @@ void add_streaked_points(const Image& image, const std::vector<Component>& compo
         w += f;
       }
       const LocalStreak st = field.at(x0 / w, y0 / w, o.streaks.neighbours);
-      const StreakCentroid sc =
-          streak_weighted_centroid(image, x0 / w, y0 / w, st, c.background, c.pixel_noise,
-                                   c.level_error, o.centroid.gain, o.streaks);
+      StreakCentroid sc;
+      if (g.size() > 1 ||
+          along_extent_px(c, st.ux, st.uy) < st.length + o.streaks.whole_extent_sigma * st.sigma)
+        sc = streak_weighted_centroid(image, x0 / w, y0 / w, st, c.background, c.pixel_noise,
+                                      c.level_error, o.centroid.gain, o.streaks);
       if (sc.ok) {
         CentroidEstimate e;
         e.x = sc.x;

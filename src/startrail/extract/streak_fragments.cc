@@ -425,6 +425,12 @@ std::vector<std::vector<int>> group_streak_fragments(const std::vector<Component
   return out;
 }
 
+double along_extent_px(const Component& c, double ux, double uy) {
+  double lo = INFINITY, hi = -INFINITY;
+  along_extent(c, c.x_min, c.y_min, ux, uy, lo, hi);
+  return c.runs.empty() ? 0.0 : hi - lo + 1;
+}
+
 Component merge_components(const std::vector<Component>& components,
                            const std::vector<int>& group) {
   Component m = components[static_cast<std::size_t>(group[0])];

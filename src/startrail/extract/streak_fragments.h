@@ -65,8 +65,15 @@ struct StreakFragmentOptions {
   int neighbours = 5;             // references averaged for the local streak
   double across_tolerance_sigma = 1.5;  // merge: across offset of the two centres, in s
   double length_slack_sigma = 2.0;      // merge: allowed reach beyond each end, in s
-  int max_iterations = 40;              // of the streak-weighted centroid
-  double tolerance_px = 1e-3;           // its convergence, pixels
+  // Re-centring only for components shorter than a whole streak: a merged group, or one
+  // whose pixels span less than L + whole_extent_sigma·s along it (a piece, or a faint
+  // streak cut by the threshold). A longer one is a whole, bright streak, often photon-noise
+  // limited, where the centre of gravity is the better estimator (a 40000 e⁻ 10 px streak
+  // with photon noise: 0.020 px RMS vs 0.031 px weighted; the weighting wins where the
+  // background noise dominates). Its centroid method's estimate is kept.
+  double whole_extent_sigma = 2.0;
+  int max_iterations = 40;     // of the streak-weighted centroid
+  double tolerance_px = 1e-3;  // its convergence, pixels
 };
 
 // The local streak: unit direction (ux, uy), length L (px), across σ s (px).
@@ -119,6 +126,9 @@ std::vector<std::vector<int>> group_streak_fragments(const std::vector<Component
                                                      const std::vector<double>& centre_y,
                                                      const StreakField& field,
                                                      const StreakFragmentOptions& options = {});
+
+// Extent of a component's pixels along the unit direction (ux, uy), px (run ends + 1 px).
+double along_extent_px(const Component& c, double ux, double uy);
 
 // The union of the components' pixels as one component (runs sorted by row then column,
 // bounding box, pixel count; peak, background, noise and flags from the brightest member).
