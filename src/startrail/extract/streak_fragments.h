@@ -65,12 +65,13 @@ struct StreakFragmentOptions {
   int neighbours = 5;             // references averaged for the local streak
   double across_tolerance_sigma = 1.5;  // merge: across offset of the two centres, in s
   double length_slack_sigma = 2.0;      // merge: allowed reach beyond each end, in s
-  // Re-centring only for components shorter than a whole streak: a merged group, or one
-  // whose pixels span less than L + whole_extent_sigma·s along it (a piece, or a faint
-  // streak cut by the threshold). A longer one is a whole, bright streak, often photon-noise
-  // limited, where the centre of gravity is the better estimator (a 40000 e⁻ 10 px streak
-  // with photon noise: 0.020 px RMS vs 0.031 px weighted; the weighting wins where the
-  // background noise dominates). Its centroid method's estimate is kept.
+  // Which points are re-centred. Always a merged group, and a component whose pixels span
+  // less than L + whole_extent_sigma·s along the streak (a piece, or a faint streak cut by
+  // the threshold). A longer one is a whole streak: re-centred too when the gain is unknown
+  // (CentroidOptions::gain = 0: the noise model is the background's alone, under which the
+  // streak-weighted centroid is the better estimator); with a gain, the estimate of smaller
+  // σ (photon noise included) is kept, as the centre of gravity wins for photon-limited
+  // stars (a 40000 e⁻ 10 px streak, photon + 11 e⁻ noise: 0.020 px RMS vs 0.031 weighted).
   double whole_extent_sigma = 2.0;
   int max_iterations = 40;     // of the streak-weighted centroid
   double tolerance_px = 1e-3;  // its convergence, pixels

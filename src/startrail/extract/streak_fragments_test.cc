@@ -159,12 +159,15 @@ TEST(StreakFragments, FaintStreaksGiveOnePointAtTheCentre) {
       << "rms on " << on_total.rms() << " off " << off_total.rms();
 }
 
+// Error / σ of the re-centred points, the frames' gain given (photon noise in σ).
 TEST(StreakFragments, UncertaintyOfCentredPointsIsCalibrated) {
   double z2 = 0;
   int n = 0;
   for (std::uint64_t seed = 21; seed <= 23; ++seed) {
     const StreakFrame f = make_frame(seed, 512, 12, 40, 10.0, -1.1, 900);
-    for (const StarPoint& p : extract(f.image, true).points) {
+    ExtractOptions o;
+    o.centroid.gain = 1;  // the frames' (e⁻ = ADU): photon noise in the σ
+    for (const StarPoint& p : extract_star_points(f.image, o).points) {
       if (!(p.flags & kFlagStreak) || !(p.sigma_xy > 0)) continue;
       double best = 1e9;
       for (const TrueStreak& s : f.stars) best = std::min(best, std::hypot(p.x - s.x, p.y - s.y));
