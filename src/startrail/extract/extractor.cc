@@ -88,15 +88,11 @@ void add_streaked_points(const Image& image, const std::vector<Component>& compo
         w += f;
       }
       const LocalStreak st = field.at(x0 / w, y0 / w, o.streaks.neighbours);
-      // A whole streak with a known gain: the weighted centroid only if its σ is smaller.
-      const bool whole = g.size() == 1 && along_extent_px(c, st.ux, st.uy) >=
-                                              st.length + o.streaks.whole_extent_sigma * st.sigma;
-      StreakCentroid sc =
-          streak_weighted_centroid(image, x0 / w, y0 / w, st, c.background, c.pixel_noise,
-                                   c.level_error, o.centroid.gain, o.streaks);
-      if (sc.ok && whole && o.centroid.gain > 0 &&
-          !(sc.sigma_xy < centre_of_gravity(image, c, o.centroid).sigma_xy))
-        sc.ok = false;
+      StreakCentroid sc;  // a whole streak (not sc.ok) keeps the centroid method's estimate
+      if (g.size() > 1 ||
+          along_extent_px(c, st.ux, st.uy) < st.length + o.streaks.whole_extent_sigma * st.sigma)
+        sc = streak_weighted_centroid(image, x0 / w, y0 / w, st, c.background, c.pixel_noise,
+                                      c.level_error, o.centroid.gain, o.streaks);
       if (sc.ok) {
         CentroidEstimate e;
         e.x = sc.x;

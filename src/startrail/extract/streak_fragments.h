@@ -65,13 +65,16 @@ struct StreakFragmentOptions {
   int neighbours = 5;             // references averaged for the local streak
   double across_tolerance_sigma = 1.5;  // merge: across offset of the two centres, in s
   double length_slack_sigma = 2.0;      // merge: allowed reach beyond each end, in s
-  // Which points are re-centred. Always a merged group, and a component whose pixels span
-  // less than L + whole_extent_sigma·s along the streak (a piece, or a faint streak cut by
-  // the threshold). A longer one is a whole streak: re-centred too when the gain is unknown
-  // (CentroidOptions::gain = 0: the noise model is the background's alone, under which the
-  // streak-weighted centroid is the better estimator); with a gain, the estimate of smaller
-  // σ (photon noise included) is kept, as the centre of gravity wins for photon-limited
-  // stars (a 40000 e⁻ 10 px streak, photon + 11 e⁻ noise: 0.020 px RMS vs 0.031 weighted).
+  // Which points are re-centred: a merged group, and a component whose pixels span less
+  // than L + whole_extent_sigma·s along the streak (a piece, or a faint streak cut by the
+  // threshold). A longer one is a whole streak; it keeps its centroid method's estimate,
+  // which is at the streak's centre already. Re-centring those too was measured and is not
+  // worth it: under photon noise the centre of gravity is the better estimator (a 40000 e⁻
+  // 10 px streak, photon + 11 e⁻ background noise: 0.020 px RMS vs 0.031 weighted); under
+  // the paper's white noise the weighted one is better (median error V < 3: 0.0054 →
+  // 0.0037 px) but the slew's attitude errors do not follow (cross-boresight RMS without
+  // frame 45: 0.516″ → 0.534″) while its smaller σ lowers the predicted error 0.312″ →
+  // 0.261″, so measured / predicted worsens (1.65 → 2.04).
   double whole_extent_sigma = 2.0;
   int max_iterations = 40;     // of the streak-weighted centroid
   double tolerance_px = 1e-3;  // its convergence, pixels
