@@ -85,6 +85,19 @@ void run_streaks(benchmark::State& state, const Image& img, bool streaks) {
   }
   state.counters["points"] = static_cast<double>(points);
 }
+// The streak path's gate alone on the static frame's components (what the static frame pays).
+void BM_StreakGateStatic(benchmark::State& state) {
+  const Image& img = frame();
+  const DetectionResult det = detect_components(img, estimate_background(img));
+  bool streaked = false;
+  for (auto _ : state) {
+    const StreakField f = measure_streak_field(img, det.components);
+    streaked = f.streaked;
+    benchmark::DoNotOptimize(f.mask_length);
+  }
+  state.counters["streaked"] = streaked;
+  state.counters["components"] = static_cast<double>(det.components.size());
+}
 void BM_ExtractCogNoStreaks(benchmark::State& s) { run_streaks(s, frame(), false); }
 void BM_ExtractCogStreaked(benchmark::State& s) { run_streaks(s, streaked_frame(), true); }
 void BM_ExtractCogStreakedNoStreaks(benchmark::State& s) {
@@ -178,6 +191,7 @@ BENCHMARK(BM_OverlayFrameRgbBaseline)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ExtractCog)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ExtractCogNoFilter)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ExtractCogNoStreaks)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_StreakGateStatic)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_ExtractCogStreaked)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ExtractCogStreakedNoStreaks)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ExtractIwcog)->Unit(benchmark::kMillisecond);
