@@ -65,10 +65,20 @@ void add_streaked_points(const Image& image, const std::vector<Component>& compo
   ExtractDiagnostics& d = result.diagnostics;
   const std::size_t n = components.size();
   std::vector<double> cx(n), cy(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const CentroidEstimate e = centre_of_gravity(image, components[i], o.centroid);
-    cx[i] = e.x;
-    cy[i] = e.y;
+  for (std::size_t i = 0; i < n; ++i) {  // the centres of gravity, positions only
+    const Component& c = components[i];
+    double s = 0, sx = 0, sy = 0;
+    for (const PixelRun& r : c.runs) {
+      const float* row = image.data.data() + static_cast<std::size_t>(r.y) * image.width;
+      for (int x = r.x0; x < r.x1; ++x) {
+        const double v = row[x] - c.background;
+        s += v;
+        sx += v * x;
+        sy += v * r.y;
+      }
+    }
+    cx[i] = s > 0 ? sx / s : c.peak_x;
+    cy[i] = s > 0 ? sy / s : c.peak_y;
   }
   const std::vector<std::vector<int>> groups =
       group_streak_fragments(components, cx, cy, field, o.streaks);

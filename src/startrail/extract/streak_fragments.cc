@@ -12,6 +12,7 @@ namespace {
 // Tables of Φ(z) (standard normal CDF) and exp(−z²/2) for |z| ≤ 8 every 1/128, with linear
 // interpolation (error < 3e-6, far below the pixel noise's effect on a weight).
 constexpr int kTableSteps = 128;
+const double kInvSqrt2Pi = 1 / std::sqrt(2 * M_PI);
 constexpr double kTableRange = 8.0;
 constexpr int kTableSize = static_cast<int>(kTableRange * kTableSteps) * 2 + 2;
 
@@ -269,7 +270,9 @@ StreakCentroid streak_weighted_centroid(const Image& image, double x0, double y0
     out.iterations = it + 1;
     int xa, xb, ya, yb;
     box(x, y, xa, xb, ya, yb);
-    double sw = 0, sa = 0, st_ = 0;
+    // Σ W I, Σ W I a, Σ W I t, and the derivatives of the last two with the centre
+    // (−∂G_a/∂c_a = Σ I (W + a ∂W/∂a), −∂G_t/∂c_t = Σ W I (1 − t²/s²)) for a Newton step.
+    double sw = 0, sa = 0, st_ = 0, ga = 0, gt = 0;
     for (int py = ya; py <= yb; ++py) {
       const float* row = image.data.data() + static_cast<std::size_t>(py) * image.width;
       const double dy = py - y;
@@ -279,16 +282,28 @@ StreakCentroid streak_weighted_centroid(const Image& image, double x0, double y0
         if (std::fabs(a) > reach_a || std::fabs(t) > reach_t) continue;
         const float raw = row[px];
         if (!std::isfinite(raw)) continue;
-        const double w =
-            (tab.phi((a + half) * inv_s) - tab.phi((a - half) * inv_s)) * tab.normal(t * inv_s);
-        const double v = w * (raw - background);
+        const double zp = (a + half) * inv_s, zm = (a - half) * inv_s;
+        const double g = tab.normal(t * inv_s);
+        const double i = raw - background;
+        const double v = (tab.phi(zp) - tab.phi(zm)) * g * i;
         sw += v;
         sa += v * a;
         st_ += v * t;
+        ga += v + a * (tab.normal(zp) - tab.normal(zm)) * kInvSqrt2Pi * inv_s * g * i;
+        gt += v * (1 - t * t * inv_s * inv_s);
       }
     }
     if (!(sw > 0)) return out;
-    const double da = sa / sw, dt = st_ / sw;
+    // The plain step (the weighted centre) moves half the remaining offset per iteration;
+    // the Newton step, where the derivative is well conditioned, converges in a few, and is
+    // bounded by 3 plain steps.
+    auto step = [&](double num, double deriv) {
+      const double plain = num / sw;
+      if (!(deriv > 0.25 * sw)) return plain;
+      const double newton = num / deriv;
+      return std::clamp(newton, -3 * std::fabs(plain), 3 * std::fabs(plain));
+    };
+    const double da = step(sa, ga), dt = step(st_, gt);
     x += da * st.ux - dt * st.uy;
     y += da * st.uy + dt * st.ux;
     if (std::hypot(x - x0, y - y0) > st.length + 6 * s) return out;  // runaway

@@ -37,8 +37,9 @@
 //    P(a) = Φ((a + L/2)/s) − Φ((a − L/2)/s), a along and t across the local direction, from
 //    the current centre, over the pixels with |a| ≤ L/2 + 3s, |t| ≤ 3s, iterated to its fixed
 //    point (for a streak symmetric about its centre the fixed point is the centre, whatever
-//    mismatch in L or s; from a fragment at one end it moves half the remaining offset per
-//    iteration). The point keeps the pixels outside the fragments too: the parts of the
+//    mismatch in L or s; from a fragment at one end the plain step moves half the remaining
+//    offset per iteration, so a Newton step on the same sums is taken where well
+//    conditioned). The point keeps the pixels outside the fragments too: the parts of the
 //    streak below the threshold pull it to the centre. Uncertainty: linear propagation of
 //    the pixel noise (and the background level's error) through the fixed point, as the IWCoG
 //    does (centroid.h). Flux: the background-subtracted sum over the same pixels.
@@ -51,14 +52,14 @@
 // against the exposure-averaged truth position (before → after):
 //   stars giving ≥ 2 points: 8 (16 points, RMS 2.3–2.9 px; 1.0 ± 0.8 per seed, all in the
 //   noisy frames: 45 has σ 14.7 ADU with Vega in the field) → 0; points 21,361 → 21,353,
-//   stars found unchanged (21,353); V 5.5–6.1: RMS 0.268 → 0.215 px, > 1 px off 125 → 80 (the
+//   stars found unchanged (21,353); V 5.5–6.1: RMS 0.268 → 0.216 px, > 1 px off 125 → 80 (the
 //   rest mostly streaks cut by the image border, whose truth is the whole path's centre);
 //   V > 5 non-border points > 1 px off with no flag 62 → 0 (17 re-centred ones remain > 1 px);
 //   error > 4 σ 870 → 699. Attitude (`startrail attitude` + `evaluate attitude`, mean ± SD
-//   over seeds): cross-boresight measured / predicted 2.77 ± 1.52 → 2.27 ± 0.68, roll
-//   1.23 ± 0.25 → 1.04 ± 0.21; RMS cross-boresight 0.94 ± 0.52″ → 0.81 ± 0.24″, roll
-//   2.51 ± 0.52″ → 2.19 ± 0.43″. All of the gain is frame 45 (error per seed 16.0, 3.5, 0.7,
-//   4.2, 8.2, 4.9, 4.9, 3.4″ → 6.7, 6.7, 4.1, 2.8, 3.4, 2.7, 8.6, 2.8″); without it the ratio
+//   over seeds): cross-boresight measured / predicted 2.77 ± 1.52 → 2.28 ± 0.71, roll
+//   1.23 ± 0.25 → 1.03 ± 0.20; RMS cross-boresight 0.94 ± 0.52″ → 0.81 ± 0.25″, roll
+//   2.51 ± 0.52″ → 2.17 ± 0.42″. All of the gain is frame 45 (error per seed 16.0, 3.5, 0.7,
+//   4.2, 8.2, 4.9, 4.9, 3.4″ → 6.7, 6.6, 4.1, 2.8, 3.4, 2.7, 8.9, 2.7″); without it the ratio
 //   is 1.65 ± 0.25 → 1.65 ± 0.19. What keeps frame 45 off is not its faint stars: Vega's
 //   point (σ 0.002 px, 0.01 px from the truth) pulls the fit — without that one point its
 //   error is 2.4, 2.4, 4.7″ (seeds 1, 3, 7): the solver and the simulator disagree on Vega's
@@ -66,8 +67,8 @@
 // Static frames: the gate stops the path (the paper preset, 20 frames, and LOST's static
 // frames: identical output bit for bit; streak_fragments_test.cc); it costs 1.4 µs on the
 // bench frame (BM_StreakGateStatic), ≈ 0.15 % of the extraction. A streaked 1024² frame
-// (bench_extract, 60 streaks of 10 px) pays ≈ 0.3–0.8 ms more (BM_ExtractCogStreaked vs
-// BM_ExtractCogStreakedNoStreaks). LOST's smeared lost_1.png: 19 → 18 points, RMS distance to
+// (bench_extract, 60 streaks of 10 px) pays 0.27 ms more CPU (1.55 vs 1.28 ms, medians of
+// 10 interleaved runs, BM_ExtractCogStreaked vs BM_ExtractCogStreakedNoStreaks, load ≈ 3). LOST's smeared lost_1.png: 19 → 18 points, RMS distance to
 // its truth 1.17 → 0.93 px (a 4.1 px-off fragment merged).
 // Not done: a second detection pass with a line filter along the streak (streaks too faint
 // for the PSF filter are still missed), a flux-consistency test in the merge, and a
