@@ -1,5 +1,9 @@
 #pragma once
-// Star point extraction from one frame: background → threshold + components → centroids.
+// Star point extraction from one frame: background → threshold + components → centroids;
+// in a frame whose bright stars are streaks (a slew), the fragments of one streak are merged
+// and pieces re-centred along the frame's streaks (streak_fragments.h; a static frame stops
+// at its gate, 1.4 µs, output bit for bit as without it: BM_ExtractCog 0.991 vs 0.986 ms CPU
+// with ExtractOptions::streaks off, medians of 30 interleaved runs; 0.998–1.045 over 5 runs).
 //   ExtractResult r = extract_star_points(image);  // defaults: matched filter, k = 5σ_f, CoG
 // Points carry frame 0 and the image's info.time_s (0 when absent); a caller processing a
 // sequence sets frame and time_s. Nothing is printed: empty or saturated frames show up in
