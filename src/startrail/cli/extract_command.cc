@@ -302,7 +302,8 @@ void add_extract_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--streaks", args->streaks,
                   "In frames whose bright stars are streaks (a slew): merge the fragments of one "
-                  "streak into one point and centre every point along its streak (flags 8, 64); "
+                  "streak into one point, centre the pieces along their streak (flags 8, 64) and "
+                  "re-test the blend flag along it; "
                   "frames of round stars are untouched: true|false")
       ->capture_default_str();
   cmd->add_option("--threads", args->threads, "Frames processed in parallel (0 = all cores)")

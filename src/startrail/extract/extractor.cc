@@ -84,7 +84,7 @@ void add_streaked_points(const Image& image, const std::vector<Component>& compo
       group_streak_fragments(components, cx, cy, field, o.streaks);
   const bool refit = o.method == CentroidMethod::kStreak;
   for (const std::vector<int>& g : groups) {
-    const Component c = merge_components(components, g);
+    Component c = merge_components(components, g);
     d.streak_merged += static_cast<int>(g.size()) - 1;
     StarPoint p;
     bool centred = false;
@@ -98,6 +98,12 @@ void add_streaked_points(const Image& image, const std::vector<Component>& compo
         w += f;
       }
       const LocalStreak st = field.at(x0 / w, y0 / w, o.streaks.neighbours);
+      if (c.blended && o.streaks.retest_blends &&
+          streak_explains_maxima(image, c, x0 / w, y0 / w, st, o.detection.sigma_k,
+                                 o.detection.deblend_min_separation, o.streaks)) {
+        c.blended = false;
+        ++d.streak_unblended;
+      }
       StreakCentroid sc;  // a whole streak (not sc.ok) keeps the centroid method's estimate
       if (g.size() > 1 ||
           along_extent_px(c, st.ux, st.uy) < st.length + o.streaks.whole_extent_sigma * st.sigma)

@@ -53,6 +53,7 @@ struct ExtractDiagnostics {
   double streak_mask_length = 0;  // the gate's median mask length, px (0: not measured)
   int streak_merged = 0;          // components merged into another (fragments of a streak)
   int streak_centred = 0;         // points re-centred along the streak (kFlagStreak)
+  int streak_unblended = 0;       // blend flags cleared: the maxima lie on one streak
   long long invalid_pixels = 0;   // non-finite pixels among the background samples
   double saturated_fraction = 0;  // fraction of the background samples at saturation
   bool empty_image = false;       // no pixels at all

@@ -440,6 +440,39 @@ std::vector<std::vector<int>> group_streak_fragments(const std::vector<Component
   return out;
 }
 
+bool streak_explains_maxima(const Image& image, const Component& c, double cx, double cy,
+                            const LocalStreak& st, double sigma_k, double min_separation,
+                            const StreakFragmentOptions& o) {
+  if (along_extent_px(c, st.ux, st.uy) > st.length + 2 * o.length_slack_sigma * st.sigma + 1)
+    return false;
+  const double h_min = sigma_k * c.noise;
+  for (const PixelRun& r : c.runs)
+    for (int x = r.x0; x < r.x1; ++x) {
+      const float v = image.at(x, r.y);
+      if (!(v - c.background >= h_min)) continue;
+      if (std::hypot(x - c.peak_x, r.y - c.peak_y) < min_separation) continue;
+      bool is_max = true;  // detection.h's local maximum (ties: the first in raster order)
+      for (int dy = -1; dy <= 1 && is_max; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          if (dx == 0 && dy == 0) continue;
+          const int u = x + dx, w = r.y + dy;
+          if (u < 0 || w < 0 || u >= image.width || w >= image.height) continue;
+          const float n = image.at(u, w);
+          if (n > v || (n == v && (dy < 0 || (dy == 0 && dx < 0)))) {
+            is_max = false;
+            break;
+          }
+        }
+      if (!is_max) continue;
+      const double a = (x - cx) * st.ux + (r.y - cy) * st.uy;
+      const double t = -(x - cx) * st.uy + (r.y - cy) * st.ux;
+      if (std::fabs(t) > o.across_tolerance_sigma * st.sigma ||
+          std::fabs(a) > 0.5 * st.length + st.sigma)
+        return false;
+    }
+  return true;
+}
+
 double along_extent_px(const Component& c, double ux, double uy) {
   double lo = INFINITY, hi = -INFINITY;
   along_extent(c, c.x_min, c.y_min, ux, uy, lo, hi);

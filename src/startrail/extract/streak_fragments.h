@@ -43,6 +43,7 @@
 //    streak below the threshold pull it to the centre. Uncertainty: linear propagation of
 //    the pixel noise (and the background level's error) through the fixed point, as the IWCoG
 //    does (centroid.h). Flux: the background-subtracted sum over the same pixels.
+// 4. The blend flag is re-tested (retest_blends) for the components of a streaked frame.
 // Flags: re-centred points carry kFlagStreak (centroid from the streak model) with
 // streak_length / streak_angle = the local L and direction; merged ones also kFlagMerged.
 // In kStreak centroid mode only the merging is done (the group's pixels go to the streak fit).
@@ -55,23 +56,27 @@
 //   stars found unchanged (21,353); V 5.5–6.1: RMS 0.268 → 0.216 px, > 1 px off 125 → 80 (the
 //   rest mostly streaks cut by the image border, whose truth is the whole path's centre);
 //   V > 5 non-border points > 1 px off with no flag 62 → 0 (17 re-centred ones remain > 1 px);
-//   error > 4 σ 870 → 699. Attitude (`startrail attitude` + `evaluate attitude`, mean ± SD
-//   over seeds): cross-boresight measured / predicted 2.77 ± 1.52 → 2.28 ± 0.71, roll
-//   1.23 ± 0.25 → 1.03 ± 0.20; RMS cross-boresight 0.94 ± 0.52″ → 0.81 ± 0.25″, roll
-//   2.51 ± 0.52″ → 2.17 ± 0.42″. All of the gain is frame 45 (error per seed 16.0, 3.5, 0.7,
-//   4.2, 8.2, 4.9, 4.9, 3.4″ → 6.7, 6.6, 4.1, 2.8, 3.4, 2.7, 8.9, 2.7″); without it the ratio
-//   is 1.65 ± 0.25 → 1.65 ± 0.19. What keeps frame 45 off is not its faint stars: Vega's
-//   point (σ 0.002 px, 0.01 px from the truth) pulls the fit — without that one point its
-//   error is 2.4, 2.4, 4.7″ (seeds 1, 3, 7): the solver and the simulator disagree on Vega's
-//   place by more than its σ (attitude side, not looked into).
+//   error > 4 σ 870 → 699; points flagged blended 1995 → 158 (the re-test; of the 264 points
+//   with two true stars within 6 px, 19 were flagged before and 17 are now). Attitude
+//   (`startrail attitude` + `evaluate attitude`, mean ± SD over seeds): cross-boresight
+//   measured / predicted 2.77 ± 1.52 → 2.23 ± 0.75, roll 1.23 ± 0.25 → 1.03 ± 0.21; RMS
+//   cross-boresight 0.94 ± 0.52″ → 0.77 ± 0.25″, roll 2.51 ± 0.52″ → 2.10 ± 0.43″ (left out
+//   as flagged 1995 → 158 stars, unresolved 713 → 775, outliers 213 → 188). Most of the gain
+//   is frame 45 (error per seed 16.0, 3.5, 0.7, 4.2, 8.2, 4.9, 4.9, 3.4″ → 6.1, 6.5, 3.3, 3.2,
+//   2.1, 1.9, 8.8, 3.4″); without it the ratio is 1.65 ± 0.25 → 1.59 ± 0.22 (RMS 0.516″ →
+//   0.491″; merging and re-centring alone: 1.65 ± 0.19). What keeps frame 45 off is not its
+//   faint stars: Vega's point (σ 0.002 px, 0.01 px from the truth) pulls the fit — without
+//   that one point its error is 2.4, 2.4, 4.7″ (seeds 1, 3, 7, merging and re-centring on):
+//   the solver and the simulator disagree on Vega's place by more than its σ (attitude
+//   side, not looked into).
 // Static frames: the gate stops the path (the paper preset, 20 frames, and LOST's static
 // frames: identical output bit for bit; streak_fragments_test.cc); it costs 1.4 µs on the
 // bench frame (BM_StreakGateStatic), ≈ 0.15 % of the extraction. A streaked 1024² frame
 // (bench_extract, 60 streaks of 10 px) pays 0.27 ms more CPU (1.55 vs 1.28 ms, medians of
-// 10 interleaved runs, BM_ExtractCogStreaked vs BM_ExtractCogStreakedNoStreaks, load ≈ 3). LOST's smeared lost_1.png: 19 → 18 points, RMS distance to
-// its truth 1.17 → 0.93 px (a 4.1 px-off fragment merged).
-// Not done: a second detection pass with a line filter along the streak (streaks too faint
-// for the PSF filter are still missed), a flux-consistency test in the merge, and a
+// 10 interleaved runs, BM_ExtractCogStreaked vs BM_ExtractCogStreakedNoStreaks, load ≈ 3). LOST's
+// smeared lost_1.png: 19 → 18 points, RMS distance to its truth 1.17 → 0.93 px (a 4.1 px-off
+// fragment merged). Not done: a second detection pass with a line filter along the streak (streaks
+// too faint for the PSF filter are still missed), a flux-consistency test in the merge, and a
 // streak-aware blend test (in the slew 9 % of the points are flagged blended, mostly by
 // noise maxima along one streak, and left out of the attitude).
 #include <cstdint>
@@ -103,6 +108,12 @@ struct StreakFragmentOptions {
   // frame 45: 0.516″ → 0.534″) while its smaller σ lowers the predicted error 0.312″ →
   // 0.261″, so measured / predicted worsens (1.65 → 2.04).
   double whole_extent_sigma = 2.0;
+  // Blend flag (detection.h: a second local maximum with a dip on the way) re-tested: in a
+  // streaked frame the noise along one streak makes such maxima (95 % of the slew's blended
+  // points have no second true star within 12 px). Cleared when every maximum that counted
+  // lies on the streak (across ≤ across_tolerance_sigma·s, along ≤ L/2 + s from the centre)
+  // and the pixels span no more than one streak (as for merging).
+  bool retest_blends = true;
   int max_iterations = 40;     // of the streak-weighted centroid
   double tolerance_px = 1e-3;  // its convergence, pixels
 };
@@ -157,6 +168,13 @@ std::vector<std::vector<int>> group_streak_fragments(const std::vector<Component
                                                      const std::vector<double>& centre_y,
                                                      const StreakField& field,
                                                      const StreakFragmentOptions& options = {});
+
+// True when every secondary maximum that makes c blended (detection.h's definition: ≥ sigma_k
+// noise σ above the background, ≥ min_separation px from the brightest) lies on the streak
+// through (cx, cy) (see retest_blends), and c's pixels span no more than one streak.
+bool streak_explains_maxima(const Image& image, const Component& c, double cx, double cy,
+                            const LocalStreak& streak, double sigma_k, double min_separation,
+                            const StreakFragmentOptions& options = {});
 
 // Extent of a component's pixels along the unit direction (ux, uy), px (run ends + 1 px).
 double along_extent_px(const Component& c, double ux, double uy);

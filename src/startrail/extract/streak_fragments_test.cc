@@ -229,6 +229,39 @@ TEST(StreakFragments, AlignedDistinctStarsStayTwo) {
   }
 }
 
+// Noise maxima along one streak flag it blended (detection.h); the streak explains them, so
+// the flag is cleared; two streaks side by side (4 px across, one component) stay blended.
+TEST(StreakFragments, BlendFlagRetestedAlongTheStreak) {
+  int flagged_off = 0, flagged_on = 0, pairs = 0, pairs_flagged_off = 0, pairs_flagged_on = 0;
+  for (std::uint64_t seed = 61; seed <= 64; ++seed) {
+    StreakFrame f = make_frame(seed, 512, 12, 30, 12.0, 0.3, 3000);
+    const double angle = 0.3, x0 = 200, y0 = 470;
+    Image extra(512, 512);
+    synthetic::add_streak(extra, x0, y0, 12, angle, 1.0, 30000);
+    synthetic::add_streak(extra, x0 - 4 * std::sin(angle), y0 + 4 * std::cos(angle), 12, angle, 1.0,
+                          30000);
+    for (std::size_t i = 0; i < extra.data.size(); ++i) f.image.data[i] += extra.data[i];
+    auto count = [&](const ExtractResult& r, int& flagged, int& pair_flagged) {
+      for (const StarPoint& p : r.points) {
+        const bool pair = std::hypot(p.x - x0, p.y - y0) < 6;
+        if (pair) {
+          pairs += 1;
+          pair_flagged += (p.flags & kFlagBlended) != 0;
+        } else {
+          flagged += (p.flags & kFlagBlended) != 0;
+        }
+      }
+    };
+    count(extract(f.image, false), flagged_off, pairs_flagged_off);
+    count(extract(f.image, true), flagged_on, pairs_flagged_on);
+  }
+  EXPECT_EQ(pairs, 8);  // one point for the pair, with and without, on each seed
+  EXPECT_EQ(pairs_flagged_off, 4);
+  EXPECT_EQ(pairs_flagged_on, 4);
+  EXPECT_GE(flagged_off, 10);  // the single streaks: flagged by noise maxima without
+  EXPECT_LE(flagged_on, flagged_off / 5);
+}
+
 // A roll about the boresight turns the streaks across the field: the local direction (the
 // nearest references) follows it, so the faint ones are still merged and centred.
 TEST(StreakFragments, FollowsTheDirectionAcrossTheFieldInARoll) {
