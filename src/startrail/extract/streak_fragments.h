@@ -66,13 +66,13 @@
 //   2.1, 1.9, 8.8, 3.4″); without it the ratio is 1.65 ± 0.25 → 1.59 ± 0.22 (RMS 0.516″ →
 //   0.491″; merging and re-centring alone: 1.65 ± 0.19). What keeps frame 45 off is not its
 //   faint stars: Vega's point (σ 0.002 px, 0.01 px from the truth) pulls the fit — without
-//   that one point its error is 2.4, 2.4, 4.7″ (seeds 1, 3, 7, merging and re-centring on):
+//   that one point its error is 6.1 → 3.1, 3.3 → 0.9, 8.8 → 1.0″ (seeds 1, 3, 7):
 //   the solver and the simulator disagree on Vega's place by more than its σ (attitude
 //   side, not looked into).
 // Static frames: the gate stops the path (the paper preset, 20 frames, and LOST's static
 // frames: identical output bit for bit; streak_fragments_test.cc); it costs 1.4 µs on the
 // bench frame (BM_StreakGateStatic), ≈ 0.15 % of the extraction. A streaked 1024² frame
-// (bench_extract, 60 streaks of 10 px) pays 0.27 ms more CPU (1.55 vs 1.28 ms, medians of
+// (bench_extract, 60 streaks of 10 px) pays 0.29 ms more CPU (1.59 vs 1.30 ms, medians of
 // 10 interleaved runs, BM_ExtractCogStreaked vs BM_ExtractCogStreakedNoStreaks, load ≈ 3). LOST's
 // smeared lost_1.png: 19 → 18 points, RMS distance to its truth 1.17 → 0.93 px (a 4.1 px-off
 // fragment merged). Not done: a second detection pass with a line filter along the streak (streaks
