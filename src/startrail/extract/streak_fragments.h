@@ -50,7 +50,7 @@
 //
 // Measured, the paper sensor in a 2°/s slew (10 px streaks), 8 seeds × 60 frames, points
 // matched to the truth streak they lie on (within 2.5 px across, L/2 + 3 px along), errors
-// against the exposure-averaged truth position (before → after):
+// against the exposure-averaged truth position (before → after; tools/streak_census.py):
 //   stars giving ≥ 2 points: 8 (16 points, RMS 2.3–2.9 px; 1.0 ± 0.8 per seed, all in the
 //   noisy frames: 45 has σ 14.7 ADU with Vega in the field) → 0; points 21,361 → 21,353,
 //   stars found unchanged (21,353); V 5.5–6.1: RMS 0.268 → 0.216 px, > 1 px off 125 → 80 (the
