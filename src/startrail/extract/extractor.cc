@@ -77,8 +77,9 @@ void add_streaked_points(const Image& image, const std::vector<Component>& compo
         sy += v * r.y;
       }
     }
-    cx[i] = s > 0 ? sx / s : c.peak_x;
-    cy[i] = s > 0 ? sy / s : c.peak_y;
+    const bool ok = s > 0 && std::isfinite(sx / s) && std::isfinite(sy / s);
+    cx[i] = ok ? sx / s : c.peak_x;
+    cy[i] = ok ? sy / s : c.peak_y;
   }
   const std::vector<std::vector<int>> groups =
       group_streak_fragments(components, cx, cy, field, o.streaks);

@@ -125,7 +125,9 @@ bool reference_moments(const Image& image, const Component& c, StreakReference& 
   ref.axy = mxy;
   ref.ayy = myy - e.minor;
   ref.length = std::sqrt(std::max(0.0, 12 * (e.major - e.minor)));
-  return std::isfinite(ref.length) && ref.sigma > 0;
+  return std::isfinite(ref.x) && std::isfinite(ref.y) && std::isfinite(ref.length) &&
+         std::isfinite(ref.axx) && std::isfinite(ref.axy) && std::isfinite(ref.ayy) &&
+         std::isfinite(ref.sigma) && ref.sigma > 0;
 }
 
 // Pixel extent [lo, hi] of a component along u, from the origin (ox, oy): each run's ends.
@@ -266,8 +268,12 @@ StreakCentroid streak_weighted_centroid(const Image& image, double x0, double y0
     yb = std::min(image.height - 1, static_cast<int>(std::ceil(cy + by)));
   };
   bool converged = false;
+  if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(st.ux) || !std::isfinite(st.uy) ||
+      !std::isfinite(half) || !std::isfinite(s))
+    return out;
   for (int it = 0; it < o.max_iterations; ++it) {
     out.iterations = it + 1;
+    if (!std::isfinite(x) || !std::isfinite(y)) return out;  // overflowing pixel sums
     int xa, xb, ya, yb;
     box(x, y, xa, xb, ya, yb);
     // Σ W I, Σ W I a, Σ W I t, and the derivatives of the last two with the centre
