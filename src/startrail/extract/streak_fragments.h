@@ -69,6 +69,11 @@
 //   that one point its error is 6.1 → 3.1, 3.3 → 0.9, 8.8 → 1.0″ (seeds 1, 3, 7):
 //   the solver and the simulator disagree on Vega's place by more than its σ (attitude
 //   side, not looked into).
+// Other options on the same slew (seed 1, 60 frames; fragmented stars, RMS px, points > 1 px):
+// --filter none 35, 0.494, 138 → 0, 0.193, 28; --method iwcog 2, 0.322, 65 → 0, 0.265, 40;
+// gauss 2, 0.323, 65 → 0, 0.265, 44; streak (merging only) 2, 0.173, 11 → 0, 0.155, 8.
+// Slower slews: 1°/s (4.8 px streaks, 2 seeds) RMS 0.180 → 0.178 px; 0.5°/s (2.4 px) and the
+// presets' own motion (≤ 0.3 px) stay below the gate: output identical.
 // Static frames: the gate stops the path (the paper preset, 20 frames, and LOST's static
 // frames: identical output bit for bit; streak_fragments_test.cc); it costs 1.4 µs on the
 // bench frame (BM_StreakGateStatic), ≈ 0.15 % of the extraction. A streaked 1024² frame
