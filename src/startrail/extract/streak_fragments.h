@@ -32,7 +32,8 @@
 //    is longer than that as a whole is not merged. Two stars aligned along the streaks at
 //    centre distance D > L span ≥ D + L: never merged while D + L > L + 2·slack·s + 1.
 //    Saturated components are left alone (neither merged nor re-centred).
-// 3. Each group (and each single component) is re-centred by a streak-weighted centre of
+// 3. Each merged group, and each component shorter than a whole streak (whole_extent_sigma),
+//    is re-centred by a streak-weighted centre of
 //    gravity (streak_weighted_centroid): weights W = P(a)·exp(−t²/2s²) with
 //    P(a) = Φ((a + L/2)/s) − Φ((a − L/2)/s), a along and t across the local direction, from
 //    the current centre, over the pixels with |a| ≤ L/2 + 3s, |t| ≤ 3s, iterated to its fixed
@@ -78,12 +79,11 @@
 // frames: identical output bit for bit; streak_fragments_test.cc); it costs 1.4 µs on the
 // bench frame (BM_StreakGateStatic), ≈ 0.15 % of the extraction. A streaked 1024² frame
 // (bench_extract, 60 streaks of 10 px) pays 0.29 ms more CPU (1.59 vs 1.30 ms, medians of
-// 10 interleaved runs, BM_ExtractCogStreaked vs BM_ExtractCogStreakedNoStreaks, load ≈ 3). LOST's
-// smeared lost_1.png: 19 → 18 points, RMS distance to its truth 1.17 → 0.93 px (a 4.1 px-off
-// fragment merged). Not done: a second detection pass with a line filter along the streak (streaks
-// too faint for the PSF filter are still missed), a flux-consistency test in the merge, and a
-// streak-aware blend test (in the slew 9 % of the points are flagged blended, mostly by
-// noise maxima along one streak, and left out of the attitude).
+// 10 interleaved runs, BM_ExtractCogStreaked vs BM_ExtractCogStreakedNoStreaks, load ≈ 3).
+// LOST's smeared lost_1.png: 19 → 18 points, RMS distance to its truth 1.17 → 0.91 px (a
+// 4.1 px-off fragment merged), blended 1 → 0.
+// Not done: a second detection pass with a line filter along the streak (streaks too faint
+// for the PSF filter are still missed), a flux-consistency test in the merge.
 #include <cstdint>
 #include <vector>
 
