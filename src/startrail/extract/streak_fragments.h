@@ -81,8 +81,9 @@
 // (bench_extract, 60 streaks of 10 px) pays 0.29 ms more CPU (1.59 vs 1.30 ms, medians of
 // 10 interleaved runs, BM_ExtractCogStreaked vs BM_ExtractCogStreakedNoStreaks, load ≈ 3).
 // LOST's smeared lost_1.png: 19 → 18 points, RMS distance to its truth 1.17 → 0.91 px (a
-// 4.1 px-off fragment merged), blended 1 → 0; `startrail solve` of it: (151.0050, 29.9987,
-// −10.032) → (151.0016, 30.0000, −10.007) against LOST's truth (151, 30, −10 in our roll).
+// 4.1 px-off fragment merged), blended 1 → 0; `startrail solve` of it now
+// gives (151.0016, 30.0000, −10.007) against LOST's truth (151, 30, −10 in our roll); the
+// attitude README's (151.0050, 29.9987, −10.032) is from older code, not a same-code comparison.
 // Not done: a second detection pass with a line filter along the streak (streaks too faint
 // for the PSF filter are still missed), a flux-consistency test in the merge.
 #include <cstdint>
