@@ -7,9 +7,11 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "startrail/core/random.h"
 #include "startrail/extract/extractor.h"
@@ -20,6 +22,16 @@
 namespace {
 
 using namespace startrail;
+
+Image make_frame(std::uint64_t seed) {
+  Image im(1024, 1024);
+  auto rng = make_rng(seed);
+  std::uniform_real_distribution<double> pos(20, 1004), lf(std::log(2000.0), std::log(6e4));
+  for (int i = 0; i < 30; ++i) synthetic::add_star(im, pos(rng), pos(rng), 1.2, std::exp(lf(rng)));
+  synthetic::add_noise(im, rng, 100, 5);
+  for (float& v : im.data) v = std::clamp(std::round(v), 0.0f, 65535.0f);
+  return im;
+}
 
 const Image& frame() {
   static const Image img = [] {
@@ -51,6 +63,28 @@ void run(benchmark::State& state, CentroidMethod method,
 }
 
 void BM_ExtractCog(benchmark::State& s) { run(s, CentroidMethod::kCog); }
+
+// The same kind of frame, but 2 or 8 different ones in turn (seeds 1–8), as a sequence gives:
+// one frame extracted over and over lets the branch predictor learn its pixels and hides the
+// cost of data-dependent branches (the background's sort: 0.41 -> 0.27 ms made BM_ExtractCog
+// only 2 % faster, `extract` of 240 simulated frames 17 %); 8 frames (32 MB) also leave the
+// caches, as a frame decoded just before its extraction does not.
+void BM_ExtractCogFreshFrames(benchmark::State& state) {
+  static const std::vector<Image> frames = [] {
+    std::vector<Image> v;
+    for (std::uint64_t seed = 1; seed <= 8; ++seed) v.push_back(make_frame(seed));
+    return v;
+  }();
+  const std::size_t n = static_cast<std::size_t>(state.range(0));
+  std::size_t i = 0, points = 0;
+  for (auto _ : state) {
+    ExtractResult r = extract_star_points(frames[i++ % n]);
+    points += r.points.size();
+    benchmark::DoNotOptimize(r.points.data());
+  }
+  state.counters["points"] =
+      benchmark::Counter(static_cast<double>(points), benchmark::Counter::kAvgIterations);
+}
 void BM_ExtractCogNoFilter(benchmark::State& s) {
   run(s, CentroidMethod::kCog, DetectionFilter::kNone);
 }
@@ -189,6 +223,7 @@ BENCHMARK(BM_OverlayEncode)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_OverlayFrame)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_OverlayFrameRgbBaseline)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ExtractCog)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ExtractCogFreshFrames)->Arg(2)->Arg(8)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ExtractCogNoFilter)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ExtractCogNoStreaks)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_StreakGateStatic)->Unit(benchmark::kMicrosecond);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "startrail/core/star_point.h"
 #include "startrail/extract/gaussian_fit.h"
@@ -102,20 +103,42 @@ double cog_sigma(const Image& image, const Component& c, const CentroidOptions& 
     }
     const double inv = 1.0 / std::sqrt(2 * sig2);
     double pm = 0, bx = 0, by = 0;
-    for (const PixelRun& r : c.runs) {
-      const double dy = r.y - y;
-      for (int px = r.x0; px < r.x1; ++px) {
+    if (len > 0.5) {
+      for (const PixelRun& r : c.runs) {
+        const double dy = r.y - y;
+        for (int px = r.x0; px < r.x1; ++px) {
+          const double dx = px - x;
+          const double a = dx * ux + dy * uy, t = -dx * uy + dy * ux;
+          const double along =
+              (std::erf((a + 0.5 * len) * inv) - std::erf((a - 0.5 * len) * inv)) / len;
+          const double p = along * std::exp(-t * t * inv * inv);
+          pm += p;
+          bx += p * dx;
+          by += p * dy;
+        }
+      }
+    } else {
+      // A round star: the Gaussian is separable in x and y (the rotation to the moments'
+      // axes leaves a² + t² = dx² + dy²), so one exp per column and per row of the bounding
+      // box instead of two per pixel — these were ~6 % of a frame's extraction.
+      int x0 = c.runs.front().x0, x1 = c.runs.front().x1;  // the runs' columns [x0, x1)
+      for (const PixelRun& r : c.runs) x0 = std::min(x0, r.x0), x1 = std::max(x1, r.x1);
+      thread_local std::vector<double> gx;
+      gx.resize(static_cast<std::size_t>(x1 - x0));
+      for (int px = x0; px < x1; ++px) {
         const double dx = px - x;
-        const double a = dx * ux + dy * uy, t = -dx * uy + dy * ux;
-        double along;
-        if (len > 0.5)
-          along = (std::erf((a + 0.5 * len) * inv) - std::erf((a - 0.5 * len) * inv)) / len;
-        else
-          along = std::exp(-a * a * inv * inv);
-        const double p = along * std::exp(-t * t * inv * inv);
-        pm += p;
-        bx += p * dx;
-        by += p * dy;
+        gx[static_cast<std::size_t>(px - x0)] = std::exp(-dx * dx * inv * inv);
+      }
+      for (const PixelRun& r : c.runs) {
+        const double dy = r.y - y;
+        const double gy = std::exp(-dy * dy * inv * inv);
+        for (int px = r.x0; px < r.x1; ++px) {
+          const double dx = px - x;
+          const double p = gx[static_cast<std::size_t>(px - x0)] * gy;
+          pm += p;
+          bx += p * dx;
+          by += p * dy;
+        }
       }
     }
     if (pm > 0) bias2 = (bx * bx + by * by) / (pm * pm);
