@@ -47,12 +47,7 @@ const Image& frame() {
   return img;
 }
 
-void run(benchmark::State& state, CentroidMethod method,
-         DetectionFilter filter = DetectionOptions{}.filter) {
-  const Image& img = frame();
-  ExtractOptions o;
-  o.method = method;
-  o.detection.filter = filter;
+void run_options(benchmark::State& state, const Image& img, const ExtractOptions& o) {
   std::size_t points = 0;
   for (auto _ : state) {
     ExtractResult r = extract_star_points(img, o);
@@ -60,6 +55,14 @@ void run(benchmark::State& state, CentroidMethod method,
     benchmark::DoNotOptimize(r.points.data());
   }
   state.counters["points"] = static_cast<double>(points);
+}
+
+void run(benchmark::State& state, CentroidMethod method,
+         DetectionFilter filter = DetectionOptions{}.filter) {
+  ExtractOptions o;
+  o.method = method;
+  o.detection.filter = filter;
+  run_options(state, frame(), o);
 }
 
 void BM_ExtractCog(benchmark::State& s) { run(s, CentroidMethod::kCog); }
@@ -111,13 +114,7 @@ const Image& streaked_frame() {
 void run_streaks(benchmark::State& state, const Image& img, bool streaks) {
   ExtractOptions o;
   o.streaks.enabled = streaks;
-  std::size_t points = 0;
-  for (auto _ : state) {
-    ExtractResult r = extract_star_points(img, o);
-    points = r.points.size();
-    benchmark::DoNotOptimize(r.points.data());
-  }
-  state.counters["points"] = static_cast<double>(points);
+  run_options(state, img, o);
 }
 // The streak path's gate alone on the static frame's components (what the static frame pays).
 void BM_StreakGateStatic(benchmark::State& state) {

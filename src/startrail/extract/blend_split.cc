@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "startrail/core/star_point.h"
+#include "startrail/extract/component_moments.h"
 #include "startrail/extract/levenberg_marquardt.h"
 #include "startrail/extract/pixel_gaussian.h"
 #include "startrail/extract/streak_fit.h"
@@ -143,16 +144,7 @@ double streak_chi2(const Image& image, const Component& c, const CentroidOptions
 
 Elongation component_elongation(const Image& image, const Component& c) {
   Elongation out;
-  double s = 0, sx = 0, sy = 0;
-  for (const PixelRun& r : c.runs) {
-    const float* row = image.data.data() + static_cast<std::size_t>(r.y) * image.width;
-    for (int x = r.x0; x < r.x1; ++x) {
-      const double v = row[x] - c.background;
-      s += v;
-      sx += v * x;
-      sy += v * r.y;
-    }
-  }
+  const auto [s, sx, sy] = component_sums(image, c);
   if (!(s > 0)) return out;
   const double mx = sx / s, my = sy / s;
   double e1 = 0, e2 = 0, trace = 0;

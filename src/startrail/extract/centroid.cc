@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "startrail/core/star_point.h"
+#include "startrail/extract/component_moments.h"
 #include "startrail/extract/gaussian_fit.h"
 #include "startrail/extract/streak_fit.h"
 
@@ -190,16 +191,7 @@ PixelWindow centroid_window(const Image& image, const Component& c, const Centro
 CentroidEstimate centre_of_gravity(const Image& image, const Component& c,
                                    const CentroidOptions& o) {
   CentroidEstimate e;
-  double s = 0, sx = 0, sy = 0;
-  for (const PixelRun& r : c.runs) {
-    const float* row = image.data.data() + static_cast<std::size_t>(r.y) * image.width;
-    for (int x = r.x0; x < r.x1; ++x) {
-      const double v = row[x] - c.background;
-      s += v;
-      sx += v * x;
-      sy += v * r.y;
-    }
-  }
+  const auto [s, sx, sy] = component_sums(image, c);
   if (!(s > 0)) {
     e.x = c.peak_x;
     e.y = c.peak_y;

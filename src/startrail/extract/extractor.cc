@@ -3,6 +3,8 @@
 #include <chrono>
 #include <cmath>
 
+#include "startrail/extract/component_moments.h"
+
 namespace startrail {
 
 namespace {
@@ -67,16 +69,7 @@ void add_streaked_points(const Image& image, const std::vector<Component>& compo
   std::vector<double> cx(n), cy(n);
   for (std::size_t i = 0; i < n; ++i) {  // the centres of gravity, positions only
     const Component& c = components[i];
-    double s = 0, sx = 0, sy = 0;
-    for (const PixelRun& r : c.runs) {
-      const float* row = image.data.data() + static_cast<std::size_t>(r.y) * image.width;
-      for (int x = r.x0; x < r.x1; ++x) {
-        const double v = row[x] - c.background;
-        s += v;
-        sx += v * x;
-        sy += v * r.y;
-      }
-    }
+    const auto [s, sx, sy] = component_sums(image, c);
     const bool ok = s > 0 && std::isfinite(sx / s) && std::isfinite(sy / s);
     cx[i] = ok ? sx / s : c.peak_x;
     cy[i] = ok ? sy / s : c.peak_y;
