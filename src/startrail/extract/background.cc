@@ -440,6 +440,14 @@ BackgroundMap estimate_background(const Image& image, const BackgroundOptions& o
     for (float& s : m.noise) s = std::max(s, noise_floor);
     m.global_noise = std::max(m.global_noise, o.quantized_noise_floor);
   }
+  // The rounding of a star's pixels, whose values vary continuously over the aperture, is
+  // noise of 1/12 ADU² even where the sky rounds to one value (σ measured 0): without this
+  // floor the centroid errors fell back to the detection noise above (paper preset at 40 dB:
+  // measured / predicted attitude error 0.64).
+  if (integer_valued && !all.empty()) {
+    const float rounding = static_cast<float>(std::sqrt(1.0 / 12.0));
+    for (float& s : m.pixel_noise) s = std::max(s, rounding);
+  }
   // Error of the level (background.h): the median of n samples has variance (π/2)σ²/n, the
   // 3 × 3 median filter divides it by ≈ 9·2/π; integer data add the median's rounding.
   m.level_error.assign(ntiles, 0.0f);

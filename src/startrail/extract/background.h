@@ -24,6 +24,8 @@
 // in a tile; its threshold is unchanged). level_error² = (π/2)²·σ²/(9·n) (the median of n
 // samples, then the median of 9 tiles) + q²/12 for integer data (q = 1 ADU: the median of
 // integers is an integer, an error common to the whole frame of up to ½ ADU).
+// On integer frames pixel_noise is at least 1/√12 ADU, the rounding of a star's pixels, even
+// where the sky rounds to one value and its measured σ is 0.
 #include <vector>
 
 #include "startrail/image/image.h"

@@ -239,7 +239,8 @@ TEST(Background, QuantizedNoiseFloorOnlyForIntegerFramesAndChecked) {
   const BackgroundMap q = estimate_background(img, BackgroundOptions{});
   EXPECT_EQ(q.global_noise, 0.5);
   for (float s : q.noise) EXPECT_EQ(s, 0.5f);
-  for (float s : q.pixel_noise) EXPECT_LT(s, 0.5f);  // the centroid errors keep the measured σ
+  // The centroid errors keep the measured σ, but not below the rounding of a star's pixels.
+  for (float s : q.pixel_noise) EXPECT_FLOAT_EQ(s, static_cast<float>(std::sqrt(1.0 / 12.0)));
   BackgroundOptions bad;
   bad.quantized_noise_floor = -1;
   EXPECT_THROW(estimate_background(img, bad), Error);
