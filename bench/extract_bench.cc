@@ -34,16 +34,7 @@ Image make_frame(std::uint64_t seed) {
 }
 
 const Image& frame() {
-  static const Image img = [] {
-    Image im(1024, 1024);
-    auto rng = make_rng(2024);
-    std::uniform_real_distribution<double> pos(20, 1004), lf(std::log(2000.0), std::log(6e4));
-    for (int i = 0; i < 30; ++i)
-      synthetic::add_star(im, pos(rng), pos(rng), 1.2, std::exp(lf(rng)));
-    synthetic::add_noise(im, rng, 100, 5);
-    for (float& v : im.data) v = std::clamp(std::round(v), 0.0f, 65535.0f);
-    return im;
-  }();
+  static const Image img = make_frame(2024);
   return img;
 }
 
