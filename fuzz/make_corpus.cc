@@ -97,6 +97,11 @@ int main(int argc, char** argv) {
   t.photometric = PHOTOMETRIC_RGB;
   t.compression = COMPRESSION_LZW;
   testing_util::write_tiff(dir("tiff") / "rgb8_lzw_4x4.tif", t, rgb8);
+  // What the direct reader takes: big-endian, two rows per strip, uncompressed RGB.
+  t.compression = COMPRESSION_NONE;
+  t.big_endian = true;
+  t.rows_per_strip = 2;
+  testing_util::write_tiff(dir("tiff") / "rgb8_be_strips_4x4.tif", t, rgb8);
 
   testing_util::write_jpeg(dir("jpeg") / "grey_4x4.jpg", 4, 4, 1, grey8);
   testing_util::write_jpeg(dir("jpeg") / "rgb_4x4.jpg", 4, 4, 3, rgb8);

@@ -23,16 +23,17 @@ struct TiffSpec {
   int photometric = PHOTOMETRIC_MINISBLACK;
   int planar = PLANARCONFIG_CONTIG;
   int compression = COMPRESSION_NONE;
-  int tile = 0;            // tile side (multiple of 16), 0 = strips
-  int rows_per_strip = 0;  // 0 = libtiff's default
-  int orientation = 0;     // 0 = no Orientation tag
+  int tile = 0;             // tile side (multiple of 16), 0 = strips
+  int rows_per_strip = 0;   // 0 = libtiff's default
+  int orientation = 0;      // 0 = no Orientation tag
+  bool big_endian = false;  // "MM" byte order (libtiff swaps the samples as it writes)
 };
 
 // `samples` are raw native-endian bytes: contig = pixel-interleaved rows, separate = planes
 // one after another.
 inline bool write_tiff(const std::filesystem::path& path, const TiffSpec& s,
                        const std::vector<std::uint8_t>& samples) {
-  TIFF* t = TIFFOpen(path.c_str(), "w");
+  TIFF* t = TIFFOpen(path.c_str(), s.big_endian ? "wb" : "wl");
   if (!t) return false;
   TIFFSetField(t, TIFFTAG_IMAGEWIDTH, static_cast<std::uint32_t>(s.width));
   TIFFSetField(t, TIFFTAG_IMAGELENGTH, static_cast<std::uint32_t>(s.height));

@@ -12,6 +12,7 @@
 #include "startrail/core/error.h"
 #include "startrail/image/image_io.h"
 #include "startrail/image/image_io_detail.h"
+#include "startrail/image/tiff_direct.h"
 
 namespace startrail {
 namespace fs = std::filesystem;
@@ -156,16 +157,22 @@ constexpr tmsize_t kMaxChunkBytes = tmsize_t{1} << 28;  // one strip or tile
 namespace detail {
 
 Image read_tiff(const fs::path& path) {
+  // Reused by the thread across frames: no page faults for a fresh buffer per frame.
+  thread_local std::vector<std::uint8_t> file_bytes;
+  const std::size_t file_size = read_file_bytes(path, file_bytes);
+  Image image;
+  if (read_tiff_direct(path, file_bytes.data(), file_size, image)) return image;
+  return read_tiff_libtiff(path, file_bytes.data(), file_size);
+}
+
+Image read_tiff_libtiff(const fs::path& path, const std::uint8_t* file, std::size_t size) {
   TiffMessages messages;
   OptionsFree opts{TIFFOpenOptionsAlloc()};
   if (!opts.o) throw Error(fmt::format("'{}': out of memory opening TIFF", path.string()));
   TIFFOpenOptionsSetErrorHandlerExtR(opts.o, tiff_error_cb, &messages);
   TIFFOpenOptionsSetWarningHandlerExtR(opts.o, tiff_warning_cb, nullptr);
   TIFFOpenOptionsSetMaxSingleMemAlloc(opts.o, kMaxChunkBytes);
-  // Reused by the thread across frames: no page faults for a fresh buffer per frame.
-  thread_local std::vector<std::uint8_t> file_bytes;
-  const std::size_t file_size = read_file_bytes(path, file_bytes);
-  MemoryFile memory{file_bytes.data(), file_size, 0};
+  MemoryFile memory{file, size, 0};
   TiffCloser tif{TIFFClientOpenExt(path.c_str(), "r", &memory, tiff_mem_read, tiff_mem_write,
                                    tiff_mem_seek, tiff_mem_close, tiff_mem_size, tiff_mem_map,
                                    tiff_mem_unmap, opts.o)};
@@ -221,11 +228,18 @@ Image read_tiff(const fs::path& path) {
 
   const std::size_t W = w, H = h;
   const std::size_t bytes = bps / 8u;
-  Image image(static_cast<int>(w), static_cast<int>(h), kUninitialized);  // every pixel set below
-  std::vector<std::vector<float>> extra_planes(static_cast<std::size_t>(ncolour - 1));
-  for (auto& plane : extra_planes) plane.resize(W * H);
+  // The pixels (every one set below) are allocated once the first strip or tile has been
+  // decoded: a small file may claim a huge image whose first strip then fails to decode
+  // (allocating and freeing 3 × 1 GB for it took > 10 s under ASan; found by fuzzing).
+  Image image;
+  std::vector<std::unique_ptr<float[]>> extra_planes(static_cast<std::size_t>(ncolour - 1));
+  auto allocate = [&] {
+    if (!image.empty()) return;
+    image = Image(static_cast<int>(w), static_cast<int>(h), kUninitialized);
+    for (auto& plane : extra_planes) plane.reset(new float[W * H]);
+  };
   auto plane_data = [&](int c) -> float* {
-    return c == 0 ? image.data.data() : extra_planes[static_cast<std::size_t>(c - 1)].data();
+    return c == 0 ? image.data.data() : extra_planes[static_cast<std::size_t>(c - 1)].get();
   };
   // Converter for this sample type, chosen once: n samples `stride` samples apart.
   using Convert = void (*)(const std::uint8_t*, std::size_t, float*, std::size_t);
@@ -247,6 +261,7 @@ Image read_tiff(const fs::path& path) {
   const std::size_t px_samples = separate ? 1 : spp;
   auto put_chunk = [&](const std::uint8_t* buf, std::size_t r0, std::size_t nrows, std::size_t c0,
                        std::size_t ncols, std::size_t chunk_w, int plane) {
+    allocate();
     if (c0 >= W) return;
     const std::size_t n = std::min(ncols, W - c0);
     for (std::size_t r = 0; r < nrows && r0 + r < H; ++r) {
@@ -319,10 +334,11 @@ Image read_tiff(const fs::path& path) {
     }
   }
 
+  allocate();  // (every image has a strip or tile: already done)
   if (ncolour == 3) {
     float* g = image.data.data();
-    const float* gr = extra_planes[0].data();
-    const float* b = extra_planes[1].data();
+    const float* gr = extra_planes[0].get();
+    const float* b = extra_planes[1].get();
     for (std::size_t i = 0; i < W * H; ++i) g[i] = luma601(g[i], gr[i], b[i]);
   }
   double maxv = FLT_MAX;
