@@ -10,6 +10,7 @@
 #include "startrail/image/image_io.h"
 #include "startrail/image/image_io_detail.h"
 #include "startrail/image/render_png.h"
+#include "startrail/image/tiff_direct.h"
 
 namespace {
 namespace fs = std::filesystem;
@@ -89,6 +90,18 @@ void BM_ReadTiff1024(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(startrail::read_image(f));
 }
 BENCHMARK(BM_ReadTiff1024)->Unit(benchmark::kMillisecond);
+
+// The same file through libtiff (what read_image did before the direct reader), from the
+// file's bytes read the same way.
+void BM_ReadTiff1024Libtiff(benchmark::State& state) {
+  const fs::path f = tiff_file();
+  std::vector<std::uint8_t> bytes;
+  for (auto _ : state) {
+    const std::size_t n = startrail::detail::read_file_bytes(f, bytes);
+    benchmark::DoNotOptimize(startrail::detail::read_tiff_libtiff(f, bytes.data(), n));
+  }
+}
+BENCHMARK(BM_ReadTiff1024Libtiff)->Unit(benchmark::kMillisecond);
 
 void BM_ReadPng1024(benchmark::State& state) {
   const fs::path f = png_file();
