@@ -156,7 +156,10 @@ c = j['camera']
 assert 'k1' in c['refined'] and c['k1'] > 0 and c['rms_after_px'] < c['rms_before_px'], c
 " || fail "real frame $f: $(tail -1 "$dir/real.txt")"
   done
-  "$bin" solve "$f" --fov-deg 11.0 --database "$dir/db11.bin" --epoch 2019.57 --refine none \
+  # --refine none trusts the camera's focal length, so it needs the right field (the lens's
+  # 11.43°), not the 4 % wrong one the refinement copes with (lost-in-space's 4-star
+  # estimate of it used to be kept: a bug, not a feature).
+  "$bin" solve "$f" --fov-deg 11.43 --database "$dir/db11.bin" --epoch 2019.57 --refine none \
     --json | tail -1 | python3 -c "
 import json, sys
 j = json.loads(sys.stdin.read())

@@ -700,7 +700,10 @@ FrameSolution StarIdentifier::lost_in_space(const std::vector<StarPoint>& points
               if (bound > options_.false_match_threshold || m + 4 < options_.min_matches) return;
               FrameSolution sol = out;
               sol.false_match_probability = bound;
-              if (!refine(pts, est.q, focal, radius_px, 3, sol)) return;
+              // The pattern's 4-star focal length only starts the fit when the focal length
+              // is refined; otherwise the camera's is trusted (refine() keeps what it gets).
+              const double f_start = options_.refine_focal_length ? focal : f0;
+              if (!refine(pts, est.q, f_start, radius_px, 3, sol)) return;
               sol.solved = true;
               sol.mode = SolveMode::kLostInSpace;
               sol.reason.clear();
