@@ -589,6 +589,64 @@ TEST(StarIdentifier, TrackingFitsTheAttitudeAtTheFittedFocalLength) {
   EXPECT_LT(std::sqrt(e2 / p2), 1.3);
 }
 
+// The attitude covariance with the focal length fitted, when the weights are lopsided: the
+// case of a slewing sensor with Vega in the field (attitude/focal_attitude.h). One point per
+// frame ≥ 400 px from the centre is measured 100× better (σ 0.003 px) than the others
+// (0.3 px). The unweighted focal length of before, noisy from the faint stars, moved the
+// bright star radially and the attitude with it, outside QUEST's covariance (conditional on
+// the focal length): measured / predicted 1.72 cross-boresight here (roll 1.07). Uniform weights
+// are the control (the covariance must not be inflated there either).
+TEST(StarIdentifier, CovarianceIncludesTheFittedFocalLengthWithOneBrightStar) {
+  REQUIRE_CATALOG();
+  const PatternDatabase& db = database_20deg();
+  const CameraModel cam = paper_camera();
+  const StarIdentifier id(db, cam);
+  for (const bool lopsided : {true, false}) {
+    std::mt19937_64 rng(83);
+    std::normal_distribution<double> g(0, 1);
+    testing::SyntheticFrameOptions so;
+    so.centroid_sigma_px = 0.3;
+    so.false_stars = 0;
+    double ec2 = 0, pc2 = 0, er2 = 0, pr2 = 0;
+    int n = 0;
+    for (int f = 0; f < 150; ++f) {
+      const Eigen::Quaterniond q = testing::random_attitude(rng);
+      auto frame = testing::synthetic_frame(db.catalog(), cam, q, f, so, rng);
+      if (lopsided) {
+        bool planted = false;
+        for (std::size_t i = 0; i < frame.points.size() && !planted; ++i) {
+          const auto px = cam.project_to_pixel(q * frame.unit[i]);
+          if (!px || (*px - Eigen::Vector2d(cam.principal_x(), cam.principal_y())).norm() < 400)
+            continue;
+          StarPoint& p = frame.points[i];
+          p.sigma_xy = 0.003;
+          p.x = px->x() + p.sigma_xy * g(rng);
+          p.y = px->y() + p.sigma_xy * g(rng);
+          p.flux = 1e7;
+          planted = true;
+        }
+        if (!planted) continue;
+      }
+      const FrameSolution s = id.track(frame.points, q);
+      if (!s.solved) continue;
+      const AttitudeError e = attitude_error(s.q, q);
+      ec2 += e.cross_boresight_arcsec * e.cross_boresight_arcsec;
+      er2 += e.roll_arcsec * e.roll_arcsec;
+      pc2 += s.sigma_cross_arcsec * s.sigma_cross_arcsec;
+      pr2 += s.sigma_roll_arcsec * s.sigma_roll_arcsec;
+      ++n;
+    }
+    const double cross = std::sqrt(ec2 / pc2), roll = std::sqrt(er2 / pr2);
+    std::printf("%s weights, %d frames: measured / predicted cross-boresight %.2f, roll %.2f\n",
+                lopsided ? "one 100x better point" : "uniform", n, cross, roll);
+    ASSERT_GE(n, 120);
+    // 120+ frames: the ratio of an RMS over ≈ 240 (cross) or 120 (roll) squared normal
+    // components has a relative σ of ≈ 5–7 %; the band is ±3 σ of that.
+    EXPECT_NEAR(cross, 1.0, 0.2) << (lopsided ? "lopsided" : "uniform");
+    EXPECT_NEAR(roll, 1.0, 0.2) << (lopsided ? "lopsided" : "uniform");
+  }
+}
+
 // The roll convention stated in `solve --help` and the README: roll 0 puts north up (−y) and
 // east left (−x); positive roll turns north counterclockwise on the displayed image.
 // A lens with barrel distortion and an offset principal point, solved from a nominal camera

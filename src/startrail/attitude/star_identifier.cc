@@ -9,6 +9,7 @@
 #include <map>
 #include <numeric>
 
+#include "startrail/attitude/focal_attitude.h"
 #include "startrail/attitude/match_screening.h"
 #include "startrail/core/error.h"
 #include "startrail/geometry/rotation.h"
@@ -347,22 +348,27 @@ bool StarIdentifier::refine(const Prepared& pts, Eigen::Quaterniond q, double fo
       return false;
     }
     q = est.q;
-    // Focal length: least squares of the measured offsets from the principal point on the
-    // normalised projections of the catalog stars (x − cx = f·u).
-    double num = 0, den = 0, ss = 0;
+    double ss = 0;
     const double cx = cam.principal_x(), cy = cam.principal_y();
     for (std::size_t i = 0, k = 0; i < pts.px.size(); ++i) {
       if (match[i] < 0) continue;
       const Eigen::Vector3d v = q * pairs[k++].inertial;
       Eigen::Vector2d uv = cam.distort({v.x() / v.z(), v.y() / v.z()});
       const Eigen::Vector2d d(pts.px[i].x() - cx, pts.px[i].y() - cy);
-      num += d.dot(uv);
-      den += uv.squaredNorm();
       ss += (d - focal_px * uv).squaredNorm();
     }
     rms_px = std::sqrt(ss / static_cast<double>(pairs.size()));
-    focal_fitted = options_.refine_focal_length && pairs.size() >= 6 && den > 0;
-    if (focal_fitted) focal_px = num / den;
+    // Focal length: the joint weighted least squares with the attitude (focal_attitude.h).
+    // An unweighted fit (as before) let a bright star far from the centre pin the attitude to
+    // its radial position at a noisy focal length: 2.2× the predicted error in a slew.
+    focal_fitted = false;
+    if (options_.refine_focal_length && pairs.size() >= 6) {
+      const FocalAttitudeStep step = focal_attitude_step(pairs, q, cam);
+      if (step.valid) {
+        focal_px += step.delta_focal_px;
+        focal_fitted = true;
+      }
+    }
     radius = std::max(options_.final_radius_px, std::min(radius, 5 * rms_px));
   }
   (void)rms_px;
@@ -374,6 +380,11 @@ bool StarIdentifier::refine(const Prepared& pts, Eigen::Quaterniond q, double fo
   if (!est.valid) {
     out.reason = "degenerate star geometry (matched stars nearly collinear)";
     return false;
+  }
+  // The focal length came from these stars: the attitude's uncertainty includes its error.
+  if (focal_fitted) {
+    const FocalAttitudeStep step = focal_attitude_step(pairs, est.q, cam);
+    if (step.valid) est.covariance_rad2 = step.covariance_rad2;
   }
   // Final statistics of a fit (camera, attitude, matches) into `sol`, with the residual
   // check: a right attitude leaves residuals of the centroid noise (RMS √2·σ per star); a

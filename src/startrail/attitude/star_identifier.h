@@ -22,8 +22,9 @@
 //     tested): the probability that a frame is given a false attitude is then
 //     ≤ false_match_threshold, whatever the number of candidates.
 //  5. refinement: all points matched to all projected stars (nearest, one-to-one), attitude
-//     re-estimated with the weights, focal length refined by least squares, twice, with the
-//     match radius narrowed to max(final_radius_px, 5 × the RMS residual);
+//     re-estimated with the weights, focal length refined jointly with it by weighted least
+//     squares (focal_attitude.h; the covariance is then marginal over the focal length),
+//     twice, with the match radius narrowed to max(final_radius_px, 5 × the RMS residual);
 //  6. optional (camera_refinement.parameters beyond the focal length): the camera's focal
 //     length, principal point and radial distortion refined jointly with the attitude
 //     (camera_refinement.h, which frees only what the matched stars support), the catalog
@@ -145,7 +146,7 @@ struct FrameSolution {
   // Step 6 diagnostics (valid = false when not run or not applied; notes say why). When
   // applied, covariance_rad2 and the σ above are the attitude block of the joint fit
   // (marginal over the freed camera parameters, from the stated centroid σ); otherwise
-  // QUEST's, conditional on the camera.
+  // QUEST's, marginal over the focal length when it was fitted (focal_attitude.h).
   CameraRefinementSummary camera_refinement;
   double false_match_probability = 1;  // the bound k·P of the accepted hypothesis
   std::vector<StarMatch> matches;      // the stars of the final fit (step 7's left out)
