@@ -5,15 +5,6 @@
 #include "startrail/attitude/camera_refinement.h"
 
 namespace startrail {
-namespace {
-
-Eigen::Matrix3d cross_matrix(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d m;
-  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
-  return m;
-}
-
-}  // namespace
 
 FocalAttitudeStep focal_attitude_step(const std::vector<DirectionPair>& pairs,
                                       const Eigen::Quaterniond& q, const CameraModel& camera) {
@@ -21,8 +12,11 @@ FocalAttitudeStep focal_attitude_step(const std::vector<DirectionPair>& pairs,
   if (pairs.size() < 3) return out;
   const double f = camera.focal_px();
   const bool distorted = camera.has_distortion();
-  Eigen::Matrix4d F = Eigen::Matrix4d::Zero();
-  Eigen::Vector4d rhs = Eigen::Vector4d::Zero();
+  // F and the right-hand side from their blocks ([b]×ᵀ[b]× = I − b bᵀ for a unit b,
+  // [b]×ᵀ v = v × b), without forming J: this runs for every pass of every frame.
+  double sw = 0, fff = 0, rf = 0;
+  Eigen::Matrix3d bb = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d ftf = Eigen::Vector3d::Zero(), rt = Eigen::Vector3d::Zero();
   const Eigen::Matrix3d R = q.normalized().toRotationMatrix();
   for (const DirectionPair& p : pairs) {
     const Eigen::Vector3d& b = p.sensor;
@@ -32,17 +26,25 @@ FocalAttitudeStep focal_attitude_step(const std::vector<DirectionPair>& pairs,
     const Eigen::Vector2d ut(b.x() / b.z(), b.y() / b.z());
     Eigen::Vector2d dut = -ut / f;
     if (distorted) dut = distortion_jacobian(camera, ut).inverse() * (-camera.distort(ut) / f);
-    const Eigen::Vector3d v(ut.x(), ut.y(), 1.0);
     const Eigen::Vector3d dv(dut.x(), dut.y(), 0.0);
-    const Eigen::Vector3d g = (dv - b * b.dot(dv)) / v.norm();
-    Eigen::Matrix<double, 3, 4> J;
-    J.leftCols<3>() = cross_matrix(b);
-    J.col(3) = g;
+    // |v| = 1 / b_z for v = (ũ, 1).
+    const Eigen::Vector3d g = (dv - b * b.dot(dv)) * b.z();
     const double w = 1.0 / (p.sigma_rad * p.sigma_rad);
     const Eigen::Vector3d e = b - R * p.inertial;
-    F.noalias() += w * J.transpose() * J;
-    rhs.noalias() -= w * J.transpose() * e;
+    sw += w;
+    bb.noalias() += w * b * b.transpose();
+    ftf.noalias() += w * g.cross(b);
+    fff += w * g.squaredNorm();
+    rt.noalias() -= w * e.cross(b);
+    rf -= w * g.dot(e);
   }
+  Eigen::Matrix4d F;
+  F.topLeftCorner<3, 3>() = sw * Eigen::Matrix3d::Identity() - bb;
+  F.topRightCorner<3, 1>() = ftf;
+  F.bottomLeftCorner<1, 3>() = ftf.transpose();
+  F(3, 3) = fff;
+  Eigen::Vector4d rhs;
+  rhs << rt, rf;
   // Scale the focal column to the attitude's (radians per radian) before inverting: its
   // entries are ≈ 1/f² smaller.
   const Eigen::Vector4d s(1, 1, 1, f);
