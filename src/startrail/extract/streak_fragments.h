@@ -67,9 +67,10 @@
 //   2.1, 1.9, 8.8, 3.4″); without it the ratio is 1.65 ± 0.25 → 1.59 ± 0.22 (RMS 0.516″ →
 //   0.491″; merging and re-centring alone: 1.65 ± 0.19). What keeps frame 45 off is not its
 //   faint stars: Vega's point (σ 0.002 px, 0.01 px from the truth) pulls the fit — without
-//   that one point its error is 6.1 → 3.1, 3.3 → 0.9, 8.8 → 1.0″ (seeds 1, 3, 7):
-//   the solver and the simulator disagree on Vega's place by more than its σ (attitude
-//   side, not looked into).
+//   that one point its error is 6.1 → 3.1, 3.3 → 0.9, 8.8 → 1.0″ (seeds 1, 3, 7). Not the
+//   point (error / σ RMS 1.12 over the 8 seeds) nor the catalog: the identifier's focal
+//   length was an unweighted fit and Vega, 680 px from the centre, pinned the attitude to
+//   its error (attitude/focal_attitude.h; with the joint weighted fit: 1.00 ± 0.19).
 // Other options on the same slew (seed 1, 60 frames; fragmented stars, RMS px, points > 1 px):
 // --filter none 35, 0.494, 138 → 0, 0.193, 28; --method iwcog 2, 0.322, 65 → 0, 0.265, 40;
 // gauss 2, 0.323, 65 → 0, 0.265, 44; streak (merging only) 2, 0.173, 11 → 0, 0.155, 8.
