@@ -229,7 +229,10 @@ TEST(StarIdentifier, NoAnswerForFalseStarsOnlyOrTooFew) {
   std::mt19937_64 rng(9);
   std::uniform_real_distribution<double> u(0, 1023);
   int false_solved = 0;
-  for (int f = 0; f < 100; ++f) {
+  // 30 frames: each exhausts the search (1,365 patterns of the 15 brightest, up to 2,000
+  // verifications), 0.1–0.3 s in Release or under ASan; 100 made this the slowest
+  // unit test of both CI passes.
+  for (int f = 0; f < 30; ++f) {
     std::vector<StarPoint> pts(40);
     for (auto& p : pts) p.x = u(rng), p.y = u(rng), p.flux = u(rng);
     FrameSolution s = id.lost_in_space(pts);
