@@ -106,6 +106,9 @@ void add_solve_command(CLI::App& app) {
     nlohmann::json j;
     j["solved"] = s.solved;
     j["stars_extracted"] = ex.points.size();
+    // > 1: the pixel noise is correlated (JPEG, demosaiced, resampled) and the detection
+    // threshold was raised by this factor (extract/detection.h).
+    j["noise_correlation"] = ex.diagnostics.correlated_noise_ratio;
     j["time_ms"] = ms;
     j["solve_ms"] = ms_solve;
     if (s.solved) {

@@ -456,6 +456,55 @@ void filtered_rows(const Image& image, const BackgroundMap& bg, const std::vecto
   }
 }
 
+// Noise correlated between neighbouring pixels (JPEG blocks, demosaicing, a resampled
+// frame) passes the matched filter far more than white noise of the same σ: the derived σ_f
+// is then too small and the threshold lets noise peaks through by the thousand (measured,
+// data/real Alt40 bicubically upsampled ×2: 6,763 points instead of 293; ×3.9 to 4000 px:
+// 41,180). So σ_f is also measured: the filtered value at up to 2,048 pixels spread over the
+// frame (positions from a fixed sequence, so that no block grid is sampled in one phase), in
+// units of the derived local σ_f; the robust σ (1.4826·MAD) of these is the ratio returned.
+// White noise gives 1 (±0.03 for 2,048 samples; stars are few of them and the MAD ignores
+// them; data/real: below 1.15); the caller applies it only above kCorrelatedNoiseMin, so
+// frames of white noise keep their threshold bit for bit. The measure also holds the
+// background map's own error (a level off by a fraction of σ passes the filter whole), which
+// makes false detections just the same. Cost: 2,048 × (2r + 1)² multiply-adds.
+constexpr double kCorrelatedNoiseMin = 1.15;
+double measured_filter_noise_ratio(const Image& image, const BackgroundMap& bg,
+                                   const std::vector<float>& g, double noise_factor) {
+  const int w = image.width, h = image.height;
+  const int r = static_cast<int>(g.size() / 2);
+  if (w < 2 * r + 8 || h < 2 * r + 8) return 1.0;
+  const long long inner_w = w - 2 * r, inner_h = h - 2 * r;
+  const int n = static_cast<int>(std::min<long long>(2048, inner_w * inner_h / 16));
+  std::vector<float> ratio;
+  ratio.reserve(static_cast<std::size_t>(n));
+  std::uint64_t state = 0x9E3779B97F4A7C15ull;  // fixed: the same positions every call
+  for (int i = 0; i < n; ++i) {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    const int x = r + static_cast<int>((state >> 33) % static_cast<std::uint64_t>(inner_w));
+    const int y = r + static_cast<int>((state >> 11) % static_cast<std::uint64_t>(inner_h));
+    const double level = bg.level_at(x, y), sigma_f = noise_factor * bg.noise_at(x, y);
+    if (!(sigma_f > 0)) continue;
+    double v = 0;
+    for (int dy = -r; dy <= r; ++dy) {
+      const float* row = image.data.data() + static_cast<std::size_t>(y + dy) * w + x;
+      double sx = 0;
+      for (int dx = -r; dx <= r; ++dx)
+        sx += g[static_cast<std::size_t>(dx + r)] * (row[dx] - level);
+      v += g[static_cast<std::size_t>(dy + r)] * sx;
+    }
+    if (std::isfinite(v)) ratio.push_back(static_cast<float>(v / sigma_f));
+  }
+  if (ratio.size() < 64) return 1.0;
+  auto median = [](std::vector<float>& a) {
+    std::nth_element(a.begin(), a.begin() + a.size() / 2, a.end());
+    return static_cast<double>(a[a.size() / 2]);
+  };
+  const double m = median(ratio);
+  for (float& v : ratio) v = static_cast<float>(std::abs(v - m));
+  return 1.4826 * median(ratio);
+}
+
 }  // namespace
 
 std::optional<DetectionFilter> parse_detection_filter(std::string_view name) {
@@ -539,6 +588,12 @@ DetectionResult detect_components(const Image& image, const BackgroundMap& bg,
   if (psf) {
     const std::vector<float> g = psf_filter_weights(o.filter_sigma);
     noise_factor = psf_filter_noise_factor(o.filter_sigma);
+    const double ratio =
+        o.measure_filtered_noise ? measured_filter_noise_ratio(image, *map, g, noise_factor) : 1.0;
+    if (ratio > kCorrelatedNoiseMin) {
+      result.correlated_noise_ratio = ratio;
+      noise_factor *= ratio;
+    }
     result.filtered_noise = noise_factor * bg.global_noise;
     for (std::size_t i = 0; i < thr_grid.size(); ++i)
       thr_grid[i] = static_cast<float>(o.sigma_k * noise_factor) * bg.noise[i];

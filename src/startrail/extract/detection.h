@@ -12,7 +12,9 @@
 //          σ, σ_f = σ·Σ_ij w_ij² ^ ½ = σ·Σ_i g_i² (g the 1-D weights, Σ g = 1; the 2-D sum of
 //          squares of a separable kernel is the square of the 1-D one). It is exact for
 //          uncorrelated pixel noise (the test measures it on noise frames); noise correlated
-//          between pixels (demosaiced or JPEG frames) has a larger σ_f than derived. Near the
+//          between pixels (demosaiced, JPEG or resampled frames) has a larger σ_f than
+//          derived, so σ_f is also measured on the frame and the larger one used when it
+//          exceeds the derived by > 15 % (DetectionResult::correlated_noise_ratio). Near the
 //          border the truncated kernel lowers both signal and noise, so the interior σ_f is
 //          conservative there. The filter raises a faint star's SNR by ~1.85× (σ = 1 px) to
 //          ~2.3× (σ = 1.2 px) over its peak pixel's, and uses all its pixels instead of
@@ -101,6 +103,9 @@ struct DetectionOptions {
   double measure_fraction = 0.05;    // kPsf: pixels kept for the centroid: filtered value at
                                      // least this fraction of the component's filtered peak
   double min_cross_fraction = 0.25;  // kPsf hot-pixel test (see above); 0 disables it
+  // kPsf: also measure σ_f and use it when the pixel noise is correlated (above); false = the
+  // kernel-derived σ_f only, as before.
+  bool measure_filtered_noise = true;
 };
 
 // A horizontal run of pixels above the threshold: row y, columns [x0, x1).
@@ -131,6 +136,10 @@ struct DetectionResult {
   int rejected_large = 0;
   int rejected_hot = 0;
   double filtered_noise = 0;  // kPsf: global σ_f of the filtered image, ADU (0 for kNone)
+  // kPsf: measured / derived σ_f of the filtered background when the pixel noise is
+  // correlated (JPEG, demosaiced or resampled frames) and the ratio exceeds 1.15; σ_f, the
+  // threshold and detection_snr then use the measured σ_f. 1 otherwise (white noise).
+  double correlated_noise_ratio = 1;
 };
 
 // Throws Error for options out of range or a background map of another size.

@@ -2,7 +2,11 @@
 // hand-made and synthetic images with known truth.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <random>
+#include <vector>
 
 #include "startrail/core/error.h"
 #include "startrail/core/random.h"
@@ -335,6 +339,63 @@ TEST(CramerRao, NumericMatchesClosedFormForWellSampledGaussian) {
   EXPECT_NEAR(std::sqrt(crb2(1, 1)) / std::sqrt((sigma * sigma + 1.0 / 12) / flux), 1.0, 0.03);
   EXPECT_NEAR(crb_gaussian_approx(flux, sigma, sb) / std::hypot(closed, sigma / std::sqrt(flux)),
               1.0, 1e-12);
+}
+
+// Noise correlated between pixels (here white noise bilinearly upsampled ×2, as a resized or
+// demosaiced frame has) passes the matched filter with a larger σ_f than the kernel-derived
+// one: the measured σ_f raises the threshold, so noise peaks are not taken for stars, while a
+// white-noise frame keeps its threshold exactly.
+TEST(Detection, CorrelatedNoiseRaisesTheThresholdWhiteNoiseKeepsIt) {
+  auto rng = make_rng(31);
+  std::normal_distribution<double> n(0, 10);
+  Image white(512, 512);
+  for (float& v : white.data) v = static_cast<float>(500 + n(rng));
+  const BackgroundMap bw = estimate_background(white);
+  const DetectionResult dw = detect_components(white, bw);
+  EXPECT_EQ(dw.correlated_noise_ratio, 1.0);
+  EXPECT_LE(dw.components.size(), 1u);
+
+  Image coarse(256, 256);
+  for (float& v : coarse.data) v = static_cast<float>(n(rng));
+  Image up(512, 512);
+  for (int y = 0; y < 512; ++y)
+    for (int x = 0; x < 512; ++x) {
+      const double u = std::clamp((x - 0.5) / 2, 0.0, 255.0),
+                   v = std::clamp((y - 0.5) / 2, 0.0, 255.0);
+      const int x0 = std::min(254, static_cast<int>(u)), y0 = std::min(254, static_cast<int>(v));
+      const double fx = u - x0, fy = v - y0;
+      up.at(x, y) = static_cast<float>(
+          500 + (1 - fy) * ((1 - fx) * coarse.at(x0, y0) + fx * coarse.at(x0 + 1, y0)) +
+          fy * ((1 - fx) * coarse.at(x0, y0 + 1) + fx * coarse.at(x0 + 1, y0 + 1)));
+    }
+  std::vector<Eigen::Vector2d> stars;
+  for (int i = 0; i < 10; ++i) {
+    stars.emplace_back(40 + 45.3 * i, 60 + 41.7 * ((i * 7) % 10));
+    synthetic::add_star(up, stars.back().x(), stars.back().y(), 2.0, 20000);
+  }
+  const BackgroundMap bu = estimate_background(up);
+  auto count = [&](const DetectionResult& d, int& found, int& spurious) {
+    found = spurious = 0;
+    for (const Component& c : d.components) {
+      bool star = false;
+      for (const auto& s : stars) star |= std::hypot(c.peak_x - s.x(), c.peak_y - s.y()) < 4;
+      found += star;
+      spurious += !star;
+    }
+  };
+  int found = 0, spurious = 0;
+  DetectionOptions derived;
+  derived.measure_filtered_noise = false;
+  count(detect_components(up, bu, derived), found, spurious);
+  EXPECT_EQ(found, 10);
+  EXPECT_GT(spurious, 20);  // the kernel-derived σ_f: noise peaks by the dozen
+  const DetectionResult du = detect_components(up, bu);
+  count(du, found, spurious);
+  std::printf("correlated noise: measured / derived σ_f %.2f; noise peaks %d\n",
+              du.correlated_noise_ratio, spurious);
+  EXPECT_GT(du.correlated_noise_ratio, 1.5);
+  EXPECT_EQ(found, 10);
+  EXPECT_LE(spurious, 2);
 }
 
 TEST(Extractor, EmptySaturatedAndNaNImages) {

@@ -155,6 +155,7 @@ ExtractResult extract_star_points(const Image& input, const ExtractOptions& o) {
   d.rejected_large = det.rejected_large;
   d.rejected_hot = det.rejected_hot;
   d.filtered_noise = det.filtered_noise;
+  d.correlated_noise_ratio = det.correlated_noise_ratio;
   auto centroider = make_centroider(o.method, o.centroid);
   result.points.reserve(det.components.size());
   const double time_s = image->info.time_s.value_or(0.0);

@@ -58,6 +58,9 @@ struct ExtractDiagnostics {
   double saturated_fraction = 0;  // fraction of the background samples at saturation
   bool empty_image = false;       // no pixels at all
   double elapsed_ms = 0;          // wall time of this call
+  // Measured / derived σ_f of the filtered background when > 1.15 (correlated pixel noise:
+  // JPEG, demosaiced or resampled frames; detection.h), else 1.
+  double correlated_noise_ratio = 1;
 };
 
 struct ExtractResult {
