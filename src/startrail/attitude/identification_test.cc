@@ -178,6 +178,49 @@ TEST(StarIdentifier, ToleratesFieldOfViewKnownToFivePercent) {
   }
 }
 
+// A bright foreground below the sky (lit windows, lamps: 60 points, each brighter than the
+// brightest star, in the bottom 30 % of the image). Flagged as on a rough background by the
+// extractor, they are sorted after the stars and the frame solves; unflagged they take every
+// pattern place and the verification's brightest points.
+TEST(StarIdentifier, BrightForegroundPointsFlaggedRoughAreSortedLast) {
+  REQUIRE_CATALOG();
+  const PatternDatabase& db = database_20deg();
+  const CameraModel cam = paper_camera();
+  StarIdentifier id(db, cam);
+  StarCatalog cat = db.catalog();
+  std::mt19937_64 rng(42);
+  std::uniform_real_distribution<double> u(0, 1);
+  int solved_flagged = 0, solved_unflagged = 0;
+  for (int f = 0; f < 6; ++f) {
+    auto frame = testing::synthetic_frame(cat, cam, testing::random_attitude(rng), f, {}, rng);
+    double brightest = 0;
+    for (const StarPoint& p : frame.points) brightest = std::max(brightest, p.flux);
+    std::vector<StarPoint> unflagged = frame.points, flagged = frame.points;
+    for (int k = 0; k < 60; ++k) {
+      StarPoint p;
+      p.x = u(rng) * (cam.width - 1);
+      p.y = cam.height * (0.7 + 0.3 * u(rng)) - 1;
+      p.flux = brightest * (2 + 20 * u(rng));
+      p.sigma_xy = 1;
+      unflagged.push_back(p);
+      p.flags = kFlagRoughBackground;
+      flagged.push_back(p);
+    }
+    FrameSolution a = id.lost_in_space(flagged), b = id.lost_in_space(unflagged);
+    if (a.solved) {
+      ++solved_flagged;
+      EXPECT_LT(attitude_error(a.q, frame.q).cross_boresight_arcsec, 60) << "frame " << f;
+    }
+    if (b.solved) {
+      ++solved_unflagged;
+      EXPECT_LT(attitude_error(b.q, frame.q).cross_boresight_arcsec, 60) << "frame " << f;
+    }
+  }
+  std::printf("bright foreground: solved %d of 6 flagged, %d unflagged\n", solved_flagged,
+              solved_unflagged);
+  EXPECT_EQ(solved_flagged, 6);
+}
+
 // The covariance against the attitude error over 200 frames at 0.5 px centroid noise: with
 // the points' σ right, the a-priori and a-posteriori σ both predict the error's RMS; with σ
 // stated 2× too small, the a-priori σ is 2× too small and the a-posteriori one (scaled by the

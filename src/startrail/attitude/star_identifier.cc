@@ -17,6 +17,8 @@ namespace startrail {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+// Points sorted after all others (prepare): their centroids are unlikely a star's.
+constexpr std::uint32_t kLateFlags = kFlagBlended | kFlagEdge | kFlagRoughBackground;
 double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
@@ -126,8 +128,17 @@ StarIdentifier::Prepared StarIdentifier::prepare(const std::vector<StarPoint>& p
     if (!camera_.in_image({s.x, s.y}, -0.5)) continue;  // outside the picture: not a star
     order.push_back(i);
   }
-  std::stable_sort(order.begin(), order.end(),
-                   [&](std::size_t a, std::size_t b) { return points[a].flux > points[b].flux; });
+  // Brightest first, but points whose centroid is unlikely a star's after all others:
+  // blended (two maxima: a pair, or a lit structure's edge), touching the border (cut off),
+  // on a rough background (a lit foreground). In a frame with a bright foreground these are
+  // the brightest points by far (data/real Alt60 with lit buildings: 268 of 331 points, all
+  // brighter than every star); first, they would take every pattern place and, by the
+  // thinning, push out the stars near them, and fill the verification's brightest points.
+  auto late = [&](std::size_t i) { return (points[i].flags & kLateFlags) != 0; };
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    if (late(a) != late(b)) return late(b);
+    return points[a].flux > points[b].flux;
+  });
   for (std::size_t i : order) {
     p.index.push_back(i);
     p.px.emplace_back(points[i].x, points[i].y);

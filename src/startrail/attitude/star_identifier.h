@@ -5,7 +5,8 @@
 // weighted QUEST attitude with its covariance (estimation.h).
 //
 // Lost in space:
-//  1. points sorted by flux (brightest first), thinned like the database's pattern stars
+//  1. points sorted by flux (brightest first; points flagged blended, edge or rough
+//     background after all others), thinned like the database's pattern stars
 //     (no two within the level's separation), the first `pattern_checking_stars` used;
 //  2. their 4-subsets in breadth-first order (all of stars 0..3, then those with star 4, …)
 //     are looked up by their edge ratios (±ratio_tolerance of the database);

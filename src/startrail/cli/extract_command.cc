@@ -265,7 +265,8 @@ void add_extract_command(CLI::App& app) {
       "streak_length,streak_angle_deg,hip (pixels: x right, y down, (0,0) = centre of the "
       "top-left pixel; flags: 1 saturated, 2 edge, 4 blended, 8 streak fit or centred along "
       "the frame's streaks, 16 fit failed, 32 split from a close pair, 64 fragments of one streak "
-      "merged).");
+      "merged, 128 on a rough background: local background sigma > 3x the frame's median, e.g. "
+      "a lit foreground).");
   cmd->add_option("inputs", args->inputs,
                   "Image files (FITS, PNG, TIFF, JPEG, PGM) or folders (their image files, "
                   "sorted by name); frames are numbered in this order from 0")

@@ -23,6 +23,9 @@ enum StarPointFlag : std::uint32_t {
   kFlagSplit = 1u << 5,      // one of two stars split from one component (two-PSF fit)
   kFlagMerged = 1u << 6,     // several components merged: fragments of one streak
                              // (extract/streak_fragments.h)
+  // On a structured background: the local background σ is > 3× the frame's median (a lit
+  // foreground, glare, clouds; extract/extractor.h).
+  kFlagRoughBackground = 1u << 7,
 };
 
 struct StarPoint {

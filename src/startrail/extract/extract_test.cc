@@ -398,6 +398,46 @@ TEST(Detection, CorrelatedNoiseRaisesTheThresholdWhiteNoiseKeepsIt) {
   EXPECT_LE(spurious, 2);
 }
 
+// A lit, textured foreground (buildings, trees) under the sky: its points are flagged
+// kFlagRoughBackground (the identifier sorts them last), the stars on the sky are not.
+TEST(Extractor, PointsOnARoughForegroundAreFlaggedStarsAreNot) {
+  Image img(320, 256);
+  const int skyline = 180;
+  std::vector<Eigen::Vector2d> stars;
+  for (int i = 0; i < 8; ++i) {
+    stars.emplace_back(20 + 37.1 * i, 15 + 16.1 * ((i * 5) % 8));
+    synthetic::add_star(img, stars.back().x(), stars.back().y(), 1.2, 6000);
+  }
+  for (int y = skyline; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x)
+      img.at(x, y) += static_cast<float>(400 + 300 * std::sin(x / 5.0) * std::cos(y / 4.0));
+  for (int i = 0; i < 10; ++i)  // lamps, brighter than every star
+    synthetic::add_star(img, 15 + 31.3 * i, skyline + 10 + 7 * (i % 9), 1.5, 60000);
+  auto rng = make_rng(32);
+  synthetic::add_noise(img, rng, 200, 5);
+  ExtractResult r = extract_star_points(img);
+  int stars_found = 0, flagged_sky = 0, foreground = 0, flagged_foreground = 0;
+  for (const StarPoint& p : r.points) {
+    const bool rough = (p.flags & kFlagRoughBackground) != 0;
+    if (p.y < skyline - 40) {
+      flagged_sky += rough;
+      for (const auto& s : stars) stars_found += std::hypot(p.x - s.x(), p.y - s.y()) < 1;
+    } else if (p.y > skyline + 8) {
+      ++foreground;
+      flagged_foreground += rough;
+    }
+  }
+  EXPECT_EQ(stars_found, 8);
+  EXPECT_EQ(flagged_sky, 0);
+  EXPECT_GE(foreground, 10);
+  EXPECT_EQ(flagged_foreground, foreground);
+  EXPECT_GE(r.diagnostics.rough_background, flagged_foreground);
+  ExtractOptions off;
+  off.rough_background_factor = 0;
+  for (const StarPoint& p : extract_star_points(img, off).points)
+    EXPECT_EQ(p.flags & kFlagRoughBackground, 0u);
+}
+
 TEST(Extractor, EmptySaturatedAndNaNImages) {
   ExtractResult e = extract_star_points(Image{});
   EXPECT_TRUE(e.points.empty());

@@ -1,5 +1,6 @@
 #include "startrail/extract/extractor.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -173,6 +174,20 @@ ExtractResult extract_star_points(const Image& input, const ExtractOptions& o) {
       if (split && add_split_pair(*image, c, o, time_s, result)) continue;
       result.points.push_back(component_point(c, centroider->estimate(*image, c), time_s, d));
     }
+  }
+  if (o.rough_background_factor > 0 && !bg.noise.empty() && !result.points.empty()) {
+    std::vector<float> noise = bg.noise;
+    std::nth_element(noise.begin(), noise.begin() + noise.size() / 2, noise.end());
+    const double limit = o.rough_background_factor * noise[noise.size() / 2];
+    if (limit > 0)
+      for (StarPoint& p : result.points) {
+        const int x = std::clamp(static_cast<int>(std::lround(p.x)), 0, image->width - 1);
+        const int y = std::clamp(static_cast<int>(std::lround(p.y)), 0, image->height - 1);
+        if (bg.noise_at(x, y) > limit) {
+          p.flags |= kFlagRoughBackground;
+          ++d.rough_background;
+        }
+      }
   }
   d.elapsed_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();

@@ -34,6 +34,12 @@ struct ExtractOptions {
                                   // static frames untouched
   // Saturation level, ADU; NaN = use image.info.saturation.
   double saturation = NAN;
+  // Points whose local background σ (the tile map's, at the peak) exceeds this many times
+  // the median over the frame's tiles are flagged kFlagRoughBackground: lit buildings and
+  // trees, glare, clouds — texture the background map cannot follow, whose components are
+  // rarely stars. On sky the tiles' σ stays within 0.55–1.4× the median (data/real, with a
+  // strong gradient and vignetting added), on a lit textured foreground 13–90×. 0 = off.
+  double rough_background_factor = 3.0;
 };
 
 struct ExtractDiagnostics {
@@ -61,6 +67,8 @@ struct ExtractDiagnostics {
   // Measured / derived σ_f of the filtered background when > 1.15 (correlated pixel noise:
   // JPEG, demosaiced or resampled frames; detection.h), else 1.
   double correlated_noise_ratio = 1;
+  // Points flagged kFlagRoughBackground.
+  int rough_background = 0;
 };
 
 struct ExtractResult {
