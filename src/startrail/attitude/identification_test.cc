@@ -221,6 +221,49 @@ TEST(StarIdentifier, BrightForegroundPointsFlaggedRoughAreSortedLast) {
   EXPECT_EQ(solved_flagged, 6);
 }
 
+// Few stars (V < 5: ≈ 15 in the 20° field), all brighter than 150 false points (a noisy or
+// JPEG frame's faint detections): among the brightest 100 points the stars are too few for
+// the binomial bound, among the brightest 12 or 25 nearly every point hits a star, so the
+// verification also counts the shorter prefixes (Bonferroni over them).
+TEST(StarIdentifier, VerificationFindsTheEvidenceAmongTheBrightestPoints) {
+  REQUIRE_CATALOG();
+  const PatternDatabase& db = database_20deg();
+  const CameraModel cam = paper_camera();
+  StarIdentifier id(db, cam);
+  StarCatalog cat = db.catalog();
+  std::mt19937_64 rng(43);
+  std::uniform_real_distribution<double> u(0, 1);
+  testing::SyntheticFrameOptions o;
+  o.detect_vmag = 5.0;
+  o.false_stars = 0;
+  o.centroid_sigma_px = 0.5;
+  int frames = 0, solved = 0;
+  for (int f = 0; f < 10; ++f) {
+    auto frame = testing::synthetic_frame(cat, cam, testing::random_attitude(rng), f, o, rng);
+    if (frame.detectable < 10) continue;
+    ++frames;
+    double faintest = 1e300;
+    for (const StarPoint& p : frame.points) faintest = std::min(faintest, p.flux);
+    std::vector<StarPoint> pts = frame.points;
+    for (int k = 0; k < 150; ++k) {
+      StarPoint p;
+      p.x = u(rng) * (cam.width - 1);
+      p.y = u(rng) * (cam.height - 1);
+      p.flux = faintest * (0.2 + 0.7 * u(rng));
+      p.sigma_xy = 0.5;
+      pts.push_back(p);
+    }
+    FrameSolution s = id.lost_in_space(pts);
+    if (!s.solved) continue;
+    ++solved;
+    EXPECT_LT(attitude_error(s.q, frame.q).cross_boresight_arcsec, 60) << "frame " << f;
+  }
+  std::printf("%d frames of >= 10 stars (V < 5) + 150 faint false points: %d solved\n", frames,
+              solved);
+  EXPECT_GE(frames, 6);
+  EXPECT_GE(solved, frames - 1);
+}
+
 // The covariance against the attitude error over 200 frames at 0.5 px centroid noise: with
 // the points' σ right, the a-priori and a-posteriori σ both predict the error's RMS; with σ
 // stated 2× too small, the a-priori σ is 2× too small and the a-posteriori one (scaled by the

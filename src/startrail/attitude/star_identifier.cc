@@ -595,6 +595,16 @@ FrameSolution StarIdentifier::lost_in_space(const std::vector<StarPoint>& points
   const std::size_t n_verify = std::min<std::size_t>(n, 100);
   std::vector<Eigen::Vector2d> verify_px(pts.px.begin(), pts.px.begin() + n_verify);
   std::vector<char> skip(n_verify, 0);
+  // The verification's evidence is counted over the brightest 12, 25, 50 and all n_verify
+  // points (those below n_verify only): where false points (lit windows, a skyline's edge,
+  // street lamps) outnumber the stars, the stars are among the brightest and a short prefix
+  // holds nearly only hits, which the binomial tail of all n_verify dilutes below the
+  // threshold (15 stars, V < 5, brighter than 150 false points: 4 of 8 such frames solved,
+  // with the prefixes 8 of 8; identification_test.cc).
+  std::vector<std::size_t> prefixes;
+  for (std::size_t L : {std::size_t{12}, std::size_t{25}, std::size_t{50}})
+    if (L < n_verify) prefixes.push_back(L);
+  prefixes.push_back(n_verify);
 
   const double max_edge = lv.fov_deg * kDegToRad * (1 + tol);
   Projected proj;
@@ -703,10 +713,22 @@ FrameSolution StarIdentifier::lost_in_space(const std::vector<StarPoint>& points
               for (std::size_t i : idx)
                 if (i < n_verify) skip[i] = 1;
               const int m = match_points(verify_px, &skip, proj, radius_px, match, taken);
-              const int trials = static_cast<int>(n_verify) - 4;
               const double p_hit = std::min(
                   1.0, static_cast<double>(proj.px.size()) * kPi * radius_px * radius_px / area);
-              const double bound = k_tested * binomial_tail(trials, m, p_hit);
+              // The tail over the brightest L points for each L of the prefixes (the matches
+              // of a prefix are the first ones of the whole: points take their nearest free
+              // star in brightness order), the smallest times their number (Bonferroni).
+              double tail = 1;
+              for (std::size_t L : prefixes) {
+                int trials = 0, hits = 0;
+                for (std::size_t i = 0; i < L; ++i) {
+                  if (skip[i]) continue;
+                  ++trials;
+                  hits += match[i] >= 0;
+                }
+                tail = std::min(tail, binomial_tail(trials, hits, p_hit));
+              }
+              const double bound = k_tested * static_cast<double>(prefixes.size()) * tail;
               best_p = std::min(best_p, bound);
               if (bound > options_.false_match_threshold || m + 4 < options_.min_matches) return;
               FrameSolution sol = out;
