@@ -178,6 +178,42 @@ TEST(StarIdentifier, ToleratesFieldOfViewKnownToFivePercent) {
   }
 }
 
+// A lens with strong barrel distortion (k1 −0.45: 2.8 %, 20 px at the corner of the 20°
+// field): the patterns still match and verify, but a focal-only fit leaves residuals far
+// above the centroid noise and fails its check in 6 of these 10 frames; the joint refinement
+// (k1 freed) is then tried and its answer, checked the same way, is right.
+TEST(StarIdentifier, StrongDistortionFailsFocalOnlyAndSolvesWithTheJointFit) {
+  REQUIRE_CATALOG();
+  const PatternDatabase& db = database_20deg();
+  CameraModel truth = paper_camera();
+  truth.k1 = -0.45;
+  const CameraModel nominal = paper_camera();
+  SolveOptions joint;
+  joint.camera_refinement.parameters = parse_camera_parameters("focal+center+k1");
+  StarIdentifier id_joint(db, nominal, joint);
+  StarCatalog cat = db.catalog();
+  std::mt19937_64 rng(41);
+  testing::SyntheticFrameOptions o;
+  o.centroid_sigma_px = 0.2;
+  o.detect_vmag = 6.5;
+  o.false_stars = 1;
+  int solved_joint = 0;
+  double worst = 0;
+  for (int f = 0; f < 10; ++f) {
+    auto frame = testing::synthetic_frame(cat, truth, testing::random_attitude(rng), f, o, rng);
+    FrameSolution b = id_joint.lost_in_space(frame.points);
+    if (!b.solved) continue;
+    ++solved_joint;
+    EXPECT_TRUE(b.camera_refinement.valid && b.camera_refinement.freed.k1) << "frame " << f;
+    EXPECT_NEAR(b.camera.k1, truth.k1, 4 * b.camera_refinement.sigma_k1) << "frame " << f;
+    worst = std::max(worst, attitude_error(b.q, frame.q).cross_boresight_arcsec);
+  }
+  std::printf("k1 -0.45: solved %d of 10; worst cross-boresight %.1f″\n", solved_joint, worst);
+  // Before (the joint fit ran only after a focal-only answer): 4 of 10, as focal-only.
+  EXPECT_GE(solved_joint, 9);
+  EXPECT_LT(worst, 60);  // the pixel is 71″
+}
+
 // A bright foreground below the sky (lit windows, lamps: 60 points, each brighter than the
 // brightest star, in the bottom 30 % of the image). Flagged as on a rough background by the
 // extractor, they are sorted after the stars and the frame solves; unflagged they take every

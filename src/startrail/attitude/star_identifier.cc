@@ -433,10 +433,27 @@ bool StarIdentifier::refine(const Prepared& pts, Eigen::Quaterniond q, double fo
     }
     return true;
   };
-  if (!finish(cam, est, match, proj, pairs, screening, out)) return false;
-  out.camera_refined = CameraParameters{.focal = focal_fitted};
-  if (options_.camera_refinement.parameters.beyond_focal())
+  const bool joint = options_.camera_refinement.parameters.beyond_focal();
+  if (!finish(cam, est, match, proj, pairs, screening, out)) {
+    // A lens with distortion (or an off-centre principal point) leaves residuals far above
+    // the centroid noise in a focal-only fit even when the identification is right (data/real
+    // Alt40 resampled with 3 % barrel distortion at the corner: verified at a false-match
+    // bound of 1e-64, then 2–5 px RMS). The joint fit may free what the stars support; its
+    // answer must pass the same residual check (and the joint step's own), else no answer.
+    if (!joint) return false;
+    const std::string focal_only = out.reason;
+    out.camera_refined = CameraParameters{.focal = focal_fitted};
     refine_camera_jointly(pts, radius_px, radius, finish, out);
+    if (!out.camera_refinement.valid) {
+      out.reason = focal_only;
+      if (!out.camera_refinement.notes.empty())
+        out.reason += "; camera refinement: " + out.camera_refinement.notes.back();
+      return false;
+    }
+    return true;
+  }
+  out.camera_refined = CameraParameters{.focal = focal_fitted};
+  if (joint) refine_camera_jointly(pts, radius_px, radius, finish, out);
   return true;
 }
 

@@ -31,7 +31,10 @@
 //     re-matched with the refined camera, the attitude re-estimated (QUEST) — kept only if
 //     it passes the same residual check, loses no more than max(2, 10 %) of the matches and
 //     moves the image centre's direction by less than the verification radius; otherwise
-//     the focal-only answer of step 5 stands (a note says why);
+//     the focal-only answer of step 5 stands (a note says why). When step 5's answer fails
+//     its residual check (a distorted lens: the identification verified, the focal-only
+//     fit's residuals far above the centroid noise), step 6 is still tried, and its answer,
+//     checked the same way, is the only one;
 //  7. screening (match_screening.h), in every fit of steps 5 and 6: matched stars left out of
 //     the attitude (they stay identified — the verification counted them — but do not pull
 //     the estimate): (a) those with another database star within the unresolved radius (one
