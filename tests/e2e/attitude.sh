@@ -156,6 +156,14 @@ c = j['camera']
 assert 'k1' in c['refined'] and c['k1'] > 0 and c['rms_after_px'] < c['rms_before_px'], c
 " || fail "real frame $f: $(tail -1 "$dir/real.txt")"
   done
+  # The field stated 10 % low (11.4° → 10.26°): solved, by solve's default ±12 % (±7 %
+  # before: not solved), with the right field.
+  "$bin" solve "$f" --fov-deg 10.26 --database "$dir/db11.bin" --epoch 2019.57 --json \
+    | tail -1 | python3 -c "
+import json, sys
+j = json.loads(sys.stdin.read())
+assert j['solved'] and abs(j['fov_deg'] - 11.42) < 0.25, j
+" || fail "solve with the field stated 10 % low"
   "$bin" solve "$f" --fov-deg 11.0 --database "$dir/db11.bin" --epoch 2019.57 --refine none \
     --json | tail -1 | python3 -c "
 import json, sys

@@ -22,7 +22,11 @@ namespace startrail::cli {
 void add_solve_command(CLI::App& app) {
   struct Args {
     std::string image, database;
-    double fov = 0, mag = 6.5, epoch = 2000.0, fov_tolerance = SolveOptions{}.fov_tolerance;
+    // ±12 % (the library's default is 7 %): a photographer's field from a focal length and a
+    // sensor size is often 10 % off (crop factor, a zoom's marking); on data/real and LOST's
+    // frames stated 10 % low or high: none of 8 solved at 7 %, all 8 at 12 %, and the solve
+    // of the right field is no slower (Alt40/60 median 10–11 vs 13–15 ms, interleaved).
+    double fov = 0, mag = 6.5, epoch = 2000.0, fov_tolerance = 0.12;
     std::string refine = "focal+center+k1";
     bool json = false;
     int holdout = 0, holdout_folds = 2;
