@@ -164,7 +164,10 @@ import json, sys
 j = json.loads(sys.stdin.read())
 assert j['solved'] and abs(j['fov_deg'] - 11.42) < 0.25, j
 " || fail "solve with the field stated 10 % low"
-  "$bin" solve "$f" --fov-deg 11.0 --database "$dir/db11.bin" --epoch 2019.57 --refine none \
+  # --refine none trusts the camera's focal length, so it needs the right field (the lens's
+  # 11.43°), not the 4 % wrong one the refinement copes with (lost-in-space's 4-star
+  # estimate of it used to be kept: a bug, not a feature).
+  "$bin" solve "$f" --fov-deg 11.43 --database "$dir/db11.bin" --epoch 2019.57 --refine none \
     --json | tail -1 | python3 -c "
 import json, sys
 j = json.loads(sys.stdin.read())
