@@ -460,40 +460,43 @@ void filtered_rows(const Image& image, const BackgroundMap& bg, const std::vecto
 // frame) passes the matched filter far more than white noise of the same σ: the derived σ_f
 // is then too small and the threshold lets noise peaks through by the thousand (measured,
 // data/real Alt40 bicubically upsampled ×2: 6,763 points instead of 293; ×3.9 to 4000 px:
-// 41,180). So σ_f is also measured: the filtered value at up to 2,048 pixels spread over the
-// frame (positions from a fixed sequence, so that no block grid is sampled in one phase), in
-// units of the derived local σ_f; the robust σ (1.4826·MAD) of these is the ratio returned.
-// White noise gives 1 (±0.03 for 2,048 samples; stars are few of them and the MAD ignores
-// them; data/real: below 1.15); the caller applies it only above kCorrelatedNoiseMin, so
-// frames of white noise keep their threshold bit for bit. The measure also holds the
+// 41,180). So σ_f is also measured: the filtered value at up to 1,024 pixels spread over the
+// frame, in units of the derived local σ_f; the robust σ (1.4826·MAD) of these is the ratio
+// returned. White noise gives 1 (±0.04 for 1,024 samples; stars are few of them and the MAD
+// ignores them; data/real: below 1.15); the caller applies it only above kCorrelatedNoiseMin,
+// so frames of white noise keep their threshold bit for bit. The measure also holds the
 // background map's own error (a level off by a fraction of σ passes the filter whole), which
-// makes false detections just the same. Cost: 2,048 × (2r + 1)² multiply-adds.
+// makes false detections just the same. Cost: 1,024 × (2r + 1)² multiply-adds, +0.05 ms
+// (BM_ExtractCog 0.90 → 0.95–0.97 ms, 3 × 5 interleaved runs).
 constexpr double kCorrelatedNoiseMin = 1.15;
 double measured_filter_noise_ratio(const Image& image, const BackgroundMap& bg,
                                    const std::vector<float>& g, double noise_factor) {
   const int w = image.width, h = image.height;
   const int r = static_cast<int>(g.size() / 2);
   if (w < 2 * r + 8 || h < 2 * r + 8) return 1.0;
-  const long long inner_w = w - 2 * r, inner_h = h - 2 * r;
-  const int n = static_cast<int>(std::min<long long>(2048, inner_w * inner_h / 16));
+  // A lattice of up to 32 × 32 pixels, visited in memory order; each row's columns shifted
+  // by 3 px more than the last, so an 8-px block grid is sampled in every phase.
+  const int inner_w = w - 2 * r, inner_h = h - 2 * r;
+  const int ny = std::min(32, inner_h / 4), nx = std::min(32, inner_w / 4);
   std::vector<float> ratio;
-  ratio.reserve(static_cast<std::size_t>(n));
-  std::uint64_t state = 0x9E3779B97F4A7C15ull;  // fixed: the same positions every call
-  for (int i = 0; i < n; ++i) {
-    state = state * 6364136223846793005ull + 1442695040888963407ull;
-    const int x = r + static_cast<int>((state >> 33) % static_cast<std::uint64_t>(inner_w));
-    const int y = r + static_cast<int>((state >> 11) % static_cast<std::uint64_t>(inner_h));
-    const double level = bg.level_at(x, y), sigma_f = noise_factor * bg.noise_at(x, y);
-    if (!(sigma_f > 0)) continue;
-    double v = 0;
-    for (int dy = -r; dy <= r; ++dy) {
-      const float* row = image.data.data() + static_cast<std::size_t>(y + dy) * w + x;
-      double sx = 0;
-      for (int dx = -r; dx <= r; ++dx)
-        sx += g[static_cast<std::size_t>(dx + r)] * (row[dx] - level);
-      v += g[static_cast<std::size_t>(dy + r)] * sx;
+  ratio.reserve(static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny));
+  for (int j = 0; j < ny; ++j) {
+    const int y = r + static_cast<int>(static_cast<long long>(j) * inner_h / ny);
+    for (int i = 0; i < nx; ++i) {
+      const int x =
+          r + static_cast<int>((static_cast<long long>(i) * inner_w / nx + 3 * j) % inner_w);
+      const double level = bg.level_at(x, y), sigma_f = noise_factor * bg.noise_at(x, y);
+      if (!(sigma_f > 0)) continue;
+      double v = 0;
+      for (int dy = -r; dy <= r; ++dy) {
+        const float* row = image.data.data() + static_cast<std::size_t>(y + dy) * w + x;
+        const float lf = static_cast<float>(level);
+        float sx = 0;
+        for (int dx = -r; dx <= r; ++dx) sx += g[static_cast<std::size_t>(dx + r)] * (row[dx] - lf);
+        v += g[static_cast<std::size_t>(dy + r)] * sx;
+      }
+      if (std::isfinite(v)) ratio.push_back(static_cast<float>(v / sigma_f));
     }
-    if (std::isfinite(v)) ratio.push_back(static_cast<float>(v / sigma_f));
   }
   if (ratio.size() < 64) return 1.0;
   auto median = [](std::vector<float>& a) {
