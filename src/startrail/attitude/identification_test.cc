@@ -178,6 +178,128 @@ TEST(StarIdentifier, ToleratesFieldOfViewKnownToFivePercent) {
   }
 }
 
+// A lens with strong barrel distortion (k1 −0.45: 2.8 %, 20 px at the corner of the 20°
+// field): the patterns still match and verify, but a focal-only fit leaves residuals far
+// above the centroid noise and fails its check in 6 of these 10 frames; the joint refinement
+// (k1 freed) is then tried and its answer, checked the same way, is right.
+TEST(StarIdentifier, StrongDistortionFailsFocalOnlyAndSolvesWithTheJointFit) {
+  REQUIRE_CATALOG();
+  const PatternDatabase& db = database_20deg();
+  CameraModel truth = paper_camera();
+  truth.k1 = -0.45;
+  const CameraModel nominal = paper_camera();
+  SolveOptions joint;
+  joint.camera_refinement.parameters = parse_camera_parameters("focal+center+k1");
+  StarIdentifier id_joint(db, nominal, joint);
+  StarCatalog cat = db.catalog();
+  std::mt19937_64 rng(41);
+  testing::SyntheticFrameOptions o;
+  o.centroid_sigma_px = 0.2;
+  o.detect_vmag = 6.5;
+  o.false_stars = 1;
+  int solved_joint = 0;
+  double worst = 0;
+  for (int f = 0; f < 10; ++f) {
+    auto frame = testing::synthetic_frame(cat, truth, testing::random_attitude(rng), f, o, rng);
+    FrameSolution b = id_joint.lost_in_space(frame.points);
+    if (!b.solved) continue;
+    ++solved_joint;
+    EXPECT_TRUE(b.camera_refinement.valid && b.camera_refinement.freed.k1) << "frame " << f;
+    EXPECT_NEAR(b.camera.k1, truth.k1, 4 * b.camera_refinement.sigma_k1) << "frame " << f;
+    worst = std::max(worst, attitude_error(b.q, frame.q).cross_boresight_arcsec);
+  }
+  std::printf("k1 -0.45: solved %d of 10; worst cross-boresight %.1f″\n", solved_joint, worst);
+  // Before (the joint fit ran only after a focal-only answer): 4 of 10, as focal-only.
+  EXPECT_GE(solved_joint, 9);
+  EXPECT_LT(worst, 60);  // the pixel is 71″
+}
+
+// A bright foreground below the sky (lit windows, lamps: 60 points, each brighter than the
+// brightest star, in the bottom 30 % of the image). Flagged as on a rough background by the
+// extractor, they are sorted after the stars and the frame solves; unflagged they take every
+// pattern place and the verification's brightest points.
+TEST(StarIdentifier, BrightForegroundPointsFlaggedRoughAreSortedLast) {
+  REQUIRE_CATALOG();
+  const PatternDatabase& db = database_20deg();
+  const CameraModel cam = paper_camera();
+  StarIdentifier id(db, cam);
+  StarCatalog cat = db.catalog();
+  std::mt19937_64 rng(42);
+  std::uniform_real_distribution<double> u(0, 1);
+  int solved_flagged = 0, solved_unflagged = 0;
+  for (int f = 0; f < 6; ++f) {
+    auto frame = testing::synthetic_frame(cat, cam, testing::random_attitude(rng), f, {}, rng);
+    double brightest = 0;
+    for (const StarPoint& p : frame.points) brightest = std::max(brightest, p.flux);
+    std::vector<StarPoint> unflagged = frame.points, flagged = frame.points;
+    for (int k = 0; k < 60; ++k) {
+      StarPoint p;
+      p.x = u(rng) * (cam.width - 1);
+      p.y = cam.height * (0.7 + 0.3 * u(rng)) - 1;
+      p.flux = brightest * (2 + 20 * u(rng));
+      p.sigma_xy = 1;
+      unflagged.push_back(p);
+      p.flags = kFlagRoughBackground;
+      flagged.push_back(p);
+    }
+    FrameSolution a = id.lost_in_space(flagged), b = id.lost_in_space(unflagged);
+    if (a.solved) {
+      ++solved_flagged;
+      EXPECT_LT(attitude_error(a.q, frame.q).cross_boresight_arcsec, 60) << "frame " << f;
+    }
+    if (b.solved) {
+      ++solved_unflagged;
+      EXPECT_LT(attitude_error(b.q, frame.q).cross_boresight_arcsec, 60) << "frame " << f;
+    }
+  }
+  std::printf("bright foreground: solved %d of 6 flagged, %d unflagged\n", solved_flagged,
+              solved_unflagged);
+  EXPECT_EQ(solved_flagged, 6);
+}
+
+// Few stars (V < 5: ≈ 15 in the 20° field), all brighter than 150 false points (a noisy or
+// JPEG frame's faint detections): among the brightest 100 points the stars are too few for
+// the binomial bound, among the brightest 12 or 25 nearly every point hits a star, so the
+// verification also counts the shorter prefixes (Bonferroni over them).
+TEST(StarIdentifier, VerificationFindsTheEvidenceAmongTheBrightestPoints) {
+  REQUIRE_CATALOG();
+  const PatternDatabase& db = database_20deg();
+  const CameraModel cam = paper_camera();
+  StarIdentifier id(db, cam);
+  StarCatalog cat = db.catalog();
+  std::mt19937_64 rng(43);
+  std::uniform_real_distribution<double> u(0, 1);
+  testing::SyntheticFrameOptions o;
+  o.detect_vmag = 5.0;
+  o.false_stars = 0;
+  o.centroid_sigma_px = 0.5;
+  int frames = 0, solved = 0;
+  for (int f = 0; f < 10; ++f) {
+    auto frame = testing::synthetic_frame(cat, cam, testing::random_attitude(rng), f, o, rng);
+    if (frame.detectable < 10) continue;
+    ++frames;
+    double faintest = 1e300;
+    for (const StarPoint& p : frame.points) faintest = std::min(faintest, p.flux);
+    std::vector<StarPoint> pts = frame.points;
+    for (int k = 0; k < 150; ++k) {
+      StarPoint p;
+      p.x = u(rng) * (cam.width - 1);
+      p.y = u(rng) * (cam.height - 1);
+      p.flux = faintest * (0.2 + 0.7 * u(rng));
+      p.sigma_xy = 0.5;
+      pts.push_back(p);
+    }
+    FrameSolution s = id.lost_in_space(pts);
+    if (!s.solved) continue;
+    ++solved;
+    EXPECT_LT(attitude_error(s.q, frame.q).cross_boresight_arcsec, 60) << "frame " << f;
+  }
+  std::printf("%d frames of >= 10 stars (V < 5) + 150 faint false points: %d solved\n", frames,
+              solved);
+  EXPECT_GE(frames, 6);
+  EXPECT_GE(solved, frames - 1);
+}
+
 // The covariance against the attitude error over 200 frames at 0.5 px centroid noise: with
 // the points' σ right, the a-priori and a-posteriori σ both predict the error's RMS; with σ
 // stated 2× too small, the a-priori σ is 2× too small and the a-posteriori one (scaled by the

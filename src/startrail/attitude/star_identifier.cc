@@ -18,6 +18,8 @@ namespace startrail {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+// Points sorted after all others (prepare): their centroids are unlikely a star's.
+constexpr std::uint32_t kLateFlags = kFlagBlended | kFlagEdge | kFlagRoughBackground;
 double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
@@ -127,8 +129,17 @@ StarIdentifier::Prepared StarIdentifier::prepare(const std::vector<StarPoint>& p
     if (!camera_.in_image({s.x, s.y}, -0.5)) continue;  // outside the picture: not a star
     order.push_back(i);
   }
-  std::stable_sort(order.begin(), order.end(),
-                   [&](std::size_t a, std::size_t b) { return points[a].flux > points[b].flux; });
+  // Brightest first, but points whose centroid is unlikely a star's after all others:
+  // blended (two maxima: a pair, or a lit structure's edge), touching the border (cut off),
+  // on a rough background (a lit foreground). In a frame with a bright foreground these are
+  // the brightest points by far (data/real Alt60 with lit buildings: 268 of 331 points, all
+  // brighter than every star); first, they would take every pattern place and, by the
+  // thinning, push out the stars near them, and fill the verification's brightest points.
+  auto late = [&](std::size_t i) { return (points[i].flags & kLateFlags) != 0; };
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    if (late(a) != late(b)) return late(b);
+    return points[a].flux > points[b].flux;
+  });
   for (std::size_t i : order) {
     p.index.push_back(i);
     p.px.emplace_back(points[i].x, points[i].y);
@@ -433,10 +444,27 @@ bool StarIdentifier::refine(const Prepared& pts, Eigen::Quaterniond q, double fo
     }
     return true;
   };
-  if (!finish(cam, est, match, proj, pairs, screening, out)) return false;
-  out.camera_refined = CameraParameters{.focal = focal_fitted};
-  if (options_.camera_refinement.parameters.beyond_focal())
+  const bool joint = options_.camera_refinement.parameters.beyond_focal();
+  if (!finish(cam, est, match, proj, pairs, screening, out)) {
+    // A lens with distortion (or an off-centre principal point) leaves residuals far above
+    // the centroid noise in a focal-only fit even when the identification is right (data/real
+    // Alt40 resampled with 3 % barrel distortion at the corner: verified at a false-match
+    // bound of 1e-64, then 2–5 px RMS). The joint fit may free what the stars support; its
+    // answer must pass the same residual check (and the joint step's own), else no answer.
+    if (!joint) return false;
+    const std::string focal_only = out.reason;
+    out.camera_refined = CameraParameters{.focal = focal_fitted};
     refine_camera_jointly(pts, radius_px, radius, finish, out);
+    if (!out.camera_refinement.valid) {
+      out.reason = focal_only;
+      if (!out.camera_refinement.notes.empty())
+        out.reason += "; camera refinement: " + out.camera_refinement.notes.back();
+      return false;
+    }
+    return true;
+  }
+  out.camera_refined = CameraParameters{.focal = focal_fitted};
+  if (joint) refine_camera_jointly(pts, radius_px, radius, finish, out);
   return true;
 }
 
@@ -595,6 +623,16 @@ FrameSolution StarIdentifier::lost_in_space(const std::vector<StarPoint>& points
   const std::size_t n_verify = std::min<std::size_t>(n, 100);
   std::vector<Eigen::Vector2d> verify_px(pts.px.begin(), pts.px.begin() + n_verify);
   std::vector<char> skip(n_verify, 0);
+  // The verification's evidence is counted over the brightest 12, 25, 50 and all n_verify
+  // points (those below n_verify only): where false points (lit windows, a skyline's edge,
+  // street lamps) outnumber the stars, the stars are among the brightest and a short prefix
+  // holds nearly only hits, which the binomial tail of all n_verify dilutes below the
+  // threshold (15 stars, V < 5, brighter than 150 false points: 4 of 8 such frames solved,
+  // with the prefixes 8 of 8; identification_test.cc).
+  std::vector<std::size_t> prefixes;
+  for (std::size_t L : {std::size_t{12}, std::size_t{25}, std::size_t{50}})
+    if (L < n_verify) prefixes.push_back(L);
+  prefixes.push_back(n_verify);
 
   const double max_edge = lv.fov_deg * kDegToRad * (1 + tol);
   Projected proj;
@@ -703,10 +741,22 @@ FrameSolution StarIdentifier::lost_in_space(const std::vector<StarPoint>& points
               for (std::size_t i : idx)
                 if (i < n_verify) skip[i] = 1;
               const int m = match_points(verify_px, &skip, proj, radius_px, match, taken);
-              const int trials = static_cast<int>(n_verify) - 4;
               const double p_hit = std::min(
                   1.0, static_cast<double>(proj.px.size()) * kPi * radius_px * radius_px / area);
-              const double bound = k_tested * binomial_tail(trials, m, p_hit);
+              // The tail over the brightest L points for each L of the prefixes (the matches
+              // of a prefix are the first ones of the whole: points take their nearest free
+              // star in brightness order), the smallest times their number (Bonferroni).
+              double tail = 1;
+              for (std::size_t L : prefixes) {
+                int trials = 0, hits = 0;
+                for (std::size_t i = 0; i < L; ++i) {
+                  if (skip[i]) continue;
+                  ++trials;
+                  hits += match[i] >= 0;
+                }
+                tail = std::min(tail, binomial_tail(trials, hits, p_hit));
+              }
+              const double bound = k_tested * static_cast<double>(prefixes.size()) * tail;
               best_p = std::min(best_p, bound);
               if (bound > options_.false_match_threshold || m + 4 < options_.min_matches) return;
               FrameSolution sol = out;

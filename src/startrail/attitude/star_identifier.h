@@ -5,7 +5,8 @@
 // weighted QUEST attitude with its covariance (estimation.h).
 //
 // Lost in space:
-//  1. points sorted by flux (brightest first), thinned like the database's pattern stars
+//  1. points sorted by flux (brightest first; points flagged blended, edge or rough
+//     background after all others), thinned like the database's pattern stars
 //     (no two within the level's separation), the first `pattern_checking_stars` used;
 //  2. their 4-subsets in breadth-first order (all of stars 0..3, then those with star 4, …)
 //     are looked up by their edge ratios (±ratio_tolerance of the database);
@@ -31,7 +32,10 @@
 //     re-matched with the refined camera, the attitude re-estimated (QUEST) — kept only if
 //     it passes the same residual check, loses no more than max(2, 10 %) of the matches and
 //     moves the image centre's direction by less than the verification radius; otherwise
-//     the focal-only answer of step 5 stands (a note says why);
+//     the focal-only answer of step 5 stands (a note says why). When step 5's answer fails
+//     its residual check (a distorted lens: the identification verified, the focal-only
+//     fit's residuals far above the centroid noise), step 6 is still tried, and its answer,
+//     checked the same way, is the only one;
 //  7. screening (match_screening.h), in every fit of steps 5 and 6: matched stars left out of
 //     the attitude (they stay identified — the verification counted them — but do not pull
 //     the estimate): (a) those with another database star within the unresolved radius (one
