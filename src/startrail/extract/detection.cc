@@ -378,11 +378,77 @@ void subtract_level(const float* __restrict src, const float* __restrict c,
   }
 }
 
+// Noise correlated between neighbouring pixels (JPEG blocks, demosaicing, a resampled
+// frame) passes the matched filter far more than white noise of the same σ: the derived σ_f
+// is then too small and the threshold lets noise peaks through by the thousand (measured,
+// data/real Alt40 bicubically upsampled ×2: 6,763 points instead of 293; ×3.9 to 4000 px:
+// 41,180). So σ_f is also measured: the filtered value at up to 1,024 pixels spread over the
+// frame, in units of the derived local σ_f; the robust σ (1.4826·MAD) of these is the ratio
+// returned. White noise gives 1 (±0.04 for 1,024 samples; stars are few of them and the MAD
+// ignores them; data/real: below 1.15); the caller applies it only above kCorrelatedNoiseMin,
+// so frames of white noise keep their threshold bit for bit. The measure also holds the
+// background map's own error (a level off by a fraction of σ passes the filter whole), which
+// makes false detections just the same.
+// The samples are read off the filter pass's own output rows as they are made (a lattice of
+// up to 32 × 32 pixels, each lattice row's columns shifted by 3 px more than the last, so an
+// 8-px block grid is sampled in every phase); a frame whose ratio exceeds the minimum is
+// filtered again with the raised threshold. Convolving the samples apart from the pass, at
+// pixels not yet in the cache, cost +0.05 ms per 1024² frame (BM_ExtractCog 0.90 → 0.95).
+constexpr double kCorrelatedNoiseMin = 1.15;
+class FilteredNoiseSampler {
+ public:
+  FilteredNoiseSampler(const BackgroundMap& bg, int w, int h, int r, double noise_factor) {
+    if (w < 2 * r + 8 || h < 2 * r + 8) return;
+    const int inner_w = w - 2 * r, inner_h = h - 2 * r;
+    const int ny = std::min(32, inner_h / 4), nx = std::min(32, inner_w / 4);
+    row_of_y_.assign(static_cast<std::size_t>(h), -1);
+    for (int j = 0; j < ny; ++j) {
+      const int y = r + static_cast<int>(static_cast<long long>(j) * inner_h / ny);
+      row_of_y_[static_cast<std::size_t>(y)] = j;
+      std::vector<Sample>& row = rows_.emplace_back();
+      for (int i = 0; i < nx; ++i) {
+        const int x =
+            r + static_cast<int>((static_cast<long long>(i) * inner_w / nx + 3 * j) % inner_w);
+        const double sigma_f = noise_factor * bg.noise_at(x, y);
+        if (sigma_f > 0) row.push_back({x, 1.0 / sigma_f});
+      }
+    }
+    ratios_.reserve(static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny));
+  }
+  // Output row y of the filter pass.
+  void sample(int y, const float* out) {
+    if (row_of_y_.empty() || row_of_y_[static_cast<std::size_t>(y)] < 0) return;
+    for (const Sample& s : rows_[static_cast<std::size_t>(row_of_y_[static_cast<std::size_t>(y)])])
+      ratios_.push_back(static_cast<float>(out[s.x] * s.inv_sigma_f));
+  }
+  // Measured / derived σ_f (1 with too few samples).
+  double ratio() {
+    if (ratios_.size() < 64) return 1.0;
+    auto median = [](std::vector<float>& a) {
+      std::nth_element(a.begin(), a.begin() + static_cast<std::ptrdiff_t>(a.size() / 2), a.end());
+      return static_cast<double>(a[a.size() / 2]);
+    };
+    const double m = median(ratios_);
+    for (float& v : ratios_) v = static_cast<float>(std::abs(v - m));
+    return 1.4826 * median(ratios_);
+  }
+
+ private:
+  struct Sample {
+    int x;
+    double inv_sigma_f;
+  };
+  std::vector<int> row_of_y_;  // lattice row of each image row, −1 for none
+  std::vector<std::vector<Sample>> rows_;
+  std::vector<float> ratios_;
+};
+
 // Matched filter, streamed row by row: the background-subtracted rows are convolved along x
 // into a ring of 2r+1 rows, the ring along y into `out`, which is then thresholded. All
 // scratch is allocated once per call (thread-local, reused across calls).
 void filtered_rows(const Image& image, const BackgroundMap& bg, const std::vector<float>& g,
-                   const std::vector<float>& thr_grid, RunCollector& collect) {
+                   const std::vector<float>& thr_grid, RunCollector& collect,
+                   FilteredNoiseSampler* sampler) {
   const int w = image.width, h = image.height;
   const int r = static_cast<int>(g.size() / 2);
   const int n = 2 * r + 2;  // ring rows: the 2r + 1 of an output row, and one more for pairs
@@ -423,7 +489,9 @@ void filtered_rows(const Image& image, const BackgroundMap& bg, const std::vecto
       vtaps[2 * k + 1] = ring_row(y + k);
     }
     thr.set_row(y);
-    if (symmetric_taps_above(gc, r, vtaps.data(), out, w, thr.row_min()))
+    const bool above = symmetric_taps_above(gc, r, vtaps.data(), out, w, thr.row_min());
+    if (sampler) sampler->sample(y, out);
+    if (above)
       collect.add_row(y, w, out, thr);
     else
       collect.add_empty_row();
@@ -445,6 +513,7 @@ void filtered_rows(const Image& image, const BackgroundMap& bg, const std::vecto
       single(y + 1, out1, thr1);
       continue;
     }
+    if (sampler) sampler->sample(y, out0), sampler->sample(y + 1, out1);
     if (above[0])
       collect.add_row(y, w, out0, thr0);
     else
@@ -454,58 +523,6 @@ void filtered_rows(const Image& image, const BackgroundMap& bg, const std::vecto
     else
       collect.add_empty_row();
   }
-}
-
-// Noise correlated between neighbouring pixels (JPEG blocks, demosaicing, a resampled
-// frame) passes the matched filter far more than white noise of the same σ: the derived σ_f
-// is then too small and the threshold lets noise peaks through by the thousand (measured,
-// data/real Alt40 bicubically upsampled ×2: 6,763 points instead of 293; ×3.9 to 4000 px:
-// 41,180). So σ_f is also measured: the filtered value at up to 1,024 pixels spread over the
-// frame, in units of the derived local σ_f; the robust σ (1.4826·MAD) of these is the ratio
-// returned. White noise gives 1 (±0.04 for 1,024 samples; stars are few of them and the MAD
-// ignores them; data/real: below 1.15); the caller applies it only above kCorrelatedNoiseMin,
-// so frames of white noise keep their threshold bit for bit. The measure also holds the
-// background map's own error (a level off by a fraction of σ passes the filter whole), which
-// makes false detections just the same. Cost: 1,024 × (2r + 1)² multiply-adds, +0.05 ms
-// (BM_ExtractCog 0.90 → 0.95–0.97 ms, 3 × 5 interleaved runs).
-constexpr double kCorrelatedNoiseMin = 1.15;
-double measured_filter_noise_ratio(const Image& image, const BackgroundMap& bg,
-                                   const std::vector<float>& g, double noise_factor) {
-  const int w = image.width, h = image.height;
-  const int r = static_cast<int>(g.size() / 2);
-  if (w < 2 * r + 8 || h < 2 * r + 8) return 1.0;
-  // A lattice of up to 32 × 32 pixels, visited in memory order; each row's columns shifted
-  // by 3 px more than the last, so an 8-px block grid is sampled in every phase.
-  const int inner_w = w - 2 * r, inner_h = h - 2 * r;
-  const int ny = std::min(32, inner_h / 4), nx = std::min(32, inner_w / 4);
-  std::vector<float> ratio;
-  ratio.reserve(static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny));
-  for (int j = 0; j < ny; ++j) {
-    const int y = r + static_cast<int>(static_cast<long long>(j) * inner_h / ny);
-    for (int i = 0; i < nx; ++i) {
-      const int x =
-          r + static_cast<int>((static_cast<long long>(i) * inner_w / nx + 3 * j) % inner_w);
-      const double level = bg.level_at(x, y), sigma_f = noise_factor * bg.noise_at(x, y);
-      if (!(sigma_f > 0)) continue;
-      double v = 0;
-      for (int dy = -r; dy <= r; ++dy) {
-        const float* row = image.data.data() + static_cast<std::size_t>(y + dy) * w + x;
-        const float lf = static_cast<float>(level);
-        float sx = 0;
-        for (int dx = -r; dx <= r; ++dx) sx += g[static_cast<std::size_t>(dx + r)] * (row[dx] - lf);
-        v += g[static_cast<std::size_t>(dy + r)] * sx;
-      }
-      if (std::isfinite(v)) ratio.push_back(static_cast<float>(v / sigma_f));
-    }
-  }
-  if (ratio.size() < 64) return 1.0;
-  auto median = [](std::vector<float>& a) {
-    std::nth_element(a.begin(), a.begin() + a.size() / 2, a.end());
-    return static_cast<double>(a[a.size() / 2]);
-  };
-  const double m = median(ratio);
-  for (float& v : ratio) v = static_cast<float>(std::abs(v - m));
-  return 1.4826 * median(ratio);
 }
 
 }  // namespace
@@ -591,16 +608,24 @@ DetectionResult detect_components(const Image& image, const BackgroundMap& bg,
   if (psf) {
     const std::vector<float> g = psf_filter_weights(o.filter_sigma);
     noise_factor = psf_filter_noise_factor(o.filter_sigma);
-    const double ratio =
-        o.measure_filtered_noise ? measured_filter_noise_ratio(image, *map, g, noise_factor) : 1.0;
-    if (ratio > kCorrelatedNoiseMin) {
+    auto set_threshold = [&] {
+      for (std::size_t i = 0; i < thr_grid.size(); ++i)
+        thr_grid[i] = static_cast<float>(o.sigma_k * noise_factor) * bg.noise[i];
+    };
+    set_threshold();
+    std::optional<FilteredNoiseSampler> sampler;
+    if (o.measure_filtered_noise)
+      sampler.emplace(*map, w, h, static_cast<int>(g.size() / 2), noise_factor);
+    filtered_rows(image, *map, g, thr_grid, collect, sampler ? &*sampler : nullptr);
+    const double ratio = sampler ? sampler->ratio() : 1.0;
+    if (ratio > kCorrelatedNoiseMin) {  // correlated noise: again, at the measured σ_f
       result.correlated_noise_ratio = ratio;
       noise_factor *= ratio;
+      set_threshold();
+      collect = RunCollector(psf);
+      filtered_rows(image, *map, g, thr_grid, collect, nullptr);
     }
     result.filtered_noise = noise_factor * bg.global_noise;
-    for (std::size_t i = 0; i < thr_grid.size(); ++i)
-      thr_grid[i] = static_cast<float>(o.sigma_k * noise_factor) * bg.noise[i];
-    filtered_rows(image, *map, g, thr_grid, collect);
   } else {
     for (std::size_t i = 0; i < thr_grid.size(); ++i)
       thr_grid[i] = bg.level[i] + static_cast<float>(o.sigma_k) * bg.noise[i];
