@@ -385,7 +385,7 @@ void subtract_level(const float* __restrict src, const float* __restrict c,
 // 41,180). So σ_f is also measured: the filtered value at up to 1,024 pixels spread over the
 // frame, in units of the derived local σ_f; the robust σ (1.4826·MAD) of these is the ratio
 // returned. White noise gives 1 (±0.04 for 1,024 samples; stars are few of them and the MAD
-// ignores them; data/real: below 1.15); the caller applies it only above kCorrelatedNoiseMin,
+// ignores them; data/real: below 1.15); the caller applies it only above kCorrelatedNoiseMin
 // so frames of white noise keep their threshold bit for bit. The measure also holds the
 // background map's own error (a level off by a fraction of σ passes the filter whole), which
 // makes false detections just the same.
@@ -395,6 +395,17 @@ void subtract_level(const float* __restrict src, const float* __restrict c,
 // filtered again with the raised threshold. Convolving the samples apart from the pass, at
 // pixels not yet in the cache, cost +0.05 ms per 1024² frame (BM_ExtractCog 0.90 → 0.95).
 constexpr double kCorrelatedNoiseMin = 1.15;
+// The factor applied to the derived σ_f: 1 up to kCorrelatedNoiseMin (white noise keeps its
+// threshold bit for bit), the measured ratio from kCorrelatedNoiseFull on, linear between:
+// frames of one sequence measure either side of the cut (10 frames of the default simulated
+// scenario: 1.0–1.28), and a cut alone made their threshold jump by 15 % from one to the next.
+constexpr double kCorrelatedNoiseFull = 1.3;
+double applied_noise_factor(double ratio) {
+  if (!(ratio > kCorrelatedNoiseMin)) return 1;
+  if (ratio >= kCorrelatedNoiseFull) return ratio;
+  return 1 + (ratio - kCorrelatedNoiseMin) * (kCorrelatedNoiseFull - 1) /
+                 (kCorrelatedNoiseFull - kCorrelatedNoiseMin);
+}
 class FilteredNoiseSampler {
  public:
   FilteredNoiseSampler(const BackgroundMap& bg, int w, int h, int r, double noise_factor) {
@@ -618,9 +629,9 @@ DetectionResult detect_components(const Image& image, const BackgroundMap& bg,
       sampler.emplace(*map, w, h, static_cast<int>(g.size() / 2), noise_factor);
     filtered_rows(image, *map, g, thr_grid, collect, sampler ? &*sampler : nullptr);
     const double ratio = sampler ? sampler->ratio() : 1.0;
-    if (ratio > kCorrelatedNoiseMin) {  // correlated noise: again, at the measured σ_f
+    if (ratio > kCorrelatedNoiseMin) {  // correlated noise: again, at the raised σ_f
       result.correlated_noise_ratio = ratio;
-      noise_factor *= ratio;
+      noise_factor *= applied_noise_factor(ratio);
       set_threshold();
       collect = RunCollector(psf);
       filtered_rows(image, *map, g, thr_grid, collect, nullptr);

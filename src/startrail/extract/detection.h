@@ -13,8 +13,9 @@
 //          squares of a separable kernel is the square of the 1-D one). It is exact for
 //          uncorrelated pixel noise (the test measures it on noise frames); noise correlated
 //          between pixels (demosaiced, JPEG or resampled frames) has a larger σ_f than
-//          derived, so σ_f is also measured on the frame and the larger one used when it
-//          exceeds the derived by > 15 % (DetectionResult::correlated_noise_ratio). Near the
+//          derived, so σ_f is also measured on the frame and used when it exceeds the
+//          derived by > 15 % (DetectionResult::correlated_noise_ratio; from 15 % to 30 % the
+//          factor applied ramps from 1 to 1.3, so that it has no jump). Near the
 //          border the truncated kernel lowers both signal and noise, so the interior σ_f is
 //          conservative there. The filter raises a faint star's SNR by ~1.85× (σ = 1 px) to
 //          ~2.3× (σ = 1.2 px) over its peak pixel's, and uses all its pixels instead of
@@ -138,7 +139,8 @@ struct DetectionResult {
   double filtered_noise = 0;  // kPsf: global σ_f of the filtered image, ADU (0 for kNone)
   // kPsf: measured / derived σ_f of the filtered background when the pixel noise is
   // correlated (JPEG, demosaiced or resampled frames) and the ratio exceeds 1.15; σ_f, the
-  // threshold and detection_snr then use the measured σ_f. 1 otherwise (white noise).
+  // threshold and detection_snr then use the derived σ_f × the ratio (× 1 + 2·(ratio − 1.15)
+  // for a ratio below 1.3: no jump at 1.15). 1 otherwise (white noise).
   double correlated_noise_ratio = 1;
 };
 
