@@ -5,11 +5,23 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <string>
 
+#include "startrail/image/image.h"
+
 namespace startrail::fuzz {
+
+// The same pixels bit for bit, bit depth and saturation (what a direct reader and its
+// library reference must agree on).
+inline bool same_pixels(const Image& a, const Image& b) {
+  return a.width == b.width && a.height == b.height && a.data.size() == b.data.size() &&
+         std::memcmp(a.data.data(), b.data.data(), 4 * a.data.size()) == 0 &&
+         a.info.bit_depth == b.info.bit_depth &&
+         std::memcmp(&a.info.saturation, &b.info.saturation, sizeof(double)) == 0;
+}
 
 // A file in the temporary folder named after the target and this process, rewritten with
 // each input (libFuzzer's -jobs/-workers run several processes side by side).

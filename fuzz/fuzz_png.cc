@@ -16,12 +16,6 @@
 #include "startrail/image/png_test_util.h"
 
 namespace {
-bool same_image(const startrail::Image& a, const startrail::Image& b) {
-  return a.width == b.width && a.height == b.height && a.data.size() == b.data.size() &&
-         std::memcmp(a.data.data(), b.data.data(), 4 * a.data.size()) == 0 &&
-         a.info.bit_depth == b.info.bit_depth &&
-         std::memcmp(&a.info.saturation, &b.info.saturation, sizeof(double)) == 0;
-}
 
 void check_agree(const std::vector<std::uint8_t>& bytes) {
   startrail::Image direct;
@@ -33,7 +27,7 @@ void check_agree(const std::vector<std::uint8_t>& bytes) {
   } catch (const startrail::Error& e) {
     ref_error = e.what();
   }
-  if (!ref_error.empty() || !same_image(direct, ref)) {
+  if (!ref_error.empty() || !startrail::fuzz::same_pixels(direct, ref)) {
     std::fprintf(stderr, "direct and libpng PNG decoders disagree: libpng says '%s'\n",
                  ref_error.c_str());
     std::abort();

@@ -12,15 +12,6 @@
 #include "startrail/image/image_io_detail.h"
 #include "startrail/image/tiff_direct.h"
 
-namespace {
-bool same_image(const startrail::Image& a, const startrail::Image& b) {
-  return a.width == b.width && a.height == b.height && a.data.size() == b.data.size() &&
-         std::memcmp(a.data.data(), b.data.data(), 4 * a.data.size()) == 0 &&
-         a.info.bit_depth == b.info.bit_depth &&
-         std::memcmp(&a.info.saturation, &b.info.saturation, sizeof(double)) == 0;
-}
-}  // namespace
-
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const auto path = startrail::fuzz::write_temp_input("tiff", data, size);
   startrail::Image direct;
@@ -37,8 +28,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   } catch (const startrail::Error& e) {
     ref_error = e.what();
   }
-  if (!direct_error.empty() ? direct_error != ref_error
-                            : took && (!ref_error.empty() || !same_image(direct, ref))) {
+  if (!direct_error.empty()
+          ? direct_error != ref_error
+          : took && (!ref_error.empty() || !startrail::fuzz::same_pixels(direct, ref))) {
     std::fprintf(stderr, "direct and libtiff TIFF readers disagree: '%s' vs '%s'\n",
                  direct_error.c_str(), ref_error.c_str());
     std::abort();
