@@ -10,7 +10,7 @@
 namespace startrail {
 namespace {
 
-struct Frame {
+struct FocalFrame {
   Eigen::Quaterniond q;
   std::vector<Eigen::Vector2d> px;  // measured pixels
   std::vector<Eigen::Vector3d> inertial;
@@ -19,11 +19,11 @@ struct Frame {
 
 // n stars uniform over the image of `truth`, measured with Gaussian noise σ_px (star 0 with
 // bright_sigma_px when > 0: the lopsided case), at a random attitude.
-Frame make_frame(const CameraModel& truth, int n, double sigma_px, double bright_sigma_px,
-                 std::mt19937_64& rng) {
+FocalFrame make_focal_frame(const CameraModel& truth, int n, double sigma_px,
+                            double bright_sigma_px, std::mt19937_64& rng) {
   std::uniform_real_distribution<double> u(0, 1);
   std::normal_distribution<double> g(0, 1);
-  Frame f;
+  FocalFrame f;
   f.q = Eigen::Quaterniond(g(rng), g(rng), g(rng), g(rng)).normalized();
   while (static_cast<int>(f.px.size()) < n) {
     Eigen::Vector2d p(u(rng) * (truth.width - 1), u(rng) * (truth.height - 1));
@@ -36,7 +36,7 @@ Frame make_frame(const CameraModel& truth, int n, double sigma_px, double bright
   return f;
 }
 
-std::vector<DirectionPair> pairs_at(const Frame& f, const CameraModel& cam) {
+std::vector<DirectionPair> pairs_at(const FocalFrame& f, const CameraModel& cam) {
   std::vector<DirectionPair> pairs;
   for (std::size_t i = 0; i < f.px.size(); ++i)
     pairs.push_back(
@@ -58,7 +58,7 @@ TEST(FocalAttitude, JointStepIsUnbiasedAndTheMarginalCovarianceMatchesTheError) 
       double ef2 = 0, pf2 = 0, ec2 = 0, pc2 = 0, qc2 = 0, er2 = 0, pr2 = 0;
       const int trials = 400;
       for (int t = 0; t < trials; ++t) {
-        const Frame f = make_frame(truth, 25, 0.3, bright, rng);
+        const FocalFrame f = make_focal_frame(truth, 25, 0.3, bright, rng);
         CameraModel cam = truth;
         cam.focal_length_mm = (truth.focal_px() + 0.8) * truth.pixel_pitch_mm;
         AttitudeEstimate est;

@@ -24,9 +24,9 @@ using testing_util::scratch_dir;
 using testing_util::TiffSpec;
 using testing_util::write_tiff;
 
-enum class Direct { kRead, kSameError, kDeclined };
+enum class TiffRead { kRead, kSameError, kDeclined };
 
-Direct expect_same_bytes(const fs::path& path, const std::vector<std::uint8_t>& bytes) {
+TiffRead expect_same_bytes(const fs::path& path, const std::vector<std::uint8_t>& bytes) {
   Image direct;
   bool took = false;
   std::string direct_error, ref_error;
@@ -43,14 +43,14 @@ Direct expect_same_bytes(const fs::path& path, const std::vector<std::uint8_t>& 
   }
   if (!direct_error.empty()) {
     EXPECT_EQ(direct_error, ref_error);
-    return Direct::kSameError;
+    return TiffRead::kSameError;
   }
   if (!took) {
     EXPECT_TRUE(direct.data.empty());  // untouched
-    return Direct::kDeclined;
+    return TiffRead::kDeclined;
   }
   EXPECT_EQ(ref_error, "") << "the direct reader read a file libtiff refuses";
-  if (!ref_error.empty()) return Direct::kRead;
+  if (!ref_error.empty()) return TiffRead::kRead;
   EXPECT_EQ(direct.width, ref.width);
   EXPECT_EQ(direct.height, ref.height);
   EXPECT_EQ(direct.data.size(), ref.data.size());
@@ -61,17 +61,17 @@ Direct expect_same_bytes(const fs::path& path, const std::vector<std::uint8_t>& 
   EXPECT_EQ(direct.info.bit_depth, ref.info.bit_depth);
   EXPECT_EQ(std::memcmp(&direct.info.saturation, &ref.info.saturation, sizeof(double)), 0)
       << direct.info.saturation << " vs " << ref.info.saturation;
-  return Direct::kRead;
+  return TiffRead::kRead;
 }
 
-Direct expect_same(const fs::path& path) {
+TiffRead expect_same_tiff(const fs::path& path) {
   SCOPED_TRACE(path.string());
   return expect_same_bytes(path, detail::read_file_bytes(path));
 }
 
 // Random samples of `bytes_per_sample` bytes (any bit pattern for integers; finite values
 // spread over many binades for floats).
-std::vector<std::uint8_t> random_samples(std::size_t n, int bps, int format, unsigned seed) {
+std::vector<std::uint8_t> random_tiff_samples(std::size_t n, int bps, int format, unsigned seed) {
   std::mt19937 rng(seed);
   std::vector<std::uint8_t> out(n * static_cast<std::size_t>(bps / 8));
   std::uniform_real_distribution<double> u(-1e6, 1e6);
@@ -113,12 +113,12 @@ TEST(TiffDirect, PlainFilesOfEveryLayoutAreReadDirectlyAndAgreeWithLibtiff) {
             s.sample_format = type.format, s.photometric = photometric;
             s.rows_per_strip = rows_per_strip, s.big_endian = big;
             const fs::path path = dir / fmt::format("f{}.tif", files++);
-            ASSERT_TRUE(
-                write_tiff(path, s, random_samples(13 * 11 * spp, type.bps, type.format, seed++)));
+            ASSERT_TRUE(write_tiff(
+                path, s, random_tiff_samples(13 * 11 * spp, type.bps, type.format, seed++)));
             SCOPED_TRACE(testing::Message() << "bps " << type.bps << " format " << type.format
                                             << " spp " << spp << " photometric " << photometric
                                             << " rows/strip " << rows_per_strip << " big " << big);
-            read += expect_same(path) == Direct::kRead;
+            read += expect_same_tiff(path) == TiffRead::kRead;
           }
         }
       }
@@ -130,7 +130,7 @@ TEST(TiffDirect, PlainFilesOfEveryLayoutAreReadDirectlyAndAgreeWithLibtiff) {
 
 TEST(TiffDirect, DeclinesWhatItDoesNotReadAndLibtiffReadsIt) {
   const fs::path dir = scratch_dir();
-  const auto samples = random_samples(32 * 32 * 3, 16, SAMPLEFORMAT_UINT, 9);
+  const auto samples = random_tiff_samples(32 * 32 * 3, 16, SAMPLEFORMAT_UINT, 9);
   TiffSpec base;
   base.width = 32, base.height = 32, base.bps = 16;
   std::vector<std::pair<std::string, TiffSpec>> cases;
@@ -153,7 +153,7 @@ TEST(TiffDirect, DeclinesWhatItDoesNotReadAndLibtiffReadsIt) {
     SCOPED_TRACE(name);
     const fs::path path = dir / (name + ".tif");
     ASSERT_TRUE(write_tiff(path, spec, samples));
-    EXPECT_EQ(expect_same(path), Direct::kDeclined);
+    EXPECT_EQ(expect_same_tiff(path), TiffRead::kDeclined);
     EXPECT_NO_THROW(read_image(path));
   }
 }
@@ -168,9 +168,9 @@ TEST(TiffDirect, MutatedHeadersNeverMakeTheReadersDisagree) {
     s.width = 6, s.height = 5, s.spp = 3, s.bps = 16, s.photometric = PHOTOMETRIC_RGB;
     s.rows_per_strip = 2, s.big_endian = big;
     const fs::path path = dir / (big ? "mm.tif" : "ii.tif");
-    ASSERT_TRUE(write_tiff(path, s, random_samples(6 * 5 * 3, 16, SAMPLEFORMAT_UINT, 3)));
+    ASSERT_TRUE(write_tiff(path, s, random_tiff_samples(6 * 5 * 3, 16, SAMPLEFORMAT_UINT, 3)));
     const std::vector<std::uint8_t> original = detail::read_file_bytes(path);
-    ASSERT_EQ(expect_same_bytes(path, original), Direct::kRead);
+    ASSERT_EQ(expect_same_bytes(path, original), TiffRead::kRead);
     int read = 0, declined = 0, errors = 0;
     const fs::path mutated = dir / "mutated.tif";
     for (std::size_t i = 0; i < original.size(); ++i) {
@@ -181,9 +181,9 @@ TEST(TiffDirect, MutatedHeadersNeverMakeTheReadersDisagree) {
         b[i] = v;
         testing_util::write_bytes(mutated, b);
         SCOPED_TRACE(testing::Message() << "byte " << i << " = " << int{v} << " big " << big);
-        const Direct d = expect_same_bytes(mutated, b);
-        read += d == Direct::kRead, declined += d == Direct::kDeclined;
-        errors += d == Direct::kSameError;
+        const TiffRead d = expect_same_bytes(mutated, b);
+        read += d == TiffRead::kRead, declined += d == TiffRead::kDeclined;
+        errors += d == TiffRead::kSameError;
         if (testing::Test::HasFailure()) return;
       }
     }
@@ -201,7 +201,7 @@ TEST(TiffDirect, NonFinitePixelsAreTheSameErrorAsLibtiffs) {
   s.width = 4, s.height = 3, s.bps = 32, s.sample_format = SAMPLEFORMAT_IEEEFP;
   const fs::path path = dir / "nan.tif";
   ASSERT_TRUE(write_tiff(path, s, testing_util::as_bytes(v)));
-  EXPECT_EQ(expect_same(path), Direct::kSameError);
+  EXPECT_EQ(expect_same_tiff(path), TiffRead::kSameError);
   EXPECT_THROW(read_image(path), Error);
 }
 
@@ -210,7 +210,7 @@ TEST(TiffDirect, TruncatedFileIsDeclinedAndLibtiffsError) {
   TiffSpec s;
   s.width = 64, s.height = 64, s.bps = 16, s.rows_per_strip = 64;
   const fs::path path = dir / "whole.tif";
-  ASSERT_TRUE(write_tiff(path, s, random_samples(64 * 64, 16, SAMPLEFORMAT_UINT, 4)));
+  ASSERT_TRUE(write_tiff(path, s, random_tiff_samples(64 * 64, 16, SAMPLEFORMAT_UINT, 4)));
   std::vector<std::uint8_t> b = detail::read_file_bytes(path);
   // libtiff writes the directory after the pixels: cut into the strip, keep the directory.
   const std::uint32_t ifd = b[4] | b[5] << 8 | b[6] << 16 | static_cast<std::uint32_t>(b[7]) << 24;
@@ -221,7 +221,7 @@ TEST(TiffDirect, TruncatedFileIsDeclinedAndLibtiffsError) {
   cut[4] = at & 0xff, cut[5] = at >> 8 & 0xff, cut[6] = at >> 16 & 0xff, cut[7] = at >> 24;
   const fs::path short_path = dir / "short.tif";
   testing_util::write_bytes(short_path, cut);
-  EXPECT_NE(expect_same(short_path), Direct::kRead);
+  EXPECT_NE(expect_same_tiff(short_path), TiffRead::kRead);
   EXPECT_THROW(read_image(short_path), Error);
 }
 
@@ -232,7 +232,7 @@ TEST(TiffDirect, RealFramesAreReadDirectly) {
   for (const auto& e : fs::directory_iterator(real)) {
     if (e.path().extension() != ".tiff") continue;
     SCOPED_TRACE(e.path().string());
-    EXPECT_EQ(expect_same(e.path()), Direct::kRead);
+    EXPECT_EQ(expect_same_tiff(e.path()), TiffRead::kRead);
     ++n;
   }
   EXPECT_EQ(n, 2);
