@@ -22,8 +22,9 @@ if(STARTRAIL_SPNG_LIBRARY AND TARGET bench_lost)
   target_compile_definitions(bench_lost PRIVATE STARTRAIL_HAVE_SPNG)
 endif()
 # bench_image writes its TIFF with libtiff itself (the library loads libtiff only on demand).
+# It also encodes PNGs under each row filter with libpng and zlib (image/png_test_util.h).
 if(TARGET bench_image)
-  target_link_libraries(bench_image PRIVATE TIFF::TIFF)
+  target_link_libraries(bench_image PRIVATE TIFF::TIFF PNG::PNG ZLIB::ZLIB)
 endif()
 # Centroid σ against truth over simulated conditions (a program, not a test)
 add_executable(centroid_sigma_experiment centroid_sigma_experiment.cc)

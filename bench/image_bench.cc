@@ -3,12 +3,16 @@
 #include <tiffio.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstring>
 #include <filesystem>
+#include <vector>
 
 #include "startrail/image/fits_direct.h"
 #include "startrail/image/image_io.h"
 #include "startrail/image/image_io_detail.h"
+#include "startrail/image/png_direct.h"
+#include "startrail/image/png_test_util.h"
 #include "startrail/image/render_png.h"
 #include "startrail/image/tiff_direct.h"
 
@@ -117,6 +121,65 @@ void BM_ReadPng1024Libpng(benchmark::State& state) {
         startrail::detail::read_png_libpng(f, startrail::detail::read_file_bytes(f)));
 }
 BENCHMARK(BM_ReadPng1024Libpng)->Unit(benchmark::kMillisecond);
+
+// Decoding speed by PNG row filter: a 1024² noisy sky (8-bit RGB, background 20, σ ≈ 3 DN;
+// or 16-bit grey, 1000 + σ ≈ 30) encoded with libpng under one filter for every row
+// (0 none, 1 sub, 2 up, 3 average, 4 Paeth; libpng's writer picks among them per row by
+// default, and many writers choose Paeth for noisy images). Direct decoder vs libpng, from
+// bytes already in memory.
+std::vector<std::uint8_t> filtered_png(int filter, bool rgb8) {
+  namespace tu = startrail::testing_util;
+  constexpr int kFilterMasks[] = {PNG_FILTER_NONE, PNG_FILTER_SUB, PNG_FILTER_UP, PNG_FILTER_AVG,
+                                  PNG_FILTER_PAETH};
+  tu::PngSpec spec;
+  spec.width = spec.height = 1024;
+  spec.bit_depth = rgb8 ? 8 : 16;
+  spec.colour_type = rgb8 ? PNG_COLOR_TYPE_RGB : PNG_COLOR_TYPE_GRAY;
+  spec.filters = kFilterMasks[filter];
+  const std::size_t n = std::size_t{1024} * 1024 * (rgb8 ? 3 : 1);
+  std::vector<std::uint8_t> samples(rgb8 ? n : 2 * n);
+  std::uint32_t state = 12345;
+  auto noise = [&] {  // sum of 4 uniform bytes: mean 510, σ ≈ 148
+    int sum = 0;
+    for (int k = 0; k < 4; ++k) {
+      state = state * 1664525u + 1013904223u;
+      sum += static_cast<int>(state >> 24);
+    }
+    return (sum - 510) / 148.0;
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    if (rgb8) {
+      samples[i] = static_cast<std::uint8_t>(std::clamp(20.0 + 3.0 * noise(), 0.0, 255.0));
+    } else {
+      const auto v = static_cast<std::uint16_t>(std::clamp(1000.0 + 30.0 * noise(), 0.0, 65535.0));
+      std::memcpy(&samples[2 * i], &v, 2);
+    }
+  }
+  return tu::encode_png(spec, samples);
+}
+
+void BM_DecodePngByFilter(benchmark::State& state) {
+  const std::vector<std::uint8_t> bytes =
+      filtered_png(static_cast<int>(state.range(0)), state.range(1) == 0);
+  const bool direct = state.range(2) == 0;
+  startrail::Image img;
+  for (auto _ : state) {
+    if (direct) {
+      if (!startrail::detail::read_png_direct(bytes, img)) {
+        state.SkipWithError("the direct decoder declined the file");
+        return;
+      }
+    } else {
+      img = startrail::detail::read_png_libpng("bench.png", bytes);
+    }
+    benchmark::DoNotOptimize(img.data.data());
+  }
+  state.counters["kB"] = static_cast<double>(bytes.size()) / 1000.0;
+}
+// Args: filter (0–4), layout (0 8-bit RGB, 1 16-bit grey), decoder (0 direct, 1 libpng).
+BENCHMARK(BM_DecodePngByFilter)
+    ->ArgsProduct({{0, 1, 2, 3, 4}, {0, 1}, {0, 1}})
+    ->Unit(benchmark::kMillisecond);
 
 void BM_WriteFits1024(benchmark::State& state) {
   const startrail::Image img = frame();

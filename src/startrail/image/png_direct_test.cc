@@ -246,5 +246,29 @@ TEST(PngDirect, ForeignRgbFramesFromAnotherGenerator) {
   }
 }
 
+// The colour conversion looks its products up in tables; every one of the 2^24 8-bit RGB
+// triples must give exactly the float of luma601 (what the JPEG, TIFF and PNM readers
+// compute), or a colour PNG would read differently from the same picture in another format.
+TEST(PngDirect, EightBitColourIsExactlyLuma601ForEveryTriple) {
+  std::vector<std::uint8_t> row(3 * 256);
+  std::vector<float> grey(256);
+  long mismatches = 0;
+  for (int r = 0; r < 256; ++r)
+    for (int g = 0; g < 256; ++g) {
+      for (int b = 0; b < 256; ++b) {
+        row[3 * b] = static_cast<std::uint8_t>(r);
+        row[3 * b + 1] = static_cast<std::uint8_t>(g);
+        row[3 * b + 2] = static_cast<std::uint8_t>(b);
+      }
+      detail::convert_png_row(row.data(), 3, true, 8, true, 256, grey.data());
+      for (int b = 0; b < 256; ++b) {
+        const float want =
+            detail::luma601(static_cast<float>(r), static_cast<float>(g), static_cast<float>(b));
+        mismatches += std::memcmp(&grey[b], &want, sizeof want) != 0;
+      }
+    }
+  EXPECT_EQ(mismatches, 0);
+}
+
 }  // namespace
 }  // namespace startrail::png_direct_test
