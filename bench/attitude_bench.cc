@@ -14,13 +14,17 @@
 //   of the frame already in memory (what a sensor's frame buffer gives; target ≤ 5 ms), and
 //   the PNG decoding alone (image/png_direct.h: libdeflate, RGB → grey), the larger part of
 //   BM_SolveImage1024.
-// - BM_SolveFits1024: the same frame from a 16-bit FITS file (what `startrail simulate` and
-//   most sensors' tools write): read + extract + identify in-process, target ≤ 5 ms.
+// - BM_SolveFits1024 / BM_SolvePgm1024 / BM_SolvePng16_1024: the same frame from a 16-bit
+//   FITS file (what `startrail simulate` and most sensors' tools write), a 16-bit PGM, and a
+//   16-bit grey PNG: read + extract + identify in-process, target ≤ 5 ms.
 #include <benchmark/benchmark.h>
 
 #include <unistd.h>
 
+#include <algorithm>
+#include <cstdint>
 #include <filesystem>
+#include <fstream>
 #include <random>
 
 #include "startrail/attitude/estimation.h"
@@ -199,11 +203,35 @@ void BM_SolveDecoded1024(benchmark::State& state) {
 }
 BENCHMARK(BM_SolveDecoded1024)->Unit(benchmark::kMillisecond);
 
-void BM_SolveFits1024(benchmark::State& state) {
+// The frame written to a file of another format, then read + extract + identify.
+enum class FrameFile { kFits, kPgm, kPng16 };
+
+void write_frame_file(const std::filesystem::path& path, const Image& image, FrameFile format) {
+  switch (format) {
+    case FrameFile::kFits:
+      write_fits_u16(path, image);
+      return;
+    case FrameFile::kPng16:
+      write_png(path, image, 16);
+      return;
+    case FrameFile::kPgm: {  // binary PGM, 16-bit big-endian samples
+      std::ofstream out(path, std::ios::binary);
+      out << "P5\n" << image.width << ' ' << image.height << "\n65535\n";
+      for (const float v : image.data) {
+        const auto u = static_cast<std::uint16_t>(std::clamp(v, 0.0f, 65535.0f));
+        const char be[2] = {static_cast<char>(u >> 8), static_cast<char>(u & 0xff)};
+        out.write(be, 2);
+      }
+      return;
+    }
+  }
+}
+
+void solve_from_file(benchmark::State& state, FrameFile format, const char* extension) {
   if (!have_lost_png(state, 0)) return;
   const auto path = std::filesystem::temp_directory_path() /
-                    ("startrail_bench_lost_0_" + std::to_string(::getpid()) + ".fits");
-  write_fits_u16(path, read_image(lost_png(0)));
+                    ("startrail_bench_lost_0_" + std::to_string(::getpid()) + extension);
+  write_frame_file(path, read_image(lost_png(0)), format);
   StarIdentifier id(db(), lost_camera());
   bool solved = false;
   for (auto _ : state)
@@ -211,7 +239,20 @@ void BM_SolveFits1024(benchmark::State& state) {
   std::filesystem::remove(path);
   state.counters["solved"] = solved;
 }
+
+void BM_SolveFits1024(benchmark::State& state) {
+  solve_from_file(state, FrameFile::kFits, ".fits");
+}
 BENCHMARK(BM_SolveFits1024)->Unit(benchmark::kMillisecond);
+
+void BM_SolvePgm1024(benchmark::State& state) { solve_from_file(state, FrameFile::kPgm, ".pgm"); }
+BENCHMARK(BM_SolvePgm1024)->Unit(benchmark::kMillisecond);
+
+// Our own 16-bit grey PNG (zlib level 6, libpng's adaptive filters).
+void BM_SolvePng16_1024(benchmark::State& state) {
+  solve_from_file(state, FrameFile::kPng16, ".png");
+}
+BENCHMARK(BM_SolvePng16_1024)->Unit(benchmark::kMillisecond);
 
 void BM_DecodePng1024(benchmark::State& state) {
   if (!have_lost_png(state, 0)) return;
