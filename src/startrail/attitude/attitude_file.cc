@@ -116,7 +116,7 @@ void write_attitude_csv(const std::filesystem::path& path,
                         : std::string("nan,nan,nan,nan");
     os << fmt::format(
         "{},{},{},{},{},{:.4f},{},{:.4f},{:.4f},{:.4f},{:.3g},{},{:.4f},{:.4f},{:.4f},{:.4f},{},{},"
-        "{},{},{},{},{},{},{},{},{},{}\n",
+        "{},{},{},{},{},{},{},{},{},{},{}\n",
         s.frame, format_number(s.time_s), q, s.matched, s.solved ? "solved" : "no_solution",
         s.residual_arcsec, to_string(s.mode), s.sigma_cross_arcsec, s.sigma_roll_arcsec, s.focal_px,
         s.false_match_probability, s.points, s.time_ms, s.sigma_cross_posterior_arcsec,
@@ -124,7 +124,7 @@ void write_attitude_csv(const std::filesystem::path& path,
         s.dropped_outliers, to_string(s.camera_refined), format_number(s.camera.principal_x()),
         format_number(s.camera.principal_y()), format_number(s.camera.k1),
         format_number(s.camera.k2), format_number(s.camera.k3), format_number(s.camera.p1),
-        format_number(s.camera.p2), reason);
+        format_number(s.camera.p2), s.mirrored ? 1 : 0, reason);
   }
   out.commit();
 }
@@ -141,7 +141,8 @@ std::vector<AttitudeRecord> read_attitude_csv(const std::filesystem::path& path)
                   cmode = opt("mode"), cpc = opt("sigma_cross_post_arcsec"),
                   cpr = opt("sigma_roll_post_arcsec"), ccr = opt("camera_refined"),
                   cf_px = opt("focal_px"), ccx = opt("cx_px"), ccy = opt("cy_px"), ck1 = opt("k1"),
-                  ck2 = opt("k2"), ck3 = opt("k3"), cp1 = opt("p1"), cp2 = opt("p2");
+                  ck2 = opt("k2"), ck3 = opt("k3"), cp1 = opt("p1"), cp2 = opt("p2"),
+                  cmir = opt("mirrored");
   std::vector<AttitudeRecord> out;
   for (std::size_t r = 0; r < t.rows(); ++r) {
     AttitudeRecord a;
@@ -180,6 +181,7 @@ std::vector<AttitudeRecord> read_attitude_csv(const std::filesystem::path& path)
       if (ck3 >= 0) a.k3 = num(ck3);
       if (cp1 >= 0) a.p1 = num(cp1);
       if (cp2 >= 0) a.p2 = num(cp2);
+      if (cmir >= 0) a.mirrored = t.integer(r, static_cast<std::size_t>(cmir)) != 0;
     }
     if (cmode >= 0) a.mode = t.text(r, static_cast<std::size_t>(cmode));
     out.push_back(a);

@@ -10,7 +10,7 @@
 //   frame,time_s,q0,q1,q2,q3,matched,status,residual_arcsec,mode,sigma_cross_arcsec,
 //   sigma_roll_arcsec,focal_px,false_match_bound,points,time_ms,sigma_cross_post_arcsec,
 //   sigma_roll_post_arcsec,reduced_chi2,dropped_unresolved,dropped_flagged,dropped_outliers,
-//   camera_refined,cx_px,cy_px,k1,k2,k3,p1,p2,reason
+//   camera_refined,cx_px,cy_px,k1,k2,k3,p1,p2,mirrored,reason
 // q0..q3: Hamilton, scalar first, inertial (ICRS) → sensor (DESIGN.md); "nan" when the frame
 // is not solved. status: "solved" or "no_solution". mode: lost_in_space, tracking or none.
 // sigma_*: 1-σ from the covariance (cross-boresight: RMS boresight angle; roll: about +z):
@@ -24,7 +24,10 @@
 // normalised radius) and tangential p1, p2 (geometry/camera.h) — the start camera's values
 // where not fitted. (k3, p1, p2 were added after k2; readers find columns by name.)
 // false_match_bound: the bound on the probability that the answer is a false match
-// (star_identifier.h). reason: why not solved (commas replaced by ';').
+// (star_identifier.h). mirrored: 1 when the frame was solved with its points mirrored
+// left-right (star_identifier.h "Parity": q and the camera are then the un-mirrored image's),
+// else 0. reason: why not solved (commas replaced by ';').
+// (mirrored was added before reason, which stays last.)
 #include <filesystem>
 #include <vector>
 
@@ -40,7 +43,7 @@ inline constexpr const char* kAttitudeCsvColumns =
     "frame,time_s,q0,q1,q2,q3,matched,status,residual_arcsec,mode,sigma_cross_arcsec,"
     "sigma_roll_arcsec,focal_px,false_match_bound,points,time_ms,sigma_cross_post_arcsec,"
     "sigma_roll_post_arcsec,reduced_chi2,dropped_unresolved,dropped_flagged,dropped_outliers,"
-    "camera_refined,cx_px,cy_px,k1,k2,k3,p1,p2,reason";
+    "camera_refined,cx_px,cy_px,k1,k2,k3,p1,p2,mirrored,reason";
 
 // Writes atomically.
 void write_attitude_csv(const std::filesystem::path& path,
@@ -61,6 +64,7 @@ struct AttitudeRecord {
   // those of the answer, so only read for solved frames).
   std::string camera_refined;
   double focal_px = 0, cx_px = 0, cy_px = 0, k1 = 0, k2 = 0, k3 = 0, p1 = 0, p2 = 0;
+  bool mirrored = false;  // false when the file lacks the column
 };
 // Needs frame,q0,q1,q2,q3,status; Error naming file:line otherwise.
 std::vector<AttitudeRecord> read_attitude_csv(const std::filesystem::path& path);

@@ -36,6 +36,7 @@ TEST(AttitudeFile, RefinedCameraAndDropCountsRoundTrip) {
   s.dropped_unresolved = 2;
   s.dropped_flagged = 1;
   s.dropped_outliers = 3;
+  s.mirrored = true;
   FrameSolution u;
   u.frame = 4;
   u.reason = "too few stars, really";
@@ -45,9 +46,13 @@ TEST(AttitudeFile, RefinedCameraAndDropCountsRoundTrip) {
   const CsvTable t = CsvTable::read(path);
   EXPECT_EQ(t.column("reason"), t.header().size() - 1);
   EXPECT_EQ(t.text(0, t.column("camera_refined")), "focal+center+k1+tangential");
-  // k3, p1, p2 come after k2, before reason (added columns; the former order is kept).
+  // k3, p1, p2 come after k2, then mirrored, before reason (added columns; the former order
+  // is kept).
   EXPECT_EQ(t.column("k3"), t.column("k2") + 1);
-  EXPECT_EQ(t.column("p2"), t.column("reason") - 1);
+  EXPECT_EQ(t.column("p2"), t.column("mirrored") - 1);
+  EXPECT_EQ(t.column("mirrored"), t.column("reason") - 1);
+  EXPECT_EQ(t.integer(0, t.column("mirrored")), 1);
+  EXPECT_EQ(t.integer(1, t.column("mirrored")), 0);
   EXPECT_EQ(t.text(1, t.column("camera_refined")), "none");
   EXPECT_EQ(t.integer(0, t.column("dropped_unresolved")), 2);
   EXPECT_EQ(t.integer(0, t.column("dropped_flagged")), 1);
@@ -66,7 +71,9 @@ TEST(AttitudeFile, RefinedCameraAndDropCountsRoundTrip) {
   EXPECT_DOUBLE_EQ(back[0].p2, -1.25e-4);
   EXPECT_NEAR(back[0].focal_px, 2886.5, 1e-4);  // written with 4 decimals
   EXPECT_LT(back[0].q.angularDistance(s.q), 1e-12);
+  EXPECT_TRUE(back[0].mirrored);
   EXPECT_FALSE(back[1].solved);
+  EXPECT_FALSE(back[1].mirrored);
   std::filesystem::remove(path);
 }
 

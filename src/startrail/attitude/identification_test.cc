@@ -917,6 +917,177 @@ TEST(StarIdentifier, SequenceTracksWithARefinedCamera) {
   }
 }
 
+// Parity (star_identifier.h): a mirrored frame's points (x → W − 1 − x) are solved with
+// mirrored = true and the un-mirrored camera's attitude — the simulated truth — and the right
+// stars; the frame as simulated is solved normal without a mirrored search. Four seeds, the
+// last with an off-centre principal point (the identifier's camera is the un-mirrored one).
+struct ParityFrame {
+  CameraModel cam;
+  testing::SyntheticFrame frame;
+  std::vector<StarPoint> mirrored;
+};
+ParityFrame make_parity_frame(const StarCatalog& cat, std::uint64_t seed, bool off_centre) {
+  ParityFrame p;
+  p.cam = paper_camera();
+  if (off_centre) p.cam.cx = 540.0, p.cam.cy = 495.0;
+  std::mt19937_64 rng(seed);
+  testing::SyntheticFrameOptions o;
+  o.centroid_sigma_px = 0.3;
+  // A field with at least 8 true stars (an eligible frame for both parities).
+  do p.frame = testing::synthetic_frame(cat, p.cam, testing::random_attitude(rng), 0, o, rng);
+  while (p.frame.detectable < 8);
+  p.mirrored = mirror_points_x(p.frame.points, p.cam.width);
+  return p;
+}
+
+TEST(StarIdentifierParity, MirroredFrameSolvedMirroredWithTheUnmirroredAttitude) {
+  REQUIRE_CATALOG();
+  const PatternDatabase& db = database_20deg();
+  const StarCatalog& cat = db.catalog();
+  for (std::uint64_t seed : {31u, 32u, 33u, 34u}) {
+    const ParityFrame p = make_parity_frame(cat, seed, seed == 34u);
+    SolveOptions o;
+    o.parity = Parity::kAuto;
+    StarIdentifier id(db, p.cam, o);
+    const FrameSolution s = id.lost_in_space(p.mirrored);
+    ASSERT_TRUE(s.solved) << seed << ": " << s.reason;
+    EXPECT_TRUE(s.mirrored) << seed;
+    EXPECT_EQ(s.parities_tried, 2) << seed;
+    EXPECT_LE(s.false_match_probability, o.false_match_threshold) << seed;
+    // The attitude, roll included, within 4 σ of its covariance (σ 0.3 px = 21″ per star).
+    const AttitudeError e = attitude_error(s.q, p.frame.q);
+    EXPECT_LT(e.cross_boresight_arcsec, 4 * s.sigma_cross_arcsec) << seed;
+    EXPECT_LT(std::abs(e.roll_arcsec), 4 * s.sigma_roll_arcsec) << seed;
+    // The image centre (the centre column stays in place under the mirror) points where the
+    // truth's centre does.
+    const Eigen::Vector2d centre((p.cam.width - 1) / 2.0, (p.cam.height - 1) / 2.0);
+    EXPECT_LT(angle_between(s.q.conjugate() * s.camera.pixel_to_direction(centre),
+                            p.frame.q.conjugate() * p.cam.pixel_to_direction(centre)) *
+                  kRadToArcsec,
+              4 * s.sigma_cross_arcsec)
+        << seed;
+    // Every matched point (indices of the given points) is its true star.
+    ASSERT_GE(s.matched, 8) << seed;
+    for (const StarMatch& m : s.matches) EXPECT_EQ(m.hip, p.frame.hip[m.point]) << seed;
+
+    // Only the mirrored parity: the same answer, at half the bound (one search, not two).
+    o.parity = Parity::kMirrored;
+    const FrameSolution only = StarIdentifier(db, p.cam, o).lost_in_space(p.mirrored);
+    ASSERT_TRUE(only.solved) << seed;
+    EXPECT_TRUE(only.mirrored);
+    EXPECT_EQ(only.parities_tried, 1);
+    EXPECT_DOUBLE_EQ(s.false_match_probability, 2 * only.false_match_probability) << seed;
+    EXPECT_LT(only.q.angularDistance(s.q), 1e-9) << seed;
+  }
+}
+
+TEST(StarIdentifierParity, NormalFrameIsSolvedNormalWithoutAMirroredSearch) {
+  REQUIRE_CATALOG();
+  const PatternDatabase& db = database_20deg();
+  for (std::uint64_t seed : {31u, 32u, 33u, 34u}) {
+    const ParityFrame p = make_parity_frame(db.catalog(), seed, seed == 34u);
+    SolveOptions o;
+    o.parity = Parity::kAuto;
+    const FrameSolution s = StarIdentifier(db, p.cam, o).lost_in_space(p.frame.points);
+    ASSERT_TRUE(s.solved) << seed << ": " << s.reason;
+    EXPECT_FALSE(s.mirrored);
+    EXPECT_EQ(s.parities_tried, 1);  // the mirrored search never ran
+    EXPECT_LT(attitude_error(s.q, p.frame.q).cross_boresight_arcsec, 4 * s.sigma_cross_arcsec)
+        << seed;
+    o.parity = Parity::kNormal;
+    const FrameSolution n = StarIdentifier(db, p.cam, o).lost_in_space(p.frame.points);
+    ASSERT_TRUE(n.solved);
+    // kAuto's bound counts both searches: twice the normal-only one.
+    EXPECT_DOUBLE_EQ(s.false_match_probability, 2 * n.false_match_probability) << seed;
+    // Forced to the mirrored parity, an ordinary frame gets no answer.
+    o.parity = Parity::kMirrored;
+    const FrameSolution m = StarIdentifier(db, p.cam, o).lost_in_space(p.frame.points);
+    EXPECT_FALSE(m.solved) << seed;
+    EXPECT_FALSE(m.mirrored);
+    EXPECT_NE(m.reason.find("mirrored: "), std::string::npos) << m.reason;
+  }
+}
+
+TEST(StarIdentifierParity, NormalParityRefusesAMirroredFrameWithAReason) {
+  REQUIRE_CATALOG();
+  const PatternDatabase& db = database_20deg();
+  for (std::uint64_t seed : {31u, 32u, 33u}) {
+    const ParityFrame p = make_parity_frame(db.catalog(), seed, false);
+    const FrameSolution s = StarIdentifier(db, p.cam).lost_in_space(p.mirrored);  // kNormal
+    EXPECT_FALSE(s.solved) << seed;
+    EXPECT_FALSE(s.mirrored);
+    EXPECT_EQ(s.parities_tried, 1);
+    EXPECT_FALSE(s.reason.empty());
+  }
+}
+
+TEST(StarIdentifierParity, FalseStarsOnlyGiveNoAnswerInEitherParity) {
+  REQUIRE_CATALOG();
+  const PatternDatabase& db = database_20deg();
+  SolveOptions o;
+  o.parity = Parity::kAuto;
+  StarIdentifier id(db, paper_camera(), o);
+  std::mt19937_64 rng(19);
+  std::uniform_real_distribution<double> u(0, 1023);
+  // 5 frames × 2 exhausted searches, ≈ 30 ms each in Release (NoAnswerForFalseStarsOnlyOrTooFew
+  // has 30 more of the normal parity).
+  for (int f = 0; f < 5; ++f) {
+    std::vector<StarPoint> pts(40);
+    for (auto& p : pts) p.x = u(rng), p.y = u(rng), p.flux = u(rng);
+    const FrameSolution s = id.lost_in_space(pts);
+    EXPECT_FALSE(s.solved) << f;
+    EXPECT_FALSE(s.mirrored) << f;
+    EXPECT_EQ(s.parities_tried, 2) << f;
+    EXPECT_NE(s.reason.find("normal parity: "), std::string::npos) << s.reason;
+    EXPECT_NE(s.reason.find("; mirrored: "), std::string::npos) << s.reason;
+  }
+}
+
+// A mirrored sequence (the slew of SequenceTracksAndFallsBack, points mirrored): the first
+// two frames found mirrored by lost-in-space (the rate is known from the second on), the
+// others tracked in the same parity, all against the un-mirrored truth.
+TEST(StarIdentifierParity, MirroredSequenceIsTrackedMirrored) {
+  REQUIRE_CATALOG();
+  const PatternDatabase& db = database_20deg();
+  const CameraModel cam = paper_camera();
+  std::mt19937_64 rng(12);
+  const Eigen::Quaterniond q0 = testing::random_attitude(rng);
+  const Eigen::Vector3d w = Eigen::Vector3d(0.3, 1, 0.2).normalized() * 0.5 * kDegToRad;
+  std::vector<StarPoint> all;
+  std::vector<Eigen::Quaterniond> truth;
+  for (int f = 0; f < 8; ++f) {
+    const Eigen::Quaterniond q = quaternion_from_rotation_vector(-w * f) * q0;
+    truth.push_back(q);
+    auto frame = testing::synthetic_frame(db.catalog(), cam, q, f, {}, rng);
+    for (auto& p : mirror_points_x(frame.points, cam.width)) p.time_s = f, all.push_back(p);
+  }
+  SolveOptions o;
+  o.parity = Parity::kAuto;
+  const auto sol = solve_sequence(all, cam, db, o);
+  ASSERT_EQ(sol.size(), 8u);
+  for (int f = 0; f < 8; ++f) {
+    ASSERT_TRUE(sol[f].solved) << f << ": " << sol[f].reason;
+    EXPECT_TRUE(sol[f].mirrored) << f;
+    EXPECT_LT(attitude_error(sol[f].q, truth[f]).cross_boresight_arcsec,
+              4 * sol[f].sigma_cross_arcsec)
+        << f;
+    EXPECT_EQ(sol[f].mode, f < 2 ? SolveMode::kLostInSpace : SolveMode::kTracking) << f;
+  }
+}
+
+TEST(StarIdentifierParity, ParityNamesRoundTripAndMirrorIsItsOwnInverse) {
+  for (Parity p : {Parity::kNormal, Parity::kMirrored, Parity::kAuto})
+    EXPECT_EQ(parse_parity(to_string(p)), p);
+  EXPECT_THROW(parse_parity("flipped"), Error);
+  std::vector<StarPoint> pts(2);
+  pts[0].x = 0, pts[0].y = 7, pts[1].x = 100.25, pts[1].y = 3;
+  const auto m = mirror_points_x(pts, 1024);
+  EXPECT_DOUBLE_EQ(m[0].x, 1023);
+  EXPECT_DOUBLE_EQ(m[1].x, 922.75);
+  EXPECT_DOUBLE_EQ(m[1].y, 3);
+  EXPECT_DOUBLE_EQ(mirror_points_x(m, 1024)[1].x, 100.25);
+}
+
 TEST(Pointing, RollConventionOnTheImage) {
   CameraModel cam;
   const double ra = 80, dec = 20, roll = 30;

@@ -78,6 +78,30 @@ const char* to_string(SolveMode mode) {
   }
 }
 
+const char* to_string(Parity parity) {
+  switch (parity) {
+    case Parity::kMirrored:
+      return "mirrored";
+    case Parity::kAuto:
+      return "auto";
+    default:
+      return "normal";
+  }
+}
+
+Parity parse_parity(const std::string& text) {
+  if (text == "normal") return Parity::kNormal;
+  if (text == "mirrored") return Parity::kMirrored;
+  if (text == "auto") return Parity::kAuto;
+  throw Error(fmt::format("parity '{}': expected normal, mirrored or auto", text));
+}
+
+std::vector<StarPoint> mirror_points_x(const std::vector<StarPoint>& points, int width) {
+  std::vector<StarPoint> out = points;
+  for (StarPoint& p : out) p.x = (width - 1) - p.x;
+  return out;
+}
+
 struct StarIdentifier::Prepared {
   std::vector<std::size_t> index;     // original point index, brightest first
   std::vector<Eigen::Vector2d> px;    // pixel positions, same order
@@ -585,6 +609,34 @@ void StarIdentifier::refine_camera_jointly(const Prepared& pts, double verify_ra
 
 FrameSolution StarIdentifier::lost_in_space(const std::vector<StarPoint>& points) const {
   const auto t0 = Clock::now();
+  const Parity parity = options_.parity;
+  // kAuto runs up to two searches, each a family of hypotheses with its own Bonferroni
+  // count: P(false answer) ≤ P(normal false) + P(mirrored false), so each gets half the
+  // threshold — the bound of each is doubled, whichever parity answers.
+  const double factor = parity == Parity::kAuto ? 2.0 : 1.0;
+  FrameSolution normal;
+  if (parity != Parity::kMirrored) {
+    normal = lost_in_space_one_parity(points, factor);
+    normal.parities_tried = 1;
+    if (normal.solved || parity == Parity::kNormal) return normal;
+  }
+  FrameSolution m = lost_in_space_one_parity(mirror_points_x(points, camera_.width), factor);
+  m.mirrored = m.solved;
+  m.parities_tried = parity == Parity::kAuto ? 2 : 1;
+  if (parity == Parity::kAuto) {
+    m.patterns_tried += normal.patterns_tried;
+    m.candidates_verified += normal.candidates_verified;
+    if (!m.solved) m.reason = "normal parity: " + normal.reason + "; mirrored: " + m.reason;
+  } else if (!m.solved) {
+    m.reason = "mirrored: " + m.reason;
+  }
+  m.time_ms = ms_since(t0);
+  return m;
+}
+
+FrameSolution StarIdentifier::lost_in_space_one_parity(const std::vector<StarPoint>& points,
+                                                       double hypothesis_factor) const {
+  const auto t0 = Clock::now();
   FrameSolution out;
   out.mode = SolveMode::kNone;
   Prepared pts = prepare(points, out);
@@ -756,7 +808,8 @@ FrameSolution StarIdentifier::lost_in_space(const std::vector<StarPoint>& points
                 }
                 tail = std::min(tail, binomial_tail(trials, hits, p_hit));
               }
-              const double bound = k_tested * static_cast<double>(prefixes.size()) * tail;
+              const double bound =
+                  hypothesis_factor * k_tested * static_cast<double>(prefixes.size()) * tail;
               best_p = std::min(best_p, bound);
               if (bound > options_.false_match_threshold || m + 4 < options_.min_matches) return;
               FrameSolution sol = out;
@@ -787,10 +840,10 @@ FrameSolution StarIdentifier::lost_in_space(const std::vector<StarPoint>& points
 
 FrameSolution StarIdentifier::track(const std::vector<StarPoint>& points,
                                     const Eigen::Quaterniond& predicted, double focal_px,
-                                    const CameraModel* previous_camera) const {
+                                    const CameraModel* previous_camera, bool mirrored) const {
   const auto t0 = Clock::now();
   FrameSolution out;
-  Prepared pts = prepare(points, out);
+  Prepared pts = prepare(mirrored ? mirror_points_x(points, camera_.width) : points, out);
   const double f = focal_px > 0 ? focal_px : camera_.focal_px();
   const std::size_t n = std::min<std::size_t>(pts.px.size(), 100);
   if (n < 4) {
@@ -842,6 +895,7 @@ FrameSolution StarIdentifier::track(const std::vector<StarPoint>& points,
     return out;
   }
   out.solved = true;
+  out.mirrored = mirrored;
   out.mode = SolveMode::kTracking;
   out.reason.clear();
   out.time_ms = ms_since(t0);
@@ -857,7 +911,7 @@ std::vector<FrameSolution> solve_sequence(const std::vector<StarPoint>& points,
   for (const auto& p : points) frames[p.frame].push_back(p);
   std::vector<FrameSolution> out;
   out.reserve(frames.size());
-  bool have_prev = false, have_rate = false;
+  bool have_prev = false, have_rate = false, mirrored_prev = false;
   Eigen::Quaterniond q_prev = Eigen::Quaterniond::Identity();
   Eigen::Vector3d rate_vec = Eigen::Vector3d::Zero();  // rotation vector per second
   double t_prev = 0, f_prev = 0;
@@ -868,7 +922,7 @@ std::vector<FrameSolution> solve_sequence(const std::vector<StarPoint>& points,
     if (have_prev && options.tracking) {
       Eigen::Quaterniond pred = q_prev;
       if (have_rate) pred = quaternion_from_rotation_vector(rate_vec * (t - t_prev)) * q_prev;
-      s = id.track(pts, pred.normalized(), f_prev, &cam_prev);
+      s = id.track(pts, pred.normalized(), f_prev, &cam_prev, mirrored_prev);
     }
     if (!s.solved) {
       const std::string track_reason = s.reason;
@@ -888,6 +942,7 @@ std::vector<FrameSolution> solve_sequence(const std::vector<StarPoint>& points,
       t_prev = t;
       f_prev = s.focal_px;
       cam_prev = s.camera;
+      mirrored_prev = s.mirrored;
       have_prev = true;
     } else {
       have_prev = have_rate = false;

@@ -46,6 +46,23 @@
 // Tracking: the catalog projected at the predicted attitude, points matched within
 // track_radius_px, verified the same way (one hypothesis, all matches are evidence), refined.
 //
+// Parity (SolveOptions::parity): the pattern ratios are mirror-invariant, the attitude fit
+// and the verification are not, so a left-right mirrored image (FITS stored bottom row first
+// and shown top-down — a vertical flip, i.e. a mirror and a 180° turn —, software that flips,
+// a mirror or a diagonal in the optics) finds its patterns and fails every verification.
+// A mirrored image is the image of a camera whose x axis is reversed: its points are
+// mirrored back, x → (width − 1) − x (about the image centre column, which stays in place),
+// and identified as an ordinary image with the identifier's camera — so that camera, its
+// principal point and distortion are those of the un-mirrored image. The answer
+// (FrameSolution::mirrored = true) is the un-mirrored camera's: q maps ICRS to the
+// right-handed frame x = the mirrored image's left (−x), y = down, z = boresight; the
+// matched point indices are the given points'. kAuto searches the normal parity first and
+// the mirrored one only when it gives no answer (an ordinary image costs nothing more), with
+// each search's false-match threshold halved (Bonferroni over the two searches: the bound
+// reported is 2·k·P), so the probability of a false attitude stays ≤ false_match_threshold
+// over both, and an ordinary image is solved as mirrored (or a mirrored one as ordinary) only
+// through such a false match.
+//
 // Pixel convention: DESIGN.md (centre of the top-left pixel = (0, 0)). Quaternions: Hamilton,
 // scalar first, inertial → sensor.
 #include <Eigen/Core>
@@ -63,6 +80,16 @@
 #include "startrail/geometry/camera.h"
 
 namespace startrail {
+
+// Which image parities lost-in-space searches (see above).
+enum class Parity { kNormal, kMirrored, kAuto };
+const char* to_string(Parity parity);  // "normal", "mirrored", "auto"
+// "normal", "mirrored" or "auto"; Error otherwise.
+Parity parse_parity(const std::string& text);
+
+// The points of an image mirrored left-right: x → (width − 1) − x (y, flux, flags, σ kept).
+// Its own inverse.
+std::vector<StarPoint> mirror_points_x(const std::vector<StarPoint>& points, int width);
 
 struct SolveOptions {
   // Relative uncertainty of the camera's focal length (field of view), ±. Default 7 %.
@@ -103,7 +130,12 @@ struct SolveOptions {
   bool reject_robust_scale = true;
   // Centroid σ used when a point's sigma_xy is 0 (unknown), pixels.
   double default_sigma_px = 1.0;
-  // Give up lost-in-space after this many candidate verifications or this much time.
+  // Parities lost-in-space searches. kAuto: normal, then mirrored if the normal search gives
+  // no answer, each at half the false-match threshold. The library's default is the normal
+  // parity only (a star sensor's parity is fixed; `startrail solve` defaults to kAuto).
+  Parity parity = Parity::kNormal;
+  // Give up lost-in-space after this many candidate verifications or this much time (each
+  // parity searched has its own).
   int max_candidates = 2000;
   double max_time_ms = 500;
   // solve_sequence: track from the previous frame (false: lost-in-space every frame).
@@ -152,8 +184,12 @@ struct FrameSolution {
   // (marginal over the freed camera parameters, from the stated centroid σ); otherwise
   // QUEST's, marginal over the focal length when it was fitted (focal_attitude.h).
   CameraRefinementSummary camera_refinement;
-  double false_match_probability = 1;  // the bound k·P of the accepted hypothesis
-  std::vector<StarMatch> matches;      // the stars of the final fit (step 7's left out)
+  double false_match_probability = 1;  // the bound k·P of the accepted hypothesis (×2 kAuto)
+  // The points were identified mirrored (x → width − 1 − x): q, camera and the residuals are
+  // the un-mirrored image's (see Parity above).
+  bool mirrored = false;
+  int parities_tried = 0;  // lost-in-space: parity searches run (1, or 2 for kAuto); tracking 0
+  std::vector<StarMatch> matches;  // the stars of the final fit (step 7's left out)
   // Step 7: identified stars left out of the final fit, by reason (a), (b), (c).
   int dropped_unresolved = 0, dropped_flagged = 0, dropped_outliers = 0;
   int points = 0;               // points of the frame used
@@ -171,8 +207,11 @@ class StarIdentifier {
   // Tracking from a predicted attitude (and the focal length to use, 0 = the camera's).
   // previous_camera: the camera `predicted` was estimated with (a refined one, from
   // FrameSolution::camera), used to predict the star positions; null = this camera.
+  // mirrored: the points are those of a mirrored image and `predicted` the un-mirrored
+  // camera's attitude (a previous FrameSolution::mirrored); the parity is not searched.
   FrameSolution track(const std::vector<StarPoint>& points, const Eigen::Quaterniond& predicted,
-                      double focal_px = 0, const CameraModel* previous_camera = nullptr) const;
+                      double focal_px = 0, const CameraModel* previous_camera = nullptr,
+                      bool mirrored = false) const;
 
   const CameraModel& camera() const { return camera_; }
   const SolveOptions& options() const { return options_; }
@@ -180,6 +219,9 @@ class StarIdentifier {
  private:
   struct Prepared;
   Prepared prepare(const std::vector<StarPoint>& points, FrameSolution& out) const;
+  // One parity's search: points as given, bounds multiplied by `hypothesis_factor`.
+  FrameSolution lost_in_space_one_parity(const std::vector<StarPoint>& points,
+                                         double hypothesis_factor) const;
   bool refine(const Prepared& pts, Eigen::Quaterniond q, double focal_px, double radius_px,
               int iterations, FrameSolution& out) const;
   template <class Finish>
@@ -196,6 +238,7 @@ class StarIdentifier {
 // Per-frame solutions of a whole sequence: tracking from the previous solved frame (attitude
 // propagated with the rate from the last two solved frames) when possible, lost-in-space
 // otherwise. Points may come in any order; frames are solved in increasing frame number.
+// A frame solved mirrored (options.parity) is tracked into the next with the same parity.
 std::vector<FrameSolution> solve_sequence(const std::vector<StarPoint>& points,
                                           const CameraModel& camera,
                                           const PatternDatabase& database,
