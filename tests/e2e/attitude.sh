@@ -133,6 +133,55 @@ assert abs(j['ra_deg'] - $2) < 0.01 and abs(j['dec_deg'] - $3) < 0.01, j
 assert abs(j['roll_deg'] - ($4)) < 0.1, j
 " || fail "lost_$1 solved wrongly: $(tail -1 "$dir/lost_$1.txt")"
   done
+  # Parity: lost_0's points mirrored left-right (x -> 1023 - x, as the image flipped) are
+  # solved by `attitude --parity auto` with mirrored = 1 and the un-mirrored image's attitude:
+  # its boresight (the image centre: the principal point stays there with --refine focal)
+  # within 0.01 deg of solve's RA/Dec of the PNG, and q within 30" of the un-mirrored
+  # points' q. --parity normal refuses the mirrored points with a reason.
+  "$bin" extract "$shared/data/lost/lost_0.png" --out "$dir/lost0_pts.csv" > /dev/null \
+    || fail "extract lost_0 exited non-zero"
+  head -1 "$dir/lost0_pts.csv" | grep -q '^frame,time_s,x,y,' || fail "points header: $(head -1 "$dir/lost0_pts.csv")"
+  awk -F, 'BEGIN { OFS = "," } NR == 1 { print; next } { $3 = sprintf("%.6f", 1023 - $3); print }' \
+    "$dir/lost0_pts.csv" > "$dir/lost0_mirrored.csv"
+  cat > "$dir/lost_camera.json" <<'JSON'
+{"format": "startrail.camera", "version": 1, "focal_length_mm": 29.0366, "pixel_pitch_mm": 0.01,
+ "width": 1024, "height": 1024}
+JSON
+  for parity in normal auto; do
+    for pts in lost0_pts lost0_mirrored; do
+      "$bin" attitude "$dir/$pts.csv" --camera "$dir/lost_camera.json" --database "$dir/db20.bin" \
+        --parity $parity --out "$dir/att_${pts}_$parity.csv" --quiet \
+        || fail "attitude $pts --parity $parity exited non-zero"
+    done
+  done
+  python3 - "$dir" "$dir/lost_0.txt" <<'PY' || fail "mirrored lost_0 points"
+import csv, json, math, sys
+d = sys.argv[1]
+ref = json.loads(open(sys.argv[2]).read().splitlines()[-1])
+def row(name):
+    return list(csv.DictReader(open(f"{d}/att_{name}.csv")))[0]
+def radec(r):
+    w, x, y, z = (float(r[k]) for k in ("q0", "q1", "q2", "q3"))
+    # Boresight in ICRS: the third row of the rotation ICRS -> camera.
+    v = (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y))
+    return math.degrees(math.atan2(v[1], v[0])) % 360, math.degrees(math.asin(v[2]))
+def angle_arcsec(a, b):
+    dot = abs(sum(float(a[k]) * float(b[k]) for k in ("q0", "q1", "q2", "q3")))
+    return math.degrees(2 * math.acos(min(1.0, dot))) * 3600
+normal, mirrored = row("lost0_pts_auto"), row("lost0_mirrored_auto")
+assert normal["status"] == "solved" and normal["mirrored"] == "0", normal
+assert mirrored["status"] == "solved" and mirrored["mirrored"] == "1", mirrored
+ra, dec = radec(mirrored)
+assert abs(ra - ref["ra_deg"]) < 0.01 and abs(dec - ref["dec_deg"]) < 0.01, (ra, dec, ref)
+assert angle_arcsec(normal, mirrored) < 30, angle_arcsec(normal, mirrored)
+assert float(mirrored["false_match_bound"]) <= 1e-6, mirrored
+refused = row("lost0_mirrored_normal")
+assert refused["status"] == "no_solution" and refused["mirrored"] == "0" and refused["reason"], refused
+same = row("lost0_pts_normal")
+assert same["status"] == "solved" and same["mirrored"] == "0", same
+# The normal-only search's bound is half auto's (two searches counted in auto).
+assert abs(float(normal["false_match_bound"]) / float(same["false_match_bound"]) - 2) < 0.05, (normal, same)
+PY
 else
   echo "note: ../shared/data/lost not found; LOST frames skipped"
 fi
@@ -203,4 +252,54 @@ for i in range(30): print("0,0,%.2f,%.2f,%.1f" % (random.uniform(0,1023), random
 "$bin" attitude "$dir/noise.csv" --camera "$dir/sim/scenario.json" --database "$dir/db20.bin" \
   --out "$dir/noise_att.csv" --quiet || fail "attitude on noise exited non-zero"
 grep -q ',no_solution,' "$dir/noise_att.csv" || fail "noise frame was solved"
+
+# Parity through `solve`: a simulated FITS frame flipped left-right (each row's samples
+# reversed, standard library only) is solved with "mirrored": true, the image centre's RA/Dec
+# and the roll of the un-mirrored frame (solve --help); flipped top-down (rows reversed: a
+# mirror and a 180° turn) it is mirrored too, roll + 180°. --parity normal refuses the mirror
+# (solved false, a reason, exit 0).
+"$bin" simulate --preset zy3-physical --frames 1 --seed 3 --out "$dir/flip" > /dev/null \
+  || fail "simulate (flip) exited non-zero"
+python3 - "$dir/flip/frame_000000.fits" "$dir/flip" <<'PY' || fail "flipping the FITS frame"
+import array, sys
+data = open(sys.argv[1], "rb").read()
+cards = []
+while not cards or not cards[-1].startswith("END "):
+    cards.append(data[len(cards) * 80:len(cards) * 80 + 80].decode("ascii"))
+key = {c[:8].strip(): c[10:30].strip() for c in cards}
+start = ((len(cards) * 80 + 2879) // 2880) * 2880
+w, h, bpp = int(key["NAXIS1"]), int(key["NAXIS2"]), abs(int(key["BITPIX"])) // 8
+assert bpp == 2, key["BITPIX"]
+rows = [data[start + y * w * 2:start + (y + 1) * w * 2] for y in range(h)]
+def mirror(r):
+    a = array.array("H", r)
+    a.reverse()
+    return a.tobytes()
+tail = data[start + h * w * 2:]
+open(sys.argv[2] + "/mirror_x.fits", "wb").write(data[:start] + b"".join(map(mirror, rows)) + tail)
+open(sys.argv[2] + "/mirror_y.fits", "wb").write(data[:start] + b"".join(reversed(rows)) + tail)
+PY
+for v in frame_000000 mirror_x mirror_y; do
+  "$bin" solve "$dir/flip/$v.fits" --fov-deg 20.116 --database "$dir/db20.bin" --json \
+    > "$dir/flip_$v.txt" || fail "solve $v exited non-zero"
+done
+"$bin" solve "$dir/flip/mirror_x.fits" --fov-deg 20.116 --database "$dir/db20.bin" --parity normal \
+  --json > "$dir/flip_normal.txt" || fail "solve --parity normal exited non-zero"
+grep -q '^parity: MIRRORED' "$dir/flip_mirror_x.txt" || fail "solve's text output does not say mirrored"
+python3 - "$dir" <<'PY' || fail "solve of the flipped frames"
+import json, sys
+d = sys.argv[1]
+j = {v: json.loads(open(f"{d}/flip_{v}.txt").read().splitlines()[-1])
+     for v in ("frame_000000", "mirror_x", "mirror_y", "normal")}
+ref, mx, my, refused = j["frame_000000"], j["mirror_x"], j["mirror_y"], j["normal"]
+assert ref["solved"] and not ref["mirrored"] and ref["parities_tried"] == 1, ref
+for m, droll in ((mx, 0), (my, 180)):
+    assert m["solved"] and m["mirrored"] and m["parities_tried"] == 2, m
+    assert abs(m["ra_deg"] - ref["ra_deg"]) < 0.01 and abs(m["dec_deg"] - ref["dec_deg"]) < 0.01, (m, ref)
+    dr = (m["roll_deg"] - ref["roll_deg"] - droll + 180) % 360 - 180
+    assert abs(dr) < 0.01, (dr, m["roll_deg"], ref["roll_deg"])
+    assert m["false_match_bound"] <= 1e-6, m
+assert not refused["solved"] and not refused["mirrored"] and refused["reason"], refused
+assert refused["parity"] == "normal" and refused["parities_tried"] == 1, refused
+PY
 echo "attitude e2e: OK"

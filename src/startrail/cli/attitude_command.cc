@@ -50,6 +50,7 @@ void add_attitude_command(CLI::App& app) {
     double mag = 6.5, fov_tolerance = SolveOptions{}.fov_tolerance;
     double threshold = SolveOptions{}.false_match_threshold;
     std::string refine = "focal";
+    std::string parity = "normal";
   };
   auto a = std::make_shared<Args>();
   auto screening = std::make_shared<ScreeningArgs>();
@@ -96,6 +97,14 @@ void add_attitude_command(CLI::App& app) {
                   "the frame's stars support them (the summary says how often)")
       ->check(check_camera_refinement)
       ->capture_default_str();
+  cmd->add_option("--parity", a->parity,
+                  "image parities lost-in-space searches: normal, mirrored (points of a "
+                  "left-right flipped image: solved as x -> width - 1 - x, q and the camera "
+                  "those of the un-mirrored image, column mirrored = 1), or auto (normal, then "
+                  "mirrored when normal gives no answer, each at half the false-match "
+                  "threshold); a frame solved mirrored is tracked mirrored")
+      ->check(CLI::IsMember({"normal", "mirrored", "auto"}))
+      ->capture_default_str();
   add_screening_options(cmd, screening);
   cmd->add_flag("--quiet", a->quiet, "no summary on stdout");
   cmd->callback([a, screening] {
@@ -137,6 +146,7 @@ void add_attitude_command(CLI::App& app) {
     o.fov_tolerance = a->fov_tolerance;
     o.false_match_threshold = a->threshold;
     o.tracking = !a->no_tracking;
+    o.parity = parse_parity(a->parity);
     const CameraParameters refine = parse_camera_parameters(a->refine);
     o.refine_focal_length = refine.focal;
     o.camera_refinement.parameters = refine;
@@ -150,17 +160,18 @@ void add_attitude_command(CLI::App& app) {
     write_attitude_csv(out, sol);
     plan.commit();
     if (a->quiet) return;
-    int solved = 0, tracked = 0;
+    int solved = 0, tracked = 0, mirrored = 0;
     double ms = 0;
     for (const auto& s : sol) {
       solved += s.solved;
+      mirrored += s.solved && s.mirrored;
       tracked += s.mode == SolveMode::kTracking;
       ms += s.time_ms;
     }
     std::printf(
-        "frames %zu, solved %d (%d tracking, %d lost-in-space), %.3f ms per frame; aberration: "
-        "%s\nwrote %s\n",
-        sol.size(), solved, tracked, solved - tracked,
+        "frames %zu, solved %d (%d tracking, %d lost-in-space; %d mirrored), %.3f ms per frame; "
+        "aberration: %s\nwrote %s\n",
+        sol.size(), solved, tracked, solved - tracked, mirrored,
         sol.empty() ? 0.0 : ms / static_cast<double>(sol.size()), aberration.c_str(),
         a->out.c_str());
     int unresolved = 0, flagged = 0, outliers = 0;

@@ -28,6 +28,7 @@ void add_solve_command(CLI::App& app) {
     // of the right field is no slower (Alt40/60 median 10–11 vs 13–15 ms, interleaved).
     double fov = 0, mag = 6.5, epoch = 2000.0, fov_tolerance = 0.12;
     std::string refine = "focal+center+k1";
+    std::string parity = "auto";
     bool json = false;
     int holdout = 0, holdout_folds = 2;
   };
@@ -45,7 +46,16 @@ void add_solve_command(CLI::App& app) {
       "image right, y = image down, z = boresight through the principal point. RA, Dec and "
       "roll are those of the image centre pixel; when --refine moves the principal point off "
       "the centre, the boresight's RA/Dec are printed too (JSON boresight_ra_deg, "
-      "boresight_dec_deg). Exit 0 also when unsolved (solved: false).");
+      "boresight_dec_deg).\n"
+      "Mirrored images (--parity): a left-right mirrored image is solved by mirroring its "
+      "star points back (x -> width - 1 - x) and reported with mirrored: true. RA/Dec of the "
+      "image centre are those of the image as given (the centre column stays in place); roll, "
+      "q and the camera (principal point, distortion) are those of the un-mirrored image "
+      "(the image flipped back left-right): q's camera x axis is the given image's left. On "
+      "the mirrored image as displayed, north at the centre is turned clockwise by roll from "
+      "image up, and east is image right at roll 0. A vertical flip (FITS shown bottom row "
+      "first) is a mirror and a 180 deg turn: mirrored, roll + 180 of the upright image. "
+      "Exit 0 also when unsolved (solved: false).");
   cmd->add_option("image", a->image, "image file")->required()->check(CLI::ExistingFile);
   cmd->add_option("--fov-deg", a->fov, "approximate horizontal field of view, degrees")->required();
   cmd->add_option("--fov-tolerance", a->fov_tolerance,
@@ -79,6 +89,12 @@ void add_solve_command(CLI::App& app) {
                   "the others; at most the number of matched stars: leave-one-out)")
       ->check(CLI::Range(2, 100000))
       ->capture_default_str();
+  cmd->add_option("--parity", a->parity,
+                  "image parities searched: normal, mirrored (left-right flipped), or auto "
+                  "(normal, then mirrored when the normal search gives no answer; each search "
+                  "at half the false-match threshold, so the bound over both stays 1e-6)")
+      ->check(CLI::IsMember({"normal", "mirrored", "auto"}))
+      ->capture_default_str();
   add_screening_options(cmd, screening);
   cmd->add_flag("--json", a->json, "print one JSON object on the last line of stdout");
   cmd->callback([a, screening] {
@@ -101,6 +117,7 @@ void add_solve_command(CLI::App& app) {
     o.fov_tolerance = a->fov_tolerance;
     o.refine_focal_length = refine.focal;
     o.camera_refinement.parameters = refine;
+    o.parity = parse_parity(a->parity);
     screening->apply(o);
     StarIdentifier id(db, cam, o);
     FrameSolution s = id.lost_in_space(ex.points);
@@ -115,6 +132,10 @@ void add_solve_command(CLI::App& app) {
     j["noise_correlation"] = ex.diagnostics.correlated_noise_ratio;
     j["time_ms"] = ms;
     j["solve_ms"] = ms_solve;
+    // mirrored: the answer is that of the image flipped back left-right (see --help).
+    j["parity"] = a->parity;
+    j["parities_tried"] = s.parities_tried;
+    j["mirrored"] = s.mirrored;
     if (s.solved) {
       // RA/Dec of the image centre pixel (the boresight's differ when the principal point
       // is refined off the centre); roll of the camera frame.
@@ -185,7 +206,8 @@ void add_solve_command(CLI::App& app) {
         for (const StarMatch& m : s.matches) {
           const StarPoint& p = ex.points[m.point];
           CameraObservation ob;
-          ob.pixel = Eigen::Vector2d(p.x, p.y);
+          // The answer's camera and attitude are the un-mirrored image's.
+          ob.pixel = Eigen::Vector2d(s.mirrored ? (image.width - 1) - p.x : p.x, p.y);
           ob.inertial = db.catalog()[m.star].unit;
           ob.sigma_px = p.sigma_xy > 0 ? p.sigma_xy : o.default_sigma_px;
           obs.push_back(ob);
@@ -211,6 +233,12 @@ void add_solve_command(CLI::App& app) {
           fov, s.focal_px, s.q.w(), s.q.x(), s.q.y(), s.q.z(), s.sigma_cross_arcsec,
           s.sigma_roll_arcsec, s.reduced_chi2, s.sigma_cross_posterior_arcsec,
           s.sigma_roll_posterior_arcsec, ms, ms_solve);
+      if (s.mirrored)
+        std::printf(
+            "parity: MIRRORED (the image is flipped left-right; solved with its points "
+            "mirrored back, x -> %d - x: RA/Dec are the image centre's, roll, q and the camera "
+            "the un-mirrored image's, see --help)\n",
+            image.width - 1);
       auto pm = [](double v, double sig) {
         return std::isfinite(sig) ? fmt::format("{:.6g} ± {:.2g}", v, sig)
                                   : fmt::format("{:.6g}", v);
