@@ -15,10 +15,12 @@ with the solve of the source image: the angle between the two image-centre direc
 difference after the transform's expected change (a display rotation by +a counterclockwise
 adds +a to the roll, see attitude/README.md "Roll convention").
 
-Verdicts: ok (solved, centre within 5 source pixels and roll within 0.5 deg; or a mirrored
-image refused, or solved with its parity reported), WRONG (solved, confidently, elsewhere),
-FAIL (not solved although a user would expect it), refused (not solved where the catalog
-cannot support it: noted per variant).
+Verdicts: ok (solved, centre within 5 source pixels and roll within 0.5 deg; a mirrored
+image must be solved with "mirrored": true, and its roll is the un-mirrored image's, i.e. the
+source's; refused only by a solver that did not search the mirrored parity: no "parity" key
+or --parity normal), WRONG (solved, confidently, elsewhere, or with the wrong parity: a
+mirror as ordinary or an ordinary image as mirrored), FAIL (not solved although a user would
+expect it), refused (not solved where the catalog cannot support it: noted per variant).
 
 Usage:
   /usr/bin/python3 tools/solve_robustness.py --startrail build/startrail --work /tmp/rob \\
@@ -328,21 +330,29 @@ def main():
                        'solved': bool(j.get('solved')), 'matched': j.get('matched', 0),
                        'extracted': j.get('stars_extracted'), 'time_ms': j.get('time_ms'),
                        'wall_ms': j['wall_ms'], 'reason': j.get('reason', ''),
-                       'mirrored': j.get('mirrored', False)}
+                       'mirrored': j.get('mirrored', False),
+                       'parities_tried': j.get('parities_tried')}
                 if row['solved']:
                     c = unit(j['ra_deg'], j['dec_deg'])
                     row['err_arcsec'] = math.degrees(math.acos(min(1.0, float(c @ c_ref)))) * 3600
                     dr = j['roll_deg'] - ref['roll_deg'] - droll
                     row['roll_err_deg'] = (dr + 180) % 360 - 180
                     px = 3600 * fov / a.shape[1]  # arcsec per source pixel (approx.)
+                    # A mirrored answer's roll is the un-mirrored image's (solve --help): the
+                    # source's, so the same roll check holds.
                     if mirrored and not j.get('mirrored'):
                         row['verdict'] = 'WRONG (mirror solved as unmirrored)'
-                    elif row['err_arcsec'] > 5 * px or (abs(row['roll_err_deg']) > 0.5 and not mirrored):
+                    elif j.get('mirrored') and not mirrored:
+                        row['verdict'] = 'WRONG (ordinary image solved as mirrored)'
+                    elif row['err_arcsec'] > 5 * px or abs(row['roll_err_deg']) > 0.5:
                         row['verdict'] = 'WRONG'
                     else:
                         row['verdict'] = 'ok'
                 else:
-                    row['verdict'] = 'ok (refused)' if mirrored else 'FAIL'
+                    # A mirror is refused rightly only where the mirrored parity was not
+                    # searched (a solver without --parity, or --parity normal).
+                    searched = j.get('parity', 'normal') != 'normal'
+                    row['verdict'] = 'ok (refused)' if mirrored and not searched else 'FAIL'
                 rows.append(row)
                 e = row.get('err_arcsec')
                 print(f"{name:7s} {vname:18s} {row['verdict']:12s} matched {row['matched']:4d} "
