@@ -1075,6 +1075,60 @@ TEST(StarIdentifierParity, MirroredSequenceIsTrackedMirrored) {
   }
 }
 
+// Random frames (1 px noise, 2 false stars) as imaged and mirrored, both with kAuto: each
+// solved in its own parity with the right attitude, never in the other. A few frames in CI;
+// STARTRAIL_PARITY_TRIALS=1000 for the experiment of attitude/README.md ("Parity").
+TEST(StarIdentifierParity, RandomFramesAreSolvedInTheirOwnParity) {
+  REQUIRE_CATALOG();
+  const PatternDatabase& db = database_20deg();
+  const CameraModel cam = paper_camera();
+  SolveOptions o;
+  o.parity = Parity::kAuto;
+  StarIdentifier id(db, cam, o);
+  const char* env = std::getenv("STARTRAIL_PARITY_TRIALS");
+  const int trials = env ? std::max(3, std::atoi(env)) : 3;
+  std::mt19937_64 rng(41);
+  int eligible = 0, solved[2] = {0, 0}, wrong_parity[2] = {0, 0}, wrong = 0;
+  double ms[2] = {0, 0};
+  std::vector<double> ratio[2];  // cross-boresight error / σ
+  for (int f = 0; f < trials; ++f) {
+    const auto frame =
+        testing::synthetic_frame(db.catalog(), cam, testing::random_attitude(rng), f, {}, rng);
+    if (frame.detectable >= 4) ++eligible;
+    for (int mirrored = 0; mirrored < 2; ++mirrored) {
+      const FrameSolution s =
+          id.lost_in_space(mirrored ? mirror_points_x(frame.points, cam.width) : frame.points);
+      ms[mirrored] += s.time_ms;
+      if (!s.solved) continue;
+      if (s.mirrored != (mirrored == 1)) {
+        ++wrong_parity[mirrored];
+        continue;
+      }
+      const AttitudeError e = attitude_error(s.q, frame.q);
+      if (e.total_arcsec > 600) {
+        ++wrong;
+        continue;
+      }
+      if (frame.detectable >= 4) ++solved[mirrored];
+      ratio[mirrored].push_back(e.cross_boresight_arcsec / s.sigma_cross_arcsec);
+    }
+  }
+  for (int m = 0; m < 2; ++m) {
+    // RMS of error / σ (≈ 1 when the covariance is right) and the mean's SD over frames.
+    const double n = static_cast<double>(ratio[m].size());
+    double mean = 0, ms2 = 0;
+    for (double r : ratio[m]) mean += r / n, ms2 += r * r / n;
+    std::printf(
+        "%s: %d of %d eligible solved, %d in the other parity, RMS error / sigma %.3f "
+        "(mean %.2f, SD %.2f), %.1f ms per frame\n",
+        m ? "mirrored" : "normal", solved[m], eligible, wrong_parity[m], std::sqrt(ms2), mean,
+        std::sqrt(std::max(0.0, ms2 - mean * mean)), ms[m] / trials);
+    EXPECT_EQ(wrong_parity[m], 0);
+    EXPECT_GE(solved[m], 0.99 * eligible);
+  }
+  EXPECT_EQ(wrong, 0);
+}
+
 TEST(StarIdentifierParity, ParityNamesRoundTripAndMirrorIsItsOwnInverse) {
   for (Parity p : {Parity::kNormal, Parity::kMirrored, Parity::kAuto})
     EXPECT_EQ(parse_parity(to_string(p)), p);
