@@ -389,6 +389,26 @@ void subtract_level(const float* __restrict src, const float* __restrict c,
 // so frames of white noise keep their threshold bit for bit. The measure also holds the
 // background map's own error (a level off by a fraction of σ passes the filter whole), which
 // makes false detections just the same.
+// Skewed noise: an 8-bit frame with a tone curve (sRGB, gamma 1/2.2) on a dark sky has
+// clipped pixel noise with a long tail below the level (the curve is steepest at black), so
+// the median-based level sits above the filtered noise's centre, and the low tail widens the
+// two-sided σ. LOST's lost_0.png stretched to sRGB: the samples' median m = −0.90, MAD ratio
+// 1.30, σ of the lower half 1.35, of the upper 1.19, upper tail (97.7th percentile) 1.08, all
+// in derived σ_f: the MAD raised the threshold by 30 % where noise peaks must climb 5 σ_upper
+// above m, 5.05 derived σ_f from the level. So the factor is at most (m + k·s)/k, s the larger
+// of the MAD ratio and the upper tail's σ, and never below 1: the bound lowers the threshold
+// only where the measured centre and upper tail allow it (m < 0). lost_0 / lost_2 sRGB: 20 /
+// 48 → 25 / 56 points (the derived threshold); 10 simulated frames (paper preset, physical
+// noise, V < 8: 199 stars; sky at 25 of 255, σ 13): 84 ± 6 → 94 ± 5 stars matched of the
+// 150 ± 4 the linear 8-bit frames give, 0 false either way; JPEG q60, ×2 bicubic frames
+// unchanged. Not taken: the σ of the upper half alone (84.13th percentile less the median;
+// 97 ± 7 stars): noisier than the MAD, it raised the threshold of lens-distorted and
+// lit-foreground variants (tools/solve_robustness.py lost_2 barrel1%: 95 → 81 stars;
+// Alt60 fg_bright no longer solved). Nor a bound with s the MAD ratio alone, or the upper
+// half's σ (101 ± 4 stars): on the default scenario's integer frames (m ≈ −0.3, MAD ratio
+// 1.1–1.35, the ramp below) they lowered the threshold where the upper tail is wider than
+// the MAD: 24 and 21 noise peaks in 600 frames (demo, 5 seeds; 83 with (m + k·s)/k put
+// through the ramp) against 19; with the upper tail in s, the same 19.
 // The samples are read off the filter pass's own output rows as they are made (a lattice of
 // up to 32 × 32 pixels, each lattice row's columns shifted by 3 px more than the last, so an
 // 8-px block grid is sampled in every phase); a frame whose ratio exceeds the minimum is
@@ -432,16 +452,30 @@ class FilteredNoiseSampler {
     for (const Sample& s : rows_[static_cast<std::size_t>(row_of_y_[static_cast<std::size_t>(y)])])
       ratios_.push_back(static_cast<float>(out[s.x] * s.inv_sigma_f));
   }
-  // Measured / derived σ_f (1 with too few samples).
-  double ratio() {
-    if (ratios_.size() < 64) return 1.0;
-    auto median = [](std::vector<float>& a) {
-      std::nth_element(a.begin(), a.begin() + static_cast<std::ptrdiff_t>(a.size() / 2), a.end());
-      return static_cast<double>(a[a.size() / 2]);
-    };
-    const double m = median(ratios_);
-    for (float& v : ratios_) v = static_cast<float>(std::abs(v - m));
-    return 1.4826 * median(ratios_);
+  // Measured / derived σ_f (the samples' robust σ, 1.4826·MAD), their median and the σ of
+  // their upper tail, half the 97.725th percentile less the median (2σ for a Gaussian), all
+  // in derived σ_f (1, 0, 1 with too few samples).
+  struct Measure {
+    double ratio = 1;
+    double median = 0;  // the filtered background's centre relative to the level
+    double upper_tail = 1;
+  };
+  Measure measure() {
+    if (ratios_.size() < 64) return {};
+    const std::size_t n = ratios_.size(), mid = n / 2;
+    const auto at = [&](std::size_t i) { return ratios_.begin() + static_cast<std::ptrdiff_t>(i); };
+    std::nth_element(ratios_.begin(), at(mid), ratios_.end());
+    Measure r;
+    r.median = ratios_[mid];
+    // After the median's partition the upper order statistics are all in (mid, n).
+    const std::size_t tail =
+        std::min(n - 1, mid + 1 + static_cast<std::size_t>(0.47725 * static_cast<double>(n)));
+    std::nth_element(at(mid + 1), at(tail), ratios_.end());
+    r.upper_tail = (ratios_[tail] - r.median) / 2;
+    for (float& v : ratios_) v = static_cast<float>(std::abs(v - r.median));
+    std::nth_element(ratios_.begin(), at(mid), ratios_.end());
+    r.ratio = 1.4826 * ratios_[mid];
+    return r;
   }
 
  private:
@@ -628,13 +662,20 @@ DetectionResult detect_components(const Image& image, const BackgroundMap& bg,
     if (o.measure_filtered_noise)
       sampler.emplace(*map, w, h, static_cast<int>(g.size() / 2), noise_factor);
     filtered_rows(image, *map, g, thr_grid, collect, sampler ? &*sampler : nullptr);
-    const double ratio = sampler ? sampler->ratio() : 1.0;
-    if (ratio > kCorrelatedNoiseMin) {  // correlated noise: again, at the raised σ_f
-      result.correlated_noise_ratio = ratio;
-      noise_factor *= applied_noise_factor(ratio);
-      set_threshold();
-      collect = RunCollector(psf);
-      filtered_rows(image, *map, g, thr_grid, collect, nullptr);
+    const FilteredNoiseSampler::Measure m =
+        sampler ? sampler->measure() : FilteredNoiseSampler::Measure{};
+    if (m.ratio > kCorrelatedNoiseMin) {  // correlated noise: again, at the raised σ_f
+      result.correlated_noise_ratio = m.ratio;
+      // No higher than k σ above the samples' median, σ the larger of the robust σ and the
+      // upper tail's (see "Skewed noise"); never below the derived.
+      const double above_median = std::max(m.ratio, m.upper_tail) + m.median / o.sigma_k;
+      const double factor = std::max(1.0, std::min(applied_noise_factor(m.ratio), above_median));
+      if (factor > 1) {
+        noise_factor *= factor;
+        set_threshold();
+        collect = RunCollector(psf);
+        filtered_rows(image, *map, g, thr_grid, collect, nullptr);
+      }
     }
     result.filtered_noise = noise_factor * bg.global_noise;
   } else {

@@ -15,7 +15,11 @@
 //          between pixels (demosaiced, JPEG or resampled frames) has a larger σ_f than
 //          derived, so σ_f is also measured on the frame and used when it exceeds the
 //          derived by > 15 % (DetectionResult::correlated_noise_ratio; from 15 % to 30 % the
-//          factor applied ramps from 1 to 1.3, so that it has no jump). Near the
+//          factor applied ramps from 1 to 1.3, so that it has no jump). The factor is at
+//          most (m + k·s)/k, m the filtered noise's median and s the larger of the measured σ
+//          and its upper tail's, never below 1: skewed noise (8-bit frames with a tone curve,
+//          whose long tail is below the level) has its median below the level and does not
+//          raise the threshold by its lower tail (detection.cc). Near the
 //          border the truncated kernel lowers both signal and noise, so the interior σ_f is
 //          conservative there. The filter raises a faint star's SNR by ~1.85× (σ = 1 px) to
 //          ~2.3× (σ = 1.2 px) over its peak pixel's, and uses all its pixels instead of
@@ -140,7 +144,8 @@ struct DetectionResult {
   // kPsf: measured / derived σ_f of the filtered background when the pixel noise is
   // correlated (JPEG, demosaiced or resampled frames) and the ratio exceeds 1.15; σ_f, the
   // threshold and detection_snr then use the derived σ_f × the ratio (× 1 + 2·(ratio − 1.15)
-  // for a ratio below 1.3: no jump at 1.15). 1 otherwise (white noise).
+  // for a ratio below 1.3: no jump at 1.15), or × the lower bound above (skewed noise) when
+  // that is lower, but never × less than 1. 1 otherwise (white noise).
   double correlated_noise_ratio = 1;
 };
 

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <random>
 #include <vector>
@@ -396,6 +397,62 @@ TEST(Detection, CorrelatedNoiseRaisesTheThresholdWhiteNoiseKeepsIt) {
   EXPECT_GT(du.correlated_noise_ratio, 1.5);
   EXPECT_EQ(found, 10);
   EXPECT_LE(spurious, 2);
+}
+
+// 8-bit frames with the sRGB tone curve on a dark sky (the sky at 25 of 255 in linear units
+// with σ 13, clipped at 0, as LOST's frames): the pixel noise is skewed, with a long tail
+// below the level, so the filtered noise's median sits below the level and its two-sided σ
+// is wide. The threshold the σ_f measure sets is at most k σ above that median: the MAD
+// ratio alone (1.22–1.31 here) raised it by 20–30 % and kept 27 of the 143 stars (linear
+// peak SNR 4.25–5.25) that the kernel-derived threshold finds (now 102), with no more noise
+// peaks than that.
+double srgb_encode(double linear) {
+  const double x = std::clamp(linear, 0.0, 1.0);
+  return x <= 0.0031308 ? 12.92 * x : 1.055 * std::pow(x, 1 / 2.4) - 0.055;
+}
+
+TEST(Detection, ToneCurvedEightBitSkyKeepsTheStarsOfTheDerivedThreshold) {
+  int found_derived = 0, spurious_derived = 0, found = 0, spurious = 0;
+  for (std::uint64_t seed = 47; seed < 50; ++seed) {
+    auto rng = make_rng(seed);
+    std::normal_distribution<double> sky(25, 13);
+    Image linear(512, 512);
+    for (float& v : linear.data) v = static_cast<float>(sky(rng));
+    std::vector<Eigen::Vector2d> stars;
+    const double peak_fraction = std::pow(synthetic::pixel_fraction(0, 1.0), 2);
+    for (int i = 0; i < 64; ++i) {  // 8 × 8 stars 63 px apart, peak 4.25–5.25 σ (linear)
+      stars.emplace_back(30 + 63.1 * (i % 8) + 0.37 * i, 30 + 63.3 * (i / 8) + 0.21 * i);
+      const double peak = 13 * (4.25 + (i % 5) * 0.25);
+      synthetic::add_star(linear, stars.back().x(), stars.back().y(), 1.0, peak / peak_fraction);
+    }
+    Image frame(512, 512);
+    for (std::size_t i = 0; i < frame.data.size(); ++i)
+      frame.data[i] = static_cast<float>(
+          std::clamp(std::round(255 * srgb_encode(linear.data[i] / 255.0)), 0.0, 255.0));
+    frame.info.saturation = 255;
+    const BackgroundMap bg = estimate_background(frame);
+    auto count = [&](const DetectionResult& d, int& stars_found, int& noise_peaks) {
+      for (const Component& c : d.components) {
+        bool star = false;
+        for (const auto& s : stars) star |= std::hypot(c.peak_x - s.x(), c.peak_y - s.y()) < 3;
+        stars_found += star;
+        noise_peaks += !star;
+      }
+    };
+    DetectionOptions derived;
+    derived.measure_filtered_noise = false;
+    count(detect_components(frame, bg, derived), found_derived, spurious_derived);
+    const DetectionResult d = detect_components(frame, bg);
+    count(d, found, spurious);
+    std::printf("sRGB 8-bit sky, seed %d: measured / derived σ_f %.3f\n", static_cast<int>(seed),
+                d.correlated_noise_ratio);
+  }
+  std::printf("sRGB 8-bit sky: stars %d (derived threshold %d) of 192, noise peaks %d (%d)\n",
+              found, found_derived, spurious, spurious_derived);
+  EXPECT_GE(found_derived, 120);  // stars near the threshold, not only bright ones
+  EXPECT_LE(spurious_derived, 1);
+  EXPECT_GE(found, 0.6 * found_derived);
+  EXPECT_LE(spurious, 1);
 }
 
 // A lit, textured foreground (buildings, trees) under the sky: its points are flagged
