@@ -111,7 +111,8 @@ void add_solve_command(CLI::App& app) {
     j["solved"] = s.solved;
     j["stars_extracted"] = ex.points.size();
     // > 1: the pixel noise is correlated (JPEG, demosaiced, resampled) and the detection
-    // threshold was raised by this factor (extract/detection.h).
+    // threshold was raised by up to this factor (less in the ramp from 1.15 to 1.3, and for
+    // skewed noise whose median is below the level: extract/detection.h).
     j["noise_correlation"] = ex.diagnostics.correlated_noise_ratio;
     j["time_ms"] = ms;
     j["solve_ms"] = ms_solve;
