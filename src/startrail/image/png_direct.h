@@ -2,7 +2,8 @@
 // A direct decoder for the common PNG (8- or 16-bit grey, grey + alpha, RGB or RGBA, not
 // interlaced), inflating with libdeflate instead of zlib through libpng: a 1024² RGB frame
 // in 7.0 ms instead of 14.2–16.2 ms (bench_lost: BM_LostDecodePng vs BM_LostDecodeLibpng,
-// same run, idle machine).
+// same run, idle machine); a noisy Paeth-filtered one in half libpng's time
+// (bench_image: BM_DecodePngByFilter).
 #include <cstdint>
 #include <vector>
 
