@@ -17,6 +17,10 @@ add_executable(kinematic_experiment kinematic_experiment.cc)
 target_link_libraries(kinematic_experiment PRIVATE startrail_correct startrail_simulate)
 # libspng (Debian libspng-dev), if present: bench_lost compares its PNG decoding with libpng's.
 find_library(STARTRAIL_SPNG_LIBRARY spng)
+# bench_lost times libdeflate's inflate alone too (BM_LostInflateOnly).
+if(TARGET bench_lost)
+  target_link_libraries(bench_lost PRIVATE PkgConfig::LIBDEFLATE)
+endif()
 if(STARTRAIL_SPNG_LIBRARY AND TARGET bench_lost)
   target_link_libraries(bench_lost PRIVATE ${STARTRAIL_SPNG_LIBRARY})
   target_compile_definitions(bench_lost PRIVATE STARTRAIL_HAVE_SPNG)

@@ -15,8 +15,10 @@
 // The benchmarks are skipped (with a message) when the folder is absent.
 //   build/bench/bench_lost --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
+#include <libdeflate.h>
 
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -88,6 +90,49 @@ void BM_LostDecodePng(benchmark::State& state) {
   if (skip_if_absent(state, n)) return;
   for (auto _ : state) benchmark::DoNotOptimize(read_image(frame_file(n)).data.data());
 }
+
+// The floor under BM_LostDecodePng: libdeflate's inflate of the frame's zlib stream alone
+// (its IDAT chunks joined once, outside the loop), into a buffer of the exact size; no
+// unfiltering, no conversion. What is left of BM_LostDecodePng is ours.
+void BM_LostInflateOnly(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  if (skip_if_absent(state, n)) return;
+  const std::vector<std::uint8_t> file = detail::read_file_bytes(frame_file(n));
+  std::vector<std::uint8_t> stream;
+  std::uint32_t width = 0, height = 0, bytes_per_pixel = 0;
+  auto be32 = [&](std::size_t at) {
+    return (std::uint32_t{file[at]} << 24) | (std::uint32_t{file[at + 1]} << 16) |
+           (std::uint32_t{file[at + 2]} << 8) | std::uint32_t{file[at + 3]};
+  };
+  for (std::size_t at = 8; at + 12 <= file.size();) {
+    const std::uint32_t len = be32(at);
+    const std::string type(file.begin() + static_cast<std::ptrdiff_t>(at + 4),
+                           file.begin() + static_cast<std::ptrdiff_t>(at + 8));
+    if (type == "IHDR") {
+      width = be32(at + 8);
+      height = be32(at + 12);
+      const int channels[] = {1, 0, 3, 0, 2, 0, 4};
+      bytes_per_pixel = static_cast<std::uint32_t>(channels[file[at + 17]] * file[at + 16] / 8);
+    }
+    if (type == "IDAT")
+      stream.insert(stream.end(), file.begin() + static_cast<std::ptrdiff_t>(at + 8),
+                    file.begin() + static_cast<std::ptrdiff_t>(at + 8 + len));
+    at += std::size_t{len} + 12;
+  }
+  std::vector<std::uint8_t> out(std::size_t{height} * (std::size_t{width} * bytes_per_pixel + 1));
+  libdeflate_decompressor* d = libdeflate_alloc_decompressor();
+  for (auto _ : state) {
+    if (libdeflate_zlib_decompress(d, stream.data(), stream.size(), out.data(), out.size(),
+                                   nullptr) != LIBDEFLATE_SUCCESS) {
+      state.SkipWithError("libdeflate could not inflate the frame");
+      break;
+    }
+    benchmark::DoNotOptimize(out.data());
+  }
+  libdeflate_free_decompressor(d);
+  state.counters["MB_out"] = static_cast<double>(out.size()) / 1e6;
+}
+BENCHMARK(BM_LostInflateOnly)->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
 
 // The baseline in the same run: the same file through libpng (zlib's inflate).
 void BM_LostDecodeLibpng(benchmark::State& state) {
