@@ -297,6 +297,10 @@ def main():
     ap.add_argument('--markdown', default='')
     ap.add_argument('--json-out', default='')
     ap.add_argument('--from-json', default='', help='only write --markdown from a --json-out file')
+    ap.add_argument('--small-field-fov', type=float, default=8.0,
+                    help='stated fields below this (deg) use --small-field-mag (default 8)')
+    ap.add_argument('--small-field-mag', type=float, default=9.0,
+                    help='database magnitude limit for small fields (default 9: file 2)')
     ap.add_argument('extra', nargs='*', help='more solve options (after --)')
     args = ap.parse_args()
     if args.from_json:
@@ -325,7 +329,10 @@ def main():
                     continue
                 path = src if arr is None else write_variant(
                     os.path.join(args.work, name, vname.replace('%', 'pct')), arr, writer, full)
-                j = ref if vname == 'original' else solve(args, path, sfov, mag, epoch)
+                # Small fields need fainter stars than the catalog's usual limit: below
+                # --small-field-fov a database to V < --small-field-mag (Stellarium file 2).
+                vmag = mag if sfov >= args.small_field_fov else max(mag, args.small_field_mag)
+                j = ref if vname == 'original' else solve(args, path, sfov, vmag, epoch)
                 row = {'source': name, 'variant': vname, 'fov_stated': sfov,
                        'solved': bool(j.get('solved')), 'matched': j.get('matched', 0),
                        'extracted': j.get('stars_extracted'), 'time_ms': j.get('time_ms'),

@@ -147,6 +147,13 @@ StarCatalog StarCatalog::load(const CatalogOptions& o) {
     }
     std::vector<std::filesystem::path> files{dir / "stars_0_0v0_8.cat"};
     if (o.max_vmag > 6.0) files.push_back(dir / "stars_1_0v0_8.cat");
+    // File 2 (V 7.5–9, complete there; 150,826 records, with the Hipparcos stars fainter than
+    // V 9 too) has the same 28-byte records at level 2: read only when asked for, so that the
+    // usual limits (V < 6–7.5) cost nothing more. A folder without it (a trimmed install)
+    // keeps the V 7.5 limit, said in the assumptions.
+    const std::filesystem::path file2 = dir / "stars_2_0v0_8.cat";
+    const bool deep = o.max_vmag > 7.5 && std::filesystem::exists(file2);
+    if (deep) files.push_back(file2);
     for (const auto& f : files) {
       if (!std::filesystem::exists(f)) {
         throw Error(
@@ -159,7 +166,10 @@ StarCatalog StarCatalog::load(const CatalogOptions& o) {
         bool j2000 = false;
         switch (o.stellarium_epoch_rule) {
           case StellariumEpochRule::microdegree_grid:
-            j2000 = on_microdegree_grid(s, sf.header.level);
+            // File 2 holds J2000 positions throughout (Tycho-2's epoch): its fastest stars,
+            // Barnard's, Kapteyn's and GJ 1 (5–10″/yr), sit within 0.4″ of their J2000
+            // places, 50–90″ from where J1991.25 would put them, and are off the grid.
+            j2000 = sf.header.level >= 2 || on_microdegree_grid(s, sf.header.level);
             break;
           case StellariumEpochRule::magnitude:
             j2000 = s.vmag < o.stellarium_j2000_below_vmag;
@@ -179,6 +189,7 @@ StarCatalog StarCatalog::load(const CatalogOptions& o) {
         assumption =
             "Stellarium positions lying on a 1e-6 deg grid in RA and Dec are taken at J2000.0 "
             "(copied from a J2000 source), all others at the Hipparcos epoch J1991.25";
+        if (deep) assumption += "; file 2 (V > 7.5) entirely at J2000.0";
         break;
       case StellariumEpochRule::magnitude:
         assumption = fmt::format(
@@ -192,8 +203,10 @@ StarCatalog StarCatalog::load(const CatalogOptions& o) {
         assumption = "all Stellarium positions taken at J2000.0";
         break;
     }
-    if (o.max_vmag > 7.5) {
-      assumption += "; note: only files 0 and 1 are read, complete to V 7.5";
+    if (o.max_vmag > 7.5 && !deep) {
+      assumption += "; note: only files 0 and 1 are read (no stars_2_0v0_8.cat), complete to V 7.5";
+    } else if (o.max_vmag > 9.0) {
+      assumption += "; note: files 0-2 are read, complete to V 9 (fainter: Hipparcos stars only)";
     }
   } else if (o.source == CatalogSource::hip_main || o.source == CatalogSource::csv) {
     if (o.file.empty()) {

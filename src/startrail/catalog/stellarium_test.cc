@@ -143,6 +143,42 @@ TEST(Stellarium, KnownStarsAtJ2000) {
   EXPECT_LT(find(c, 69673)->vmag, 0.3);
 }
 
+// File 2 (read only above V 7.5): star counts go on growing smoothly past file 1's limit,
+// ×1.4–2.0 per half magnitude as the Galaxy's counts do at these magnitudes (files 0+1:
+// 7.0–7.5 holds 1.65× the 6.5–7.0 bin), up to V 9, where it stops being complete; and its
+// fastest stars land on their published J2000 positions (SIMBAD, ICRS): Barnard's (HIP
+// 87937, V 9.5, 10.3″/yr; 17h57m48.4997s +04°41′36.113″) and Kapteyn's (HIP 24186, V 8.9,
+// 8.7″/yr; 05h11m40.59s −45°01′06.4″), which only holds with file 2 taken at J2000 (at
+// J1991.25 they would be 90″ and 76″ off) and its proper motions decoded as files 0 and 1's.
+TEST(Stellarium, FileTwoContinuesTheCountsToVNineAndHoldsBarnardsStar) {
+  REQUIRE_STELLARIUM();
+  if (!fs::exists(kDir / "stars_2_0v0_8.cat")) GTEST_SKIP() << "no stars_2_0v0_8.cat in " << kDir;
+  const StarCatalog c = StarCatalog::load(options(9.6));
+  EXPECT_EQ(c.summary().files_read.size(), 3u);
+  EXPECT_THAT(c.summary().epoch_assumption, HasSubstr("complete to V 9"));
+  std::map<int, int> half_mag_bins;  // bin b: V in [b/2, b/2 + 0.5)
+  for (const auto& s : c.stars()) ++half_mag_bins[static_cast<int>(std::floor(2 * s.vmag))];
+  for (int b = 13; b < 17; ++b) {  // 7.0–7.5 over 6.5–7.0, …, 8.5–9.0 over 8.0–8.5
+    const double growth = static_cast<double>(half_mag_bins[b + 1]) / half_mag_bins[b];
+    EXPECT_GT(growth, 1.4) << "V " << (b + 1) / 2.0 << "–" << (b + 2) / 2.0;
+    EXPECT_LT(growth, 2.0) << "V " << (b + 1) / 2.0 << "–" << (b + 2) / 2.0;
+  }
+  EXPECT_LT(half_mag_bins[18], half_mag_bins[17] / 2);  // past V 9: Hipparcos stars only
+  struct Known {
+    long long hip;
+    double ra, dec, vmag;
+  };
+  for (const Known& k :
+       {Known{87937, 269.4520821, 4.6933647, 9.5}, Known{24186, 77.9191204, -45.0184339, 8.85}}) {
+    const CatalogStar* s = find(c, k.hip);
+    ASSERT_NE(s, nullptr) << "HIP " << k.hip;
+    EXPECT_NEAR(s->vmag, k.vmag, 0.1) << "HIP " << k.hip;
+    EXPECT_EQ(s->epoch_jyear, 2000.0) << "HIP " << k.hip;
+    EXPECT_LT(angle_between(s->unit, radec_to_unit(k.ra, k.dec)) * kRadToArcsec, 1.0)
+        << "HIP " << k.hip;
+  }
+}
+
 // Published J2000 positions (SIMBAD, Hipparcos new reduction) of stars whose proper motion
 // makes the epoch matter: the first group is stored at J2000 (on the 1e-6° grid), the second
 // at J1991.25 although as bright as the first (so no magnitude rule can be right).
