@@ -29,6 +29,14 @@ inline PatternDatabase database_for(const std::string& path, const CameraModel& 
                  "note: no --database given; building one in memory for a %.2f deg field "
                  "(V < %.1f, J%.2f; `startrail database` saves it for reuse)\n",
                  camera.fov_x_deg(), max_vmag, epoch_jyear);
+  // A field this small holds only a handful of stars to V 7: the robustness variants below
+  // 6° were refused until their database went to V 9 (attitude/README.md, "Small fields").
+  if (!quiet && camera.fov_x_deg() < 8.0 && max_vmag < 8.5)
+    std::fprintf(stderr,
+                 "note: a %.2f deg field needs fainter stars than V %.1f; if it is not solved, "
+                 "give --mag 9, or save that database for reuse with `startrail database "
+                 "--fov-deg %.2f --mag 9 --out db.bin` (about 10 s, 0.6-0.75 GB)\n",
+                 camera.fov_x_deg(), max_vmag, camera.fov_x_deg());
   return build_database_for_camera(camera, max_vmag, epoch_jyear);
 }
 
