@@ -50,6 +50,16 @@ inline std::string check_camera_refinement(const std::string& text) {
   }
 }
 
+// CLI11 check of a --parity value: the names parse_parity accepts (a usage error, exit 2).
+inline std::string check_parity(const std::string& text) {
+  try {
+    parse_parity(text);
+    return {};
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+}
+
 // Step 7 of the identifier (star_identifier.h): which identified stars the final fit leaves out.
 struct ScreeningArgs {
   double unresolved_radius_px = SolveOptions{}.unresolved_radius_px;

@@ -103,7 +103,7 @@ void add_attitude_command(CLI::App& app) {
                   "those of the un-mirrored image, column mirrored = 1), or auto (normal, then "
                   "mirrored when normal gives no answer, each at half the false-match "
                   "threshold); a frame solved mirrored is tracked mirrored")
-      ->check(CLI::IsMember({"normal", "mirrored", "auto"}))
+      ->check(check_parity)
       ->capture_default_str();
   add_screening_options(cmd, screening);
   cmd->add_flag("--quiet", a->quiet, "no summary on stdout");

@@ -93,7 +93,7 @@ void add_solve_command(CLI::App& app) {
                   "image parities searched: normal, mirrored (left-right flipped), or auto "
                   "(normal, then mirrored when the normal search gives no answer; each search "
                   "at half the false-match threshold, so the bound over both stays 1e-6)")
-      ->check(CLI::IsMember({"normal", "mirrored", "auto"}))
+      ->check(check_parity)
       ->capture_default_str();
   add_screening_options(cmd, screening);
   cmd->add_flag("--json", a->json, "print one JSON object on the last line of stdout");
